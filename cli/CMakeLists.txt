@@ -1,0 +1,1 @@
+# The modelcap command (added with the graph middleware).

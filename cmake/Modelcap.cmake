@@ -1,0 +1,78 @@
+# Project helpers: one way to declare a library, a node, a test and a benchmark.
+
+set(MODELCAP_WARNINGS -Wall -Wextra -Wpedantic -Wno-missing-field-initializers
+  -Wno-maybe-uninitialized)  # GCC 12 false positives in std::variant/optional
+if(MODELCAP_WERROR)
+  list(APPEND MODELCAP_WARNINGS -Werror)
+endif()
+
+# modelcap_library(NAME name SOURCES ... [DEPS ...] [PRIVATE_DEPS ...])
+# Headers live in <dir>/include/modelcap/<area>/, sources in <dir>/src/.
+function(modelcap_library)
+  cmake_parse_arguments(A "" "NAME" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(${A_NAME} STATIC ${A_SOURCES})
+  target_include_directories(${A_NAME} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(${A_NAME} PUBLIC ${A_DEPS} PRIVATE ${A_PRIVATE_DEPS})
+  target_compile_options(${A_NAME} PRIVATE ${MODELCAP_WARNINGS})
+  set_target_properties(${A_NAME} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+endfunction()
+
+# modelcap_executable(NAME exe SOURCES ... [DEPS ...]) -> build/bin/<exe>
+function(modelcap_executable)
+  cmake_parse_arguments(A "" "NAME" "SOURCES;DEPS" ${ARGN})
+  add_executable(${A_NAME} ${A_SOURCES})
+  target_link_libraries(${A_NAME} PRIVATE ${A_DEPS})
+  target_compile_options(${A_NAME} PRIVATE ${MODELCAP_WARNINGS})
+endfunction()
+
+# modelcap_test(NAME t SOURCES ... [DEPS ...] [LABELS ...] [TIMEOUT s])
+# A GoogleTest binary; each TEST becomes one ctest entry. Tests run with the
+# build's bin/ folder in MODELCAP_BIN_DIR so multi-process tests find executables.
+function(modelcap_test)
+  if(NOT MODELCAP_BUILD_TESTS)
+    return()
+  endif()
+  cmake_parse_arguments(A "" "NAME;TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
+  if(NOT A_TIMEOUT)
+    set(A_TIMEOUT 120)
+  endif()
+  add_executable(${A_NAME} ${A_SOURCES})
+  target_link_libraries(${A_NAME} PRIVATE ${A_DEPS} GTest::gtest GTest::gmock GTest::gtest_main)
+  target_compile_options(${A_NAME} PRIVATE ${MODELCAP_WARNINGS})
+  set_target_properties(${A_NAME} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  target_compile_definitions(${A_NAME} PRIVATE
+    MODELCAP_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+    MODELCAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  gtest_discover_tests(${A_NAME}
+    DISCOVERY_MODE PRE_TEST
+    PROPERTIES TIMEOUT ${A_TIMEOUT} LABELS "${A_LABELS}"
+               ENVIRONMENT "MODELCAP_BIN_DIR=${CMAKE_BINARY_DIR}/bin")
+endfunction()
+
+# modelcap_bench(NAME b SOURCES ... [DEPS ...]) -> build/bench/<b>, run by `make bench`.
+function(modelcap_bench)
+  if(NOT MODELCAP_BUILD_BENCH)
+    return()
+  endif()
+  cmake_parse_arguments(A "" "NAME" "SOURCES;DEPS" ${ARGN})
+  add_executable(${A_NAME} ${A_SOURCES})
+  target_link_libraries(${A_NAME} PRIVATE ${A_DEPS} modelcap_bench_support)
+  target_compile_options(${A_NAME} PRIVATE ${MODELCAP_WARNINGS})
+  set_target_properties(${A_NAME} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+  target_compile_definitions(${A_NAME} PRIVATE
+    MODELCAP_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+    MODELCAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  set_property(GLOBAL APPEND PROPERTY MODELCAP_BENCHES ${A_NAME})
+endfunction()
+
+# Adds every immediate sub-folder of the current source folder that has a CMakeLists.txt,
+# in sorted order, so areas can be added without editing a shared list.
+function(modelcap_add_subdirectories)
+  file(GLOB children LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)
+  list(SORT children)
+  foreach(child ${children})
+    if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${child} AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${child}/CMakeLists.txt)
+      add_subdirectory(${child})
+    endif()
+  endforeach()
+endfunction()

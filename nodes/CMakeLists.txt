@@ -1,0 +1,1 @@
+modelcap_add_subdirectories()
