@@ -6,20 +6,24 @@
 namespace modelcap {
 namespace {
 
-constexpr double kSmallAngle = 1e-4;
+constexpr double kSmallAngle = 1e-4;  // below it A and B use their Taylor series
 
-// A = sin t / t, B = (1 - cos t) / t^2, C = (t - sin t) / t^3 with series near 0.
+// A = sin t / t, B = (1 - cos t) / t^2, C = (t - sin t) / t^3, written to avoid cancellation:
+// B through sin^2(t/2), C by its series below 0.1 rad.
 void expCoefficients(double theta, double* a, double* b, double* c) {
   const double t2 = theta * theta;
   if (theta < kSmallAngle) {
     *a = 1.0 - t2 / 6.0 + t2 * t2 / 120.0;
     *b = 0.5 - t2 / 24.0 + t2 * t2 / 720.0;
-    *c = 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0;
   } else {
-    const double s = std::sin(theta), co = std::cos(theta);
-    *a = s / theta;
-    *b = (1.0 - co) / t2;
-    *c = (theta - s) / (t2 * theta);
+    const double h = std::sin(0.5 * theta);
+    *a = std::sin(theta) / theta;
+    *b = 2.0 * h * h / t2;
+  }
+  if (theta < 0.1) {
+    *c = 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0 - t2 * t2 * t2 / 362880.0;
+  } else {
+    *c = (theta - std::sin(theta)) / (t2 * theta);
   }
 }
 
@@ -85,8 +89,8 @@ Eigen::Matrix3d expSO3(const Eigen::Vector3d& w) {
 
 Eigen::Vector3d logSO3(const Eigen::Matrix3d& R) {
   const double cosTheta = std::clamp((R.trace() - 1.0) * 0.5, -1.0, 1.0);
-  const double theta = std::acos(cosTheta);
-  const Eigen::Vector3d axial = vee(R);  // = sin(theta) * axis
+  const Eigen::Vector3d axial = vee(R);  // = sin(theta) * axis, sin(theta) >= 0
+  const double theta = std::atan2(axial.norm(), cosTheta);
   if (theta < kSmallAngle) {
     return axial * (1.0 + theta * theta / 6.0);
   }
@@ -120,8 +124,9 @@ Twist logSE3(const SE3& g) {
   expCoefficients(theta, &a, &b, &c);
   // V^-1 = I - hat(w)/2 + d hat(w)^2 with d = (1 - A / (2B)) / theta^2.
   double d;
-  if (theta < kSmallAngle) {
-    d = 1.0 / 12.0 + theta * theta / 720.0;
+  if (theta < 0.1) {
+    const double t2 = theta * theta;
+    d = 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0 + t2 * t2 * t2 / 1209600.0;
   } else {
     d = (1.0 - a / (2.0 * b)) / (theta * theta);
   }
