@@ -67,10 +67,14 @@ endfunction()
 
 # Adds every immediate sub-folder of the current source folder that has a CMakeLists.txt,
 # in sorted order, so areas can be added without editing a shared list.
+# -DMODELCAP_AREAS="core;graph" limits a build to those areas (a developer convenience).
 function(modelcap_add_subdirectories)
   file(GLOB children LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)
   list(SORT children)
   foreach(child ${children})
+    if(MODELCAP_AREAS AND NOT child IN_LIST MODELCAP_AREAS)
+      continue()
+    endif()
     if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${child} AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${child}/CMakeLists.txt)
       add_subdirectory(${child})
     endif()

@@ -1,0 +1,26 @@
+// Verb groups of the `modelcap` command.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <functional>
+#include <string>
+
+namespace modelcap::cli {
+
+// Options every verb shares.
+struct Globals {
+  std::string master;  // --master; empty: $MODELCAP_MASTER or the default
+  int timeoutMs = 2000;
+};
+
+// Each verb sets `run`; main calls it after parsing and exits with what it returns.
+using Runner = std::function<int()>;
+
+void addMasterCommand(CLI::App& app, Globals& g, Runner& run);
+void addGraphCommands(CLI::App& app, Globals& g, Runner& run);  // node, topic, graph
+
+// Prints "modelcap: <message>" on stderr and returns exit code 1.
+int fail(const std::string& message);
+
+}  // namespace modelcap::cli

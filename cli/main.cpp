@@ -1,0 +1,32 @@
+// modelcap: the command line of the capture graph.
+#include <cstdio>
+
+#include "commands.hpp"
+
+namespace modelcap::cli {
+int fail(const std::string& message) {
+  std::fprintf(stderr, "modelcap: %s\n", message.c_str());
+  return 1;
+}
+}  // namespace modelcap::cli
+
+int main(int argc, char** argv) {
+  using namespace modelcap::cli;
+  CLI::App app("modelcap: capture a person's shape, appearance and motion with ordinary cameras.",
+               "modelcap");
+  app.require_subcommand(1);
+  app.fallthrough();
+  Globals g;
+  Runner run;
+  app.add_option("--master", g.master,
+                 "Master address (default: $MODELCAP_MASTER or tcp://127.0.0.1:11411)");
+  addMasterCommand(app, g, run);
+  addGraphCommands(app, g, run);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  if (!run) return fail("nothing to do; see 'modelcap --help'");
+  return run();
+}

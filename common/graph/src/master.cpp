@@ -1,0 +1,113 @@
+#include "modelcap/graph/master.hpp"
+
+#include <zmq.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+
+#include "graph.pb.h"
+#include "modelcap/core/strings.hpp"
+#include "modelcap/graph/registry.hpp"
+
+namespace modelcap {
+
+std::string masterAddress(const std::string& flag) {
+  if (!flag.empty()) return flag;
+  if (const char* env = std::getenv("MODELCAP_MASTER"); env && *env) return env;
+  return kDefaultMasterAddress;
+}
+
+namespace {
+
+int64_t steadyMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+void sendAll(zmq::socket_t& router, const std::vector<Outgoing>& out) {
+  for (const auto& o : out) {
+    std::string bytes;
+    o.reply.SerializeToString(&bytes);
+    try {
+      router.send(zmq::buffer(o.peer), zmq::send_flags::sndmore | zmq::send_flags::dontwait);
+      router.send(zmq::buffer(bytes), zmq::send_flags::dontwait);
+    } catch (const zmq::error_t&) {
+      // The peer is gone (or its queue is full); it will re-register when it comes back.
+    }
+  }
+}
+
+}  // namespace
+
+Status runMaster(const MasterOptions& options, const std::atomic<bool>& stop,
+                 const std::function<void(const std::string&)>& onBound) {
+  zmq::context_t ctx(1);
+  zmq::socket_t router(ctx, zmq::socket_type::router);
+  router.set(zmq::sockopt::linger, 0);
+  router.set(zmq::sockopt::sndhwm, 100000);
+  router.set(zmq::sockopt::rcvhwm, 100000);
+  try {
+    router.bind(options.address);
+  } catch (const zmq::error_t& e) {
+    return unavailable(str("cannot bind the master to '", options.address, "': ", e.what(),
+                           e.num() == EADDRINUSE
+                               ? " (is another master running there? pick another address "
+                                 "with --master or MODELCAP_MASTER)"
+                               : " (check the address: tcp://HOST:PORT or ipc://PATH)"));
+  }
+  const std::string bound = router.get(zmq::sockopt::last_endpoint);
+  std::random_device rd;
+  const uint64_t instance = (uint64_t{rd()} << 32) ^ rd() ^ static_cast<uint64_t>(steadyMs());
+  Registry registry(instance);
+  if (onBound) onBound(bound);
+
+  int64_t lastExpire = steadyMs();
+  while (!stop.load()) {
+    zmq::pollitem_t items[] = {{router.handle(), 0, ZMQ_POLLIN, 0}};
+    int rc = zmq_poll(items, 1, options.expireCheckMs);
+    if (rc < 0) {
+      if (zmq_errno() == EINTR) continue;
+      return internalError(str("master poll failed: ", zmq_strerror(zmq_errno())));
+    }
+    // Drain everything that is waiting, then check liveness.
+    while (true) {
+      zmq::message_t peer, body;
+      auto got = router.recv(peer, zmq::recv_flags::dontwait);
+      if (!got) break;
+      if (!peer.more()) continue;
+      (void)router.recv(body);
+      while (body.more()) {
+        zmq::message_t extra;
+        (void)router.recv(extra);
+      }
+      msgs::MasterRequest request;
+      std::vector<Outgoing> out;
+      if (!request.ParseFromArray(body.data(), static_cast<int>(body.size()))) {
+        msgs::MasterReply reply;
+        reply.set_ok(false);
+        reply.set_master_instance(instance);
+        reply.set_error("the master could not parse this request (a different modelcap version?)");
+        out.push_back({peer.to_string(), reply});
+      } else {
+        out = registry.handle(peer.to_string(), request, steadyMs());
+        if (options.verbose && request.body_case() != msgs::MasterRequest::kHeartbeat &&
+            request.body_case() != msgs::MasterRequest::kGraphQuery) {
+          std::fprintf(stderr, "[master] %s\n", request.ShortDebugString().substr(0, 200).c_str());
+        }
+      }
+      sendAll(router, out);
+    }
+    int64_t now = steadyMs();
+    if (now - lastExpire >= options.expireCheckMs) {
+      lastExpire = now;
+      auto out = registry.expire(now);
+      sendAll(router, out);
+    }
+  }
+  return Status::ok();
+}
+
+}  // namespace modelcap

@@ -1,0 +1,978 @@
+#include "modelcap/graph/node.hpp"
+
+#include <signal.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cstdio>
+#include <cstring>
+#include <stdexcept>
+
+#include "internal.hpp"
+#include "modelcap/core/strings.hpp"
+#include "modelcap/graph/master.hpp"
+
+namespace modelcap {
+namespace internal {
+
+namespace {
+std::atomic<bool> g_signalled{false};
+extern "C" void onSignal(int) { g_signalled.store(true); }
+
+void installSignalHandlers() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    struct sigaction sa;
+    std::memset(&sa, 0, sizeof sa);
+    sa.sa_handler = onSignal;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = 0;  // no SA_RESTART: a blocking poll returns EINTR and sees the flag
+    sigaction(SIGINT, &sa, nullptr);
+    sigaction(SIGTERM, &sa, nullptr);
+  });
+}
+
+std::string hex(uint64_t v) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
+  return buf;
+}
+
+msgs::QoS toMsg(const QoS& q) {
+  msgs::QoS m;
+  m.set_reliability(q.reliability == Reliability::kReliable ? msgs::RELIABLE : msgs::BEST_EFFORT);
+  m.set_depth(q.depth);
+  m.set_latch_depth(q.latchDepth);
+  return m;
+}
+
+using LogFn = std::function<void(LogLevel, const std::string&)>;
+}  // namespace
+
+// ---- Publisher ---------------------------------------------------------------------------
+
+class PublisherCore {
+ public:
+  PublisherCore(zmq::context_t& ctx, const NodeOptions& opts, std::string topic, TypeInfo type,
+                QoS qos, std::string node, LogFn log)
+      : topic_(std::move(topic)),
+        type_(std::move(type)),
+        qos_(qos),
+        node_(std::move(node)),
+        opts_(opts),
+        log_(std::move(log)),
+        id_(randomId()),
+        xpub_(ctx, zmq::socket_type::xpub) {
+    xpub_.set(zmq::sockopt::xpub_verbose, 1);
+    xpub_.set(zmq::sockopt::linger, opts.lingerMs);
+    if (qos_.reliability == Reliability::kReliable) {
+      xpub_.set(zmq::sockopt::xpub_nodrop, 1);
+      xpub_.set(zmq::sockopt::sndhwm, opts.sendHwm);
+      xpub_.set(zmq::sockopt::sndtimeo, opts.sendTimeoutMs);
+    } else {
+      xpub_.set(zmq::sockopt::sndhwm, static_cast<int>(std::max<uint32_t>(1, qos_.depth)));
+    }
+  }
+
+  Status bind(const std::string& host) {
+    const char* bindEnv = std::getenv("MODELCAP_BIND");
+    std::string bindHost = bindEnv && *bindEnv ? bindEnv
+                           : (host == "127.0.0.1" || host == "localhost") ? "127.0.0.1"
+                                                                           : "*";
+    try {
+      xpub_.bind(str("tcp://", bindHost, ":*"));
+      std::string ep = xpub_.get(zmq::sockopt::last_endpoint);
+      tcp_ = str("tcp://", host, ":", ep.substr(ep.rfind(':') + 1));
+    } catch (const zmq::error_t& e) {
+      return unavailable(str("cannot bind a TCP endpoint on '", bindHost, "' for ", topic_, ": ",
+                             e.what(), " (check MODELCAP_HOST / MODELCAP_BIND)"));
+    }
+    std::string dir = ipcDir();
+    mkdir(dir.c_str(), 0700);
+    std::string path = str(dir, "/", getpid(), "-", hex(id_), ".ipc");
+    try {
+      xpub_.bind("ipc://" + path);
+      ipc_ = "ipc://" + path;
+    } catch (const zmq::error_t&) {
+      ipc_.clear();  // TCP still works; IPC is an optimisation for peers on this host
+    }
+    return Status::ok();
+  }
+
+  msgs::PublisherInfo info() const {
+    msgs::PublisherInfo i;
+    i.set_id(id_);
+    i.set_topic(topic_);
+    i.set_type(type_.name);
+    i.set_schema_hash(type_.schemaHash);
+    i.set_node(node_);
+    i.set_host_id(hostId());
+    i.set_tcp_endpoint(tcp_);
+    i.set_ipc_endpoint(ipc_);
+    i.set_descriptor_set(type_.descriptorSet);
+    *i.mutable_qos() = toMsg(qos_);
+    return i;
+  }
+
+  const std::string& topic() const { return topic_; }
+  const TypeInfo& type() const { return type_; }
+  uint64_t id() const { return id_; }
+  void* handle() { return xpub_.handle(); }
+
+  // Builds one frame: header, envelope, payload written in place by `write`.
+  template <typename WriteFn>
+  Status publishWith(size_t payloadSize, WriteFn write, int64_t nowNs) {
+    std::lock_guard<std::mutex> lock(socketMutex_);
+    if (closed_) return failedPrecondition(str("publisher on ", topic_, " is closed"));
+    if (needWait_.load(std::memory_order_acquire)) waitForSubscribers();
+    msgs::Envelope env;
+    env.set_type(type_.name);
+    env.set_schema_hash(type_.schemaHash);
+    env.set_publisher_id(id_);
+    env.set_seq(seq_ + 1);
+    env.set_publish_time_ns(nowNs);
+    const size_t envSize = env.ByteSizeLong();
+    zmq::message_t frame(kFrameHeader + envSize + payloadSize);
+    auto* p = static_cast<uint8_t*>(frame.data());
+    p[0] = kFrameMagic;
+    p[1] = kFrameVersion;
+    p[2] = static_cast<uint8_t>(envSize & 0xff);
+    p[3] = static_cast<uint8_t>(envSize >> 8);
+    env.SerializeWithCachedSizesToArray(p + kFrameHeader);
+    write(p + kFrameHeader + envSize);
+    ++seq_;
+    if (qos_.latchDepth > 0) {
+      history_.emplace_back();
+      history_.back().copy(frame);
+      while (history_.size() > qos_.latchDepth) history_.pop_front();
+    }
+    return sendFrame(frame, payloadSize);
+  }
+
+  void addExpected(uint64_t subscriberId) {
+    if (qos_.reliability == Reliability::kBestEffort) return;  // best effort never waits
+    std::lock_guard<std::mutex> lock(expectMutex_);
+    if (present_.count(subscriberId)) return;
+    expected_[subscriberId] = steadyNowMs() + opts_.waitForSubscribersMs;
+    needWait_.store(true, std::memory_order_release);
+  }
+  void removeExpected(uint64_t subscriberId) {
+    std::lock_guard<std::mutex> lock(expectMutex_);
+    expected_.erase(subscriberId);
+    needWait_.store(!expected_.empty(), std::memory_order_release);
+  }
+  size_t connected() {
+    std::lock_guard<std::mutex> lock(expectMutex_);
+    return present_.size();
+  }
+
+  // Reads subscription messages: presence tokens, and re-sends the latched history.
+  void processSubscriptions() {
+    std::lock_guard<std::mutex> lock(socketMutex_);
+    drainLocked();
+  }
+
+  void close() {
+    std::lock_guard<std::mutex> lock(socketMutex_);
+    if (closed_) return;
+    closed_ = true;
+    // End of stream: subscribers disconnect once every earlier message has arrived.
+    msgs::Envelope env;
+    env.set_type(type_.name);
+    env.set_publisher_id(id_);
+    env.set_seq(seq_);
+    std::string e = env.SerializeAsString();
+    zmq::message_t frame(kFrameHeader + e.size());
+    auto* p = static_cast<uint8_t*>(frame.data());
+    p[0] = kFrameEnd;
+    p[1] = kFrameVersion;
+    p[2] = static_cast<uint8_t>(e.size() & 0xff);
+    p[3] = static_cast<uint8_t>(e.size() >> 8);
+    std::memcpy(p + kFrameHeader, e.data(), e.size());
+    try {
+      xpub_.set(zmq::sockopt::sndtimeo, std::min(opts_.lingerMs, 500));
+      (void)xpub_.send(frame, zmq::send_flags::none);
+    } catch (const zmq::error_t&) {
+    }
+  }
+
+  void counters(msgs::PublisherStats& s) const {
+    s.set_id(id_);
+    s.set_sent(sent_.load());
+    s.set_bytes(bytes_.load());
+    s.set_send_failures(failures_.load());
+  }
+  PublisherCounters counters() const { return {sent_.load(), bytes_.load(), failures_.load()}; }
+
+ private:
+  Status sendFrame(zmq::message_t& frame, size_t payloadSize) {
+    try {
+      auto flags = qos_.reliability == Reliability::kReliable ? zmq::send_flags::none
+                                                              : zmq::send_flags::dontwait;
+      if (!xpub_.send(frame, flags)) {
+        ++failures_;
+        if (qos_.reliability == Reliability::kBestEffort) return Status::ok();  // by design
+        return timeoutError(str("publish on ", topic_, " waited ", opts_.sendTimeoutMs,
+                                " ms for a slow subscriber; the message was not sent"));
+      }
+    } catch (const zmq::error_t& e) {
+      ++failures_;
+      return internalError(str("publish on ", topic_, " failed: ", e.what()));
+    }
+    ++sent_;
+    bytes_ += payloadSize;
+    return Status::ok();
+  }
+
+  void drainLocked() {
+    while (true) {
+      zmq::message_t m;
+      auto got = xpub_.recv(m, zmq::recv_flags::dontwait);
+      if (!got) break;
+      if (m.size() < 1) continue;
+      const char* d = static_cast<const char*>(m.data());
+      bool subscribe = d[0] == 1;
+      std::string topic(d + 1, m.size() - 1);
+      if (topic.empty() || topic[0] != kTokenPrefix) continue;
+      uint64_t sid = 0;
+      const char* first = topic.data() + 5;
+      const char* last = topic.data() + topic.size();
+      auto [end, ec] = std::from_chars(first, last, sid);
+      if (ec != std::errc() || end != last) continue;
+      {
+        std::lock_guard<std::mutex> lock(expectMutex_);
+        if (subscribe) {
+          present_.insert(sid);
+          expected_.erase(sid);
+        } else {
+          present_.erase(sid);
+        }
+        needWait_.store(!expected_.empty(), std::memory_order_release);
+      }
+      if (subscribe && !history_.empty()) {
+        for (auto& h : history_) {
+          zmq::message_t copy;
+          copy.copy(h);
+          try {
+            (void)xpub_.send(copy, zmq::send_flags::none);
+          } catch (const zmq::error_t&) {
+          }
+        }
+      }
+    }
+  }
+
+  void waitForSubscribers() {
+    while (true) {
+      drainLocked();
+      int64_t now = steadyNowMs();
+      int64_t nearest = 0;
+      {
+        std::lock_guard<std::mutex> lock(expectMutex_);
+        for (auto it = expected_.begin(); it != expected_.end();) {
+          if (now >= it->second) {
+            log_(LogLevel::kWarn, str("a subscriber of ", topic_, " did not connect within ",
+                                      opts_.waitForSubscribersMs,
+                                      " ms; publishing without waiting for it"));
+            it = expected_.erase(it);
+          } else {
+            nearest = nearest == 0 ? it->second : std::min(nearest, it->second);
+            ++it;
+          }
+        }
+        if (expected_.empty()) {
+          needWait_.store(false, std::memory_order_release);
+          return;
+        }
+      }
+      zmq::pollitem_t item{xpub_.handle(), 0, ZMQ_POLLIN, 0};
+      zmq_poll(&item, 1, static_cast<long>(std::clamp<int64_t>(nearest - now, 1, 20)));
+    }
+  }
+
+  std::string topic_;
+  TypeInfo type_;
+  QoS qos_;
+  std::string node_;
+  const NodeOptions& opts_;
+  LogFn log_;
+  uint64_t id_;
+  std::mutex socketMutex_;
+  zmq::socket_t xpub_;
+  std::string tcp_, ipc_;
+  uint64_t seq_ = 0;
+  bool closed_ = false;
+  std::deque<zmq::message_t> history_;
+  std::mutex expectMutex_;
+  std::map<uint64_t, int64_t> expected_;  // subscriber id -> wait deadline (steady ms)
+  std::set<uint64_t> present_;
+  std::atomic<bool> needWait_{false};
+  std::atomic<uint64_t> sent_{0}, bytes_{0}, failures_{0};
+};
+
+// ---- Subscription ------------------------------------------------------------------------
+
+class SubscriptionCore {
+ public:
+  using Typed = std::function<void(const RawMessage&, google::protobuf::Message*)>;
+  using Raw = std::function<void(const RawMessage&)>;
+
+  SubscriptionCore(zmq::context_t& ctx, const NodeOptions& opts, std::string topic,
+                   const TypeInfo* type, google::protobuf::Message* scratch, Typed typed, Raw raw,
+                   QoS qos, std::string node, LogFn log)
+      : topic_(std::move(topic)),
+        type_(type),
+        scratch_(scratch),
+        typed_(std::move(typed)),
+        raw_(std::move(raw)),
+        qos_(qos),
+        node_(std::move(node)),
+        log_(std::move(log)),
+        id_(randomId()),
+        sub_(ctx, zmq::socket_type::sub) {
+    sub_.set(zmq::sockopt::linger, 0);
+    int hwm = qos_.reliability == Reliability::kReliable
+                  ? opts.recvHwm
+                  : static_cast<int>(std::max<uint32_t>(1, qos_.depth));
+    sub_.set(zmq::sockopt::rcvhwm, hwm);
+    sub_.set(zmq::sockopt::reconnect_ivl, 100);
+    sub_.set(zmq::sockopt::reconnect_ivl_max, 2000);
+    // Data first, then the presence token: the publisher sees the token only after the
+    // data subscription is in place on that connection.
+    sub_.set(zmq::sockopt::subscribe, "");
+    sub_.set(zmq::sockopt::subscribe, subscriberToken(id_));
+  }
+
+  ~SubscriptionCore() { delete scratch_; }
+
+  msgs::SubscriberInfo info() const {
+    msgs::SubscriberInfo i;
+    i.set_id(id_);
+    i.set_topic(topic_);
+    i.set_type(type_ ? type_->name : "*");
+    i.set_node(node_);
+    *i.mutable_qos() = toMsg(qos_);
+    return i;
+  }
+
+  const std::string& topic() const { return topic_; }
+  void* handle() { return sub_.handle(); }
+
+  void connectTo(const msgs::PublisherInfo& pub) {
+    auto it = peers_.find(pub.id());
+    if (it != peers_.end()) {
+      it->second.info = pub;
+      it->second.downSinceMs = -1;
+      return;
+    }
+    bool local = pub.host_id() == hostId() && !pub.ipc_endpoint().empty() &&
+                 access(pub.ipc_endpoint().substr(6).c_str(), F_OK) == 0;
+    std::string ep = local ? pub.ipc_endpoint() : pub.tcp_endpoint();
+    try {
+      sub_.connect(ep);
+    } catch (const zmq::error_t& e) {
+      log_(LogLevel::kError, str("cannot connect to publisher of ", topic_, " at '", ep, "': ",
+                                 e.what()));
+      return;
+    }
+    Peer peer;
+    peer.info = pub;
+    peer.endpoint = ep;
+    if (type_ && (pub.type() != type_->name || pub.schema_hash() != type_->schemaHash)) {
+      peer.warned = true;
+      log_(LogLevel::kError, typeMismatch(pub.type(), pub.schema_hash(), pub.node()));
+    }
+    peers_.emplace(pub.id(), std::move(peer));
+  }
+
+  void publisherDown(uint64_t id) {
+    auto it = peers_.find(id);
+    if (it != peers_.end() && it->second.downSinceMs < 0) it->second.downSinceMs = steadyNowMs();
+  }
+
+  // Disconnects publishers that went away without an end-of-stream long ago.
+  void cleanup(int64_t nowMs) {
+    for (auto it = peers_.begin(); it != peers_.end();) {
+      if (it->second.downSinceMs >= 0 && nowMs - it->second.downSinceMs > 10000) {
+        disconnect(it->second.endpoint);
+        it = peers_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+  }
+
+  size_t connectedPublishers() const { return peers_.size(); }
+
+  // Reads what is waiting (at most `budget` messages) and hands it to the callback.
+  void handleReadable(int budget) {
+    if (qos_.reliability == Reliability::kBestEffort) {
+      // Newest win: keep only the last `depth` of what is waiting.
+      std::deque<zmq::message_t> queue;
+      for (int i = 0; i < budget; ++i) {
+        zmq::message_t m;
+        if (!sub_.recv(m, zmq::recv_flags::dontwait)) break;
+        queue.push_back(std::move(m));
+        if (queue.size() > std::max<uint32_t>(1, qos_.depth)) {
+          queue.pop_front();
+          ++dropped_;
+        }
+      }
+      for (auto& m : queue) dispatch(m);
+      return;
+    }
+    for (int i = 0; i < budget; ++i) {
+      zmq::message_t m;
+      if (!sub_.recv(m, zmq::recv_flags::dontwait)) break;
+      dispatch(m);
+    }
+  }
+
+  void counters(msgs::SubscriberStats& s) const {
+    s.set_id(id_);
+    s.set_received(received_);
+    s.set_bytes(bytes_);
+    s.set_gaps(gaps_);
+    s.set_type_errors(typeErrors_);
+    s.set_dropped(dropped_);
+  }
+  SubscriberCounters counters() const {
+    return {received_.load(), bytes_.load(), gaps_.load(), typeErrors_.load(), dropped_.load()};
+  }
+
+ private:
+  struct Peer {
+    msgs::PublisherInfo info;
+    std::string endpoint;
+    int64_t downSinceMs = -1;
+    bool warned = false;
+  };
+
+  std::string typeMismatch(const std::string& type, uint64_t hash, const std::string& node) const {
+    if (type != type_->name) {
+      return str("topic ", topic_, " carries ", type, " (from node '", node,
+                 "') but this subscriber expects ", type_->name,
+                 ": those messages are refused. Subscribe with the right type or fix the "
+                 "topic name/remap.");
+    }
+    return str("topic ", topic_, " carries ", type, " with another schema (hash ", hex(hash),
+               " from node '", node, "', expected ", hex(type_->schemaHash),
+               "): those messages are refused. Rebuild both nodes from the same msgs/.");
+  }
+
+  void disconnect(const std::string& ep) {
+    try {
+      sub_.disconnect(ep);
+    } catch (const zmq::error_t&) {
+    }
+  }
+
+  void dispatch(const zmq::message_t& m) {
+    const auto* p = static_cast<const uint8_t*>(m.data());
+    const size_t n = m.size();
+    if (n < kFrameHeader || (p[0] != kFrameMagic && p[0] != kFrameEnd) || p[1] != kFrameVersion) {
+      ++typeErrors_;
+      return;
+    }
+    const size_t envSize = p[2] | (size_t{p[3]} << 8);
+    msgs::Envelope env;
+    if (kFrameHeader + envSize > n || !env.ParseFromArray(p + kFrameHeader, static_cast<int>(envSize))) {
+      ++typeErrors_;
+      return;
+    }
+    auto peer = peers_.find(env.publisher_id());
+    if (p[0] == kFrameEnd) {
+      if (peer != peers_.end()) {
+        disconnect(peer->second.endpoint);
+        peers_.erase(peer);
+      }
+      lastSeq_.erase(env.publisher_id());
+      return;
+    }
+    uint64_t& last = lastSeq_[env.publisher_id()];
+    if (env.seq() <= last) return;  // a latched message seen before
+    if (last != 0 && env.seq() > last + 1) gaps_ += env.seq() - last - 1;
+    last = env.seq();
+
+    RawMessage raw;
+    raw.info.topic = topic_;
+    raw.info.publisherId = env.publisher_id();
+    raw.info.seq = env.seq();
+    raw.info.publishTimeNs = env.publish_time_ns();
+    raw.info.type = env.type();
+    raw.info.publisher = peer != peers_.end() ? &peer->second.info : nullptr;
+    raw.envelope = &env;
+    raw.data = p + kFrameHeader + envSize;
+    raw.size = n - kFrameHeader - envSize;
+
+    if (type_) {
+      if (env.type() != type_->name || env.schema_hash() != type_->schemaHash) {
+        ++typeErrors_;
+        if (peer == peers_.end() || !peer->second.warned) {
+          if (peer != peers_.end()) peer->second.warned = true;
+          std::string from = peer != peers_.end() ? peer->second.info.node() : "?";
+          log_(LogLevel::kError, typeMismatch(env.type(), env.schema_hash(), from));
+        }
+        return;
+      }
+      if (!scratch_->ParseFromArray(raw.data, static_cast<int>(raw.size))) {
+        ++typeErrors_;
+        log_(LogLevel::kError, str("a message on ", topic_, " of type ", env.type(),
+                                   " could not be parsed; it was dropped"));
+        return;
+      }
+    }
+    ++received_;
+    bytes_ += raw.size;
+    if (type_) {
+      typed_(raw, scratch_);
+    } else {
+      raw_(raw);
+    }
+  }
+
+  std::string topic_;
+  const TypeInfo* type_;
+  google::protobuf::Message* scratch_;
+  Typed typed_;
+  Raw raw_;
+  QoS qos_;
+  std::string node_;
+  LogFn log_;
+  uint64_t id_;
+  zmq::socket_t sub_;
+  std::map<uint64_t, Peer> peers_;
+  std::map<uint64_t, uint64_t> lastSeq_;
+  std::atomic<uint64_t> received_{0}, bytes_{0}, gaps_{0}, typeErrors_{0}, dropped_{0};
+};
+
+// ---- Node --------------------------------------------------------------------------------
+
+class NodeImpl {
+ public:
+  struct Timer {
+    int64_t periodNs;
+    int64_t nextNs;
+    std::function<void()> callback;
+  };
+
+  explicit NodeImpl(NodeOptions opts) : opts_(std::move(opts)), ctx_(1) {
+    auto name = resolveName(opts_.ns, opts_.name);
+    if (!name) throw std::runtime_error(str("invalid node name: ", name.status().message()));
+    name_ = *name;
+    if (opts_.host.empty()) {
+      const char* h = std::getenv("MODELCAP_HOST");
+      opts_.host = h && *h ? h : "127.0.0.1";
+    }
+    opts_.masterAddress = masterAddress(opts_.masterAddress);
+    if (opts_.handleSignals) installSignalHandlers();
+
+    msgs::NodeInfo info;
+    info.set_name(name_);
+    info.set_host(hostName());
+    info.set_host_id(hostId());
+    info.set_pid(getpid());
+    info.set_instance(randomId());
+    info.set_heartbeat_timeout_ms(opts_.heartbeatTimeoutMs);
+    instance_ = info.instance();
+
+    MasterClient::Handlers h;
+    h.onEvent = [this](const msgs::MasterReply& r) { onMasterEvent(r); };
+    h.registrations = [this] { return registrations(); };
+    h.fillHeartbeat = [this](msgs::Heartbeat& hb) { fillHeartbeat(hb); };
+    h.log = [this](bool warn, const std::string& t) {
+      log(warn ? LogLevel::kWarn : LogLevel::kInfo, t);
+    };
+    try {
+      master_ = std::make_unique<MasterClient>(ctx_, opts_.masterAddress, info,
+                                               opts_.heartbeatPeriodMs, std::move(h));
+    } catch (const zmq::error_t& e) {
+      throw std::runtime_error(str("invalid master address '", opts_.masterAddress, "': ",
+                                   e.what(), " (use tcp://HOST:PORT or ipc://PATH)"));
+    }
+    msgs::MasterRequest reg;
+    *reg.mutable_register_node()->mutable_node() = info;
+    auto reply = master_->request(reg, opts_.masterTimeoutMs);
+    if (!reply) {
+      log(LogLevel::kWarn, str("no master at ", opts_.masterAddress,
+                               " yet; running without it and registering when it appears "
+                               "(start one with `modelcap master`)"));
+    } else if (!reply->ok()) {
+      log(LogLevel::kError, str("the master refused this node: ", reply->error()));
+    }
+    if (opts_.useSimTime) {
+      simTimeSub_ = subscribeImpl("/clock", &typeInfoOf<msgs::Clock>(), new msgs::Clock,
+                                  [this](const RawMessage&, google::protobuf::Message* m) {
+                                    simTimeNs_ = static_cast<msgs::Clock*>(m)->stamp_ns();
+                                  },
+                                  nullptr, QoS::reliable());
+    }
+    if (opts_.publishLog) {
+      auto pub = advertiseImpl("/log", typeInfoOf<msgs::Log>(), QoS::bestEffort(100));
+      if (pub) logPub_ = *pub;
+    }
+  }
+
+  ~NodeImpl() {
+    std::vector<std::shared_ptr<PublisherCore>> pubs;
+    {
+      std::lock_guard<std::mutex> lock(registryMutex_);
+      pubs = pubs_;
+    }
+    logPub_.reset();
+    for (auto& p : pubs) p->close();
+    if (master_->connected()) {
+      msgs::MasterRequest un;
+      un.mutable_unregister_node()->set_name(name_);
+      un.mutable_unregister_node()->set_instance(instance_);
+      (void)master_->request(un, 300);
+    }
+    master_->stop();
+    {
+      std::lock_guard<std::mutex> lock(registryMutex_);
+      subs_.clear();
+      pubs_.clear();
+    }
+    pubs.clear();
+    // ctx_ closes last and lingers for the publishers' queued messages.
+  }
+
+  const std::string& name() const { return name_; }
+  const NodeOptions& options() const { return opts_; }
+
+  Result<std::string> resolveTopic(const std::string& topic) const {
+    auto r = resolveName(opts_.ns, topic);
+    if (!r) return invalidArgument(str("invalid topic name: ", r.status().message()));
+    return opts_.remaps.apply(*r);
+  }
+
+  Result<std::shared_ptr<PublisherCore>> advertiseImpl(const std::string& topic,
+                                                       const TypeInfo& type, QoS qos) {
+    auto resolved = resolveTopic(topic);
+    if (!resolved) return resolved.status();
+    auto core = std::make_shared<PublisherCore>(
+        ctx_, opts_, *resolved, type, qos, name_,
+        [this](LogLevel l, const std::string& t) { log(l, t); });
+    MC_RETURN_IF_ERROR(core->bind(opts_.host));
+    {
+      std::lock_guard<std::mutex> lock(registryMutex_);
+      pubs_.push_back(core);
+    }
+    msgs::MasterRequest req;
+    req.mutable_advertise()->set_node(name_);
+    *req.mutable_advertise()->mutable_publisher() = core->info();
+    if (master_->connected()) {
+      auto reply = master_->request(req, opts_.masterTimeoutMs);
+      if (reply && reply->ok()) {
+        for (const auto& s : reply->matches().subscribers()) core->addExpected(s.id());
+      }
+    } else {
+      master_->post(req);
+    }
+    return core;
+  }
+
+  Result<Subscription> subscribeImpl(const std::string& topic, const TypeInfo* type,
+                                     google::protobuf::Message* scratch,
+                                     SubscriptionCore::Typed typed, SubscriptionCore::Raw raw,
+                                     QoS qos) {
+    auto resolved = resolveTopic(topic);
+    if (!resolved) {
+      delete scratch;
+      return resolved.status();
+    }
+    auto core = std::make_shared<SubscriptionCore>(
+        ctx_, opts_, *resolved, type, scratch, std::move(typed), std::move(raw), qos, name_,
+        [this](LogLevel l, const std::string& t) { log(l, t); });
+    {
+      std::lock_guard<std::mutex> lock(registryMutex_);
+      subs_.push_back(core);
+    }
+    msgs::MasterRequest req;
+    req.mutable_subscribe()->set_node(name_);
+    *req.mutable_subscribe()->mutable_subscriber() = core->info();
+    if (master_->connected()) {
+      auto reply = master_->request(req, opts_.masterTimeoutMs);
+      if (reply && reply->ok()) {
+        for (const auto& p : reply->matches().publishers()) core->connectTo(p);
+      }
+    } else {
+      master_->post(req);
+    }
+    return Subscription(core);
+  }
+
+  void createTimer(std::chrono::nanoseconds period, std::function<void()> cb) {
+    int64_t p = std::max<int64_t>(1, period.count());
+    timers_.push_back({p, steadyNs() + p, std::move(cb)});
+  }
+
+  void spinOnce(int timeoutMs) {
+    int64_t now = steadyNs();
+    int64_t wait = timeoutMs;
+    for (const auto& t : timers_) wait = std::min<int64_t>(wait, std::max<int64_t>(0, (t.nextNs - now) / 1000000));
+    std::vector<std::shared_ptr<SubscriptionCore>> subs;
+    std::vector<std::shared_ptr<PublisherCore>> pubs;
+    {
+      std::lock_guard<std::mutex> lock(registryMutex_);
+      subs = subs_;
+      pubs = pubs_;
+    }
+    std::vector<zmq::pollitem_t> items;
+    items.push_back({nullptr, wake_.fd(), ZMQ_POLLIN, 0});
+    for (auto& s : subs) items.push_back({s->handle(), 0, ZMQ_POLLIN, 0});
+    for (auto& p : pubs) items.push_back({p->handle(), 0, ZMQ_POLLIN, 0});
+    int rc = zmq_poll(items.data(), static_cast<int>(items.size()), static_cast<long>(wait));
+    if (rc < 0) return;  // EINTR: the caller checks ok()
+    if (items[0].revents & ZMQ_POLLIN) {
+      wake_.drain();
+      runCommands();
+    }
+    for (size_t i = 0; i < subs.size(); ++i) {
+      if (items[1 + i].revents & ZMQ_POLLIN) subs[i]->handleReadable(256);
+    }
+    for (size_t i = 0; i < pubs.size(); ++i) {
+      if (items[1 + subs.size() + i].revents & ZMQ_POLLIN) pubs[i]->processSubscriptions();
+    }
+    now = steadyNs();
+    for (auto& t : timers_) {
+      if (now >= t.nextNs) {
+        t.nextNs += t.periodNs;
+        if (t.nextNs < now) t.nextNs = now + t.periodNs;  // fell behind: skip, don't burst
+        t.callback();
+      }
+    }
+    int64_t nowMs = steadyNowMs();
+    if (nowMs - lastCleanupMs_ > 1000) {
+      lastCleanupMs_ = nowMs;
+      for (auto& s : subs) s->cleanup(nowMs);
+    }
+  }
+
+  bool ok() const { return !shutdown_.load() && !g_signalled.load(); }
+  void shutdown() {
+    shutdown_ = true;
+    wake_.notify();
+  }
+
+  int64_t now() const { return opts_.useSimTime ? simTimeNs_.load() : wallNowNs(); }
+
+  void log(LogLevel level, const std::string& text) {
+    if (level < opts_.logLevel) return;
+    static const char* names[] = {"DEBUG", "INFO", "WARN", "ERROR"};
+    if (!opts_.quiet || level >= LogLevel::kWarn) {
+      std::fprintf(stderr, "[%s] [%s] %s\n", names[static_cast<int>(level)], name_.c_str(),
+                   text.c_str());
+    }
+    static thread_local bool inLog = false;
+    if (logPub_ && !inLog) {
+      inLog = true;
+      msgs::Log m;
+      m.mutable_header()->set_stamp_ns(now());
+      m.set_level(static_cast<msgs::Log::Level>(level));
+      m.set_node(name_);
+      m.set_text(text);
+      (void)logPub_->publishWith(
+          m.ByteSizeLong(), [&](uint8_t* p) { m.SerializeWithCachedSizesToArray(p); }, now());
+      inLog = false;
+    }
+  }
+
+  Result<msgs::GraphState> queryGraph(int timeoutMs) {
+    msgs::MasterRequest q;
+    q.mutable_graph_query();
+    auto reply = master_->request(q, timeoutMs);
+    if (!reply) return reply.status();
+    return reply->graph();
+  }
+  bool masterConnected() const { return master_->connected(); }
+
+ private:
+  static int64_t steadyNs() {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(
+               std::chrono::steady_clock::now().time_since_epoch())
+        .count();
+  }
+
+  void post(std::function<void()> f) {
+    {
+      std::lock_guard<std::mutex> lock(commandMutex_);
+      commands_.push_back(std::move(f));
+    }
+    wake_.notify();
+  }
+  void runCommands() {
+    std::vector<std::function<void()>> cmds;
+    {
+      std::lock_guard<std::mutex> lock(commandMutex_);
+      cmds.swap(commands_);
+    }
+    for (auto& c : cmds) c();
+  }
+
+  // Agent thread.
+  void onMasterEvent(const msgs::MasterReply& r) {
+    std::lock_guard<std::mutex> lock(registryMutex_);
+    auto forSubs = [&](const msgs::PublisherInfo& info, bool up) {
+      for (auto& s : subs_) {
+        if (s->topic() != info.topic()) continue;
+        std::weak_ptr<SubscriptionCore> weak = s;
+        post([weak, info, up] {
+          if (auto sub = weak.lock()) {
+            if (up) sub->connectTo(info);
+            else sub->publisherDown(info.id());
+          }
+        });
+      }
+    };
+    auto forPubs = [&](const msgs::SubscriberInfo& info, bool up) {
+      for (auto& p : pubs_) {
+        if (p->topic() != info.topic()) continue;
+        if (up) p->addExpected(info.id());
+        else p->removeExpected(info.id());
+      }
+    };
+    switch (r.body_case()) {
+      case msgs::MasterReply::kPublisherUp: forSubs(r.publisher_up(), true); break;
+      case msgs::MasterReply::kPublisherDown: forSubs(r.publisher_down(), false); break;
+      case msgs::MasterReply::kSubscriberUp: forPubs(r.subscriber_up(), true); break;
+      case msgs::MasterReply::kSubscriberDown: forPubs(r.subscriber_down(), false); break;
+      case msgs::MasterReply::kMatches:
+        for (const auto& p : r.matches().publishers()) forSubs(p, true);
+        for (const auto& s : r.matches().subscribers()) forPubs(s, true);
+        break;
+      default: break;
+    }
+  }
+
+  std::vector<msgs::MasterRequest> registrations() {
+    std::vector<msgs::MasterRequest> out;
+    std::lock_guard<std::mutex> lock(registryMutex_);
+    for (auto& p : pubs_) {
+      msgs::MasterRequest r;
+      r.mutable_advertise()->set_node(name_);
+      *r.mutable_advertise()->mutable_publisher() = p->info();
+      out.push_back(std::move(r));
+    }
+    for (auto& s : subs_) {
+      msgs::MasterRequest r;
+      r.mutable_subscribe()->set_node(name_);
+      *r.mutable_subscribe()->mutable_subscriber() = s->info();
+      out.push_back(std::move(r));
+    }
+    return out;
+  }
+
+  void fillHeartbeat(msgs::Heartbeat& hb) {
+    std::lock_guard<std::mutex> lock(registryMutex_);
+    for (auto& p : pubs_) p->counters(*hb.add_publishers());
+    for (auto& s : subs_) s->counters(*hb.add_subscribers());
+  }
+
+  NodeOptions opts_;
+  std::string name_;
+  uint64_t instance_ = 0;
+  zmq::context_t ctx_;
+  std::unique_ptr<MasterClient> master_;
+  Wakeup wake_;
+  std::mutex commandMutex_;
+  std::vector<std::function<void()>> commands_;
+  std::mutex registryMutex_;
+  std::vector<std::shared_ptr<PublisherCore>> pubs_;
+  std::vector<std::shared_ptr<SubscriptionCore>> subs_;
+  std::vector<Timer> timers_;
+  std::atomic<bool> shutdown_{false};
+  std::atomic<int64_t> simTimeNs_{0};
+  std::shared_ptr<PublisherCore> logPub_;
+  Result<Subscription> simTimeSub_ = Subscription();
+  int64_t lastCleanupMs_ = 0;
+};
+
+}  // namespace internal
+
+// ---- Public wrappers ---------------------------------------------------------------------
+
+Status RawPublisher::publishSerialized(const std::string& bytes) {
+  MC_CHECK(core_ != nullptr, "publish on an empty publisher");
+  return core_->publishWith(
+      bytes.size(), [&](uint8_t* p) { std::memcpy(p, bytes.data(), bytes.size()); },
+      internal::wallNowNs());
+}
+
+Status RawPublisher::publish(const google::protobuf::Message& message) {
+  MC_CHECK(core_ != nullptr, "publish on an empty publisher");
+  if (message.GetDescriptor()->full_name() != core_->type().name) {
+    return invalidArgument(str("cannot publish a ", message.GetDescriptor()->full_name(), " on ",
+                               core_->topic(), ", which carries ", core_->type().name));
+  }
+  const size_t n = message.ByteSizeLong();
+  return core_->publishWith(
+      n, [&](uint8_t* p) { message.SerializeWithCachedSizesToArray(p); }, internal::wallNowNs());
+}
+
+const std::string& RawPublisher::topic() const { return core_->topic(); }
+PublisherCounters RawPublisher::counters() const { return core_->counters(); }
+size_t RawPublisher::connectedSubscribers() const { return core_->connected(); }
+
+const std::string& Subscription::topic() const { return core_->topic(); }
+SubscriberCounters Subscription::counters() const { return core_->counters(); }
+size_t Subscription::connectedPublishers() const { return core_->connectedPublishers(); }
+
+Node::Node(NodeOptions options) : impl_(std::make_unique<internal::NodeImpl>(std::move(options))) {}
+Node::~Node() = default;
+
+const std::string& Node::name() const { return impl_->name(); }
+const NodeOptions& Node::options() const { return impl_->options(); }
+Result<std::string> Node::resolveTopic(const std::string& t) const { return impl_->resolveTopic(t); }
+
+Result<std::shared_ptr<internal::PublisherCore>> Node::advertiseType(const std::string& topic,
+                                                                     const TypeInfo& type, QoS qos) {
+  return impl_->advertiseImpl(topic, type, qos);
+}
+
+Result<RawPublisher> Node::advertiseRaw(const std::string& topic, const TypeInfo& type, QoS qos) {
+  auto core = impl_->advertiseImpl(topic, type, qos);
+  if (!core) return core.status();
+  return RawPublisher(std::move(*core));
+}
+
+Result<Subscription> Node::subscribeType(const std::string& topic, const TypeInfo* type,
+                                         google::protobuf::Message* scratch, TypedCallback typed,
+                                         std::function<void(const RawMessage&)> raw, QoS qos) {
+  return impl_->subscribeImpl(topic, type, scratch, std::move(typed), std::move(raw), qos);
+}
+
+Result<Subscription> Node::subscribeRaw(const std::string& topic,
+                                        std::function<void(const RawMessage&)> callback, QoS qos) {
+  return impl_->subscribeImpl(topic, nullptr, nullptr, nullptr, std::move(callback), qos);
+}
+
+void Node::createTimer(std::chrono::nanoseconds period, std::function<void()> callback) {
+  impl_->createTimer(period, std::move(callback));
+}
+
+int Node::spin() {
+  while (impl_->ok()) impl_->spinOnce(100);
+  return 0;
+}
+void Node::spinOnce(int timeoutMs) { impl_->spinOnce(timeoutMs); }
+bool Node::spinUntil(const std::function<bool()>& done, int timeoutMs) {
+  const int64_t deadline = internal::steadyNowMs() + timeoutMs;
+  while (!done()) {
+    int64_t left = deadline - internal::steadyNowMs();
+    if (left <= 0 || !impl_->ok()) return done();
+    impl_->spinOnce(static_cast<int>(std::min<int64_t>(left, 50)));
+  }
+  return true;
+}
+void Node::shutdown() { impl_->shutdown(); }
+bool Node::ok() const { return impl_->ok(); }
+int64_t Node::now() const { return impl_->now(); }
+void Node::log(LogLevel level, const std::string& text) { impl_->log(level, text); }
+Result<msgs::GraphState> Node::queryGraph(int timeoutMs) { return impl_->queryGraph(timeoutMs); }
+bool Node::masterConnected() const { return impl_->masterConnected(); }
+bool Node::signalled() { return internal::g_signalled.load(); }
+
+}  // namespace modelcap

@@ -1,0 +1,234 @@
+#include "modelcap/graph/registry.hpp"
+
+#include <set>
+
+#include "modelcap/core/strings.hpp"
+
+namespace modelcap {
+
+msgs::MasterReply Registry::makeReply(const msgs::MasterRequest& request) const {
+  msgs::MasterReply reply;
+  reply.set_request_id(request.request_id());
+  reply.set_master_instance(instance_);
+  reply.set_ok(true);
+  return reply;
+}
+
+const Registry::NodeEntry* Registry::nodeOf(const std::string& name) const {
+  auto it = nodes_.find(name);
+  return it == nodes_.end() ? nullptr : &it->second;
+}
+
+std::vector<Outgoing> Registry::handle(const std::string& peer, const msgs::MasterRequest& req,
+                                       int64_t nowMs) {
+  std::vector<Outgoing> out;
+  out.push_back({peer, makeReply(req)});
+  msgs::MasterReply& reply = out.front().reply;
+
+  // Every request but registration and queries comes from a registered node instance.
+  auto known = [&](const std::string& name) {
+    auto it = nodes_.find(name);
+    if (it == nodes_.end()) {
+      reply.set_ok(false);
+      reply.set_reregister(true);
+      reply.set_error(str("node '", name, "' is not registered with this master"));
+      return false;
+    }
+    it->second.lastSeenMs = nowMs;
+    it->second.peer = peer;  // a reconnect gives the node a new routing id
+    return true;
+  };
+
+  switch (req.body_case()) {
+    case msgs::MasterRequest::kRegisterNode: {
+      const auto& info = req.register_node().node();
+      if (info.name().empty()) {
+        reply.set_ok(false);
+        reply.set_error("a node must have a name");
+        break;
+      }
+      auto it = nodes_.find(info.name());
+      if (it != nodes_.end() && it->second.info.instance() != info.instance()) {
+        // A new process took the name (a respawn): the old one's registrations go.
+        removeNode(info.name(), out);
+      }
+      NodeEntry& e = nodes_[info.name()];
+      e.info = info;
+      e.peer = peer;
+      e.lastSeenMs = nowMs;
+      break;
+    }
+    case msgs::MasterRequest::kUnregisterNode: {
+      const auto& u = req.unregister_node();
+      auto it = nodes_.find(u.name());
+      if (it != nodes_.end() && it->second.info.instance() == u.instance()) {
+        removeNode(u.name(), out);
+      }
+      break;
+    }
+    case msgs::MasterRequest::kHeartbeat: {
+      const auto& hb = req.heartbeat();
+      auto it = nodes_.find(hb.name());
+      if (it == nodes_.end() || it->second.info.instance() != hb.instance()) {
+        reply.set_ok(false);
+        reply.set_reregister(true);
+        reply.set_error(str("node '", hb.name(), "' is not registered with this master"));
+        break;
+      }
+      it->second.lastSeenMs = nowMs;
+      it->second.peer = peer;
+      for (const auto& s : hb.publishers())
+        if (publishers_.count(s.id())) publisherStats_[s.id()] = s;
+      for (const auto& s : hb.subscribers())
+        if (subscribers_.count(s.id())) subscriberStats_[s.id()] = s;
+      break;
+    }
+    case msgs::MasterRequest::kAdvertise: {
+      const auto& a = req.advertise();
+      if (!known(a.node())) break;
+      msgs::PublisherInfo info = a.publisher();
+      info.set_node(a.node());
+      bool isNew = publishers_.count(info.id()) == 0;
+      publishers_[info.id()] = info;
+      auto* matches = reply.mutable_matches();
+      for (const auto& [id, sub] : subscribers_) {
+        if (sub.topic() != info.topic()) continue;
+        *matches->add_subscribers() = sub;
+        if (!isNew) continue;
+        const NodeEntry* n = nodeOf(sub.node());
+        if (!n) continue;
+        msgs::MasterReply ev;
+        ev.set_master_instance(instance_);
+        ev.set_ok(true);
+        *ev.mutable_publisher_up() = info;
+        out.push_back({n->peer, ev});
+      }
+      break;
+    }
+    case msgs::MasterRequest::kUnadvertise: {
+      if (!known(req.unadvertise().node())) break;
+      removePublisher(req.unadvertise().id(), out);
+      break;
+    }
+    case msgs::MasterRequest::kSubscribe: {
+      const auto& s = req.subscribe();
+      if (!known(s.node())) break;
+      msgs::SubscriberInfo info = s.subscriber();
+      info.set_node(s.node());
+      bool isNew = subscribers_.count(info.id()) == 0;
+      subscribers_[info.id()] = info;
+      auto* matches = reply.mutable_matches();
+      for (const auto& [id, pub] : publishers_) {
+        if (pub.topic() != info.topic()) continue;
+        *matches->add_publishers() = pub;
+        if (!isNew) continue;
+        const NodeEntry* n = nodeOf(pub.node());
+        if (!n) continue;
+        msgs::MasterReply ev;
+        ev.set_master_instance(instance_);
+        ev.set_ok(true);
+        *ev.mutable_subscriber_up() = info;
+        out.push_back({n->peer, ev});
+      }
+      break;
+    }
+    case msgs::MasterRequest::kUnsubscribe: {
+      if (!known(req.unsubscribe().node())) break;
+      removeSubscriber(req.unsubscribe().id(), out);
+      break;
+    }
+    case msgs::MasterRequest::kGraphQuery:
+      *reply.mutable_graph() = state();
+      break;
+    case msgs::MasterRequest::BODY_NOT_SET:
+      reply.set_ok(false);
+      reply.set_error("empty request");
+      break;
+  }
+  return out;
+}
+
+void Registry::removePublisher(uint64_t id, std::vector<Outgoing>& out) {
+  auto it = publishers_.find(id);
+  if (it == publishers_.end()) return;
+  msgs::PublisherInfo info = it->second;
+  publishers_.erase(it);
+  publisherStats_.erase(id);
+  std::set<std::string> told;
+  for (const auto& [sid, sub] : subscribers_) {
+    if (sub.topic() != info.topic() || !told.insert(sub.node()).second) continue;
+    const NodeEntry* n = nodeOf(sub.node());
+    if (!n) continue;
+    msgs::MasterReply ev;
+    ev.set_master_instance(instance_);
+    ev.set_ok(true);
+    *ev.mutable_publisher_down() = info;
+    out.push_back({n->peer, ev});
+  }
+}
+
+void Registry::removeSubscriber(uint64_t id, std::vector<Outgoing>& out) {
+  auto it = subscribers_.find(id);
+  if (it == subscribers_.end()) return;
+  msgs::SubscriberInfo info = it->second;
+  subscribers_.erase(it);
+  subscriberStats_.erase(id);
+  std::set<std::string> told;
+  for (const auto& [pid, pub] : publishers_) {
+    if (pub.topic() != info.topic() || !told.insert(pub.node()).second) continue;
+    const NodeEntry* n = nodeOf(pub.node());
+    if (!n) continue;
+    msgs::MasterReply ev;
+    ev.set_master_instance(instance_);
+    ev.set_ok(true);
+    *ev.mutable_subscriber_down() = info;
+    out.push_back({n->peer, ev});
+  }
+}
+
+void Registry::removeNode(const std::string& name, std::vector<Outgoing>& out) {
+  std::vector<uint64_t> pubs, subs;
+  for (const auto& [id, p] : publishers_)
+    if (p.node() == name) pubs.push_back(id);
+  for (const auto& [id, s] : subscribers_)
+    if (s.node() == name) subs.push_back(id);
+  for (auto id : pubs) removePublisher(id, out);
+  for (auto id : subs) removeSubscriber(id, out);
+  nodes_.erase(name);
+}
+
+std::vector<Outgoing> Registry::expire(int64_t nowMs) {
+  std::vector<Outgoing> out;
+  std::vector<std::string> dead;
+  for (const auto& [name, e] : nodes_) {
+    int64_t timeout = e.info.heartbeat_timeout_ms() ? e.info.heartbeat_timeout_ms() : 2000;
+    if (nowMs - e.lastSeenMs > timeout) dead.push_back(name);
+  }
+  for (const auto& name : dead) removeNode(name, out);
+  return out;
+}
+
+msgs::GraphState Registry::state() const {
+  msgs::GraphState g;
+  g.set_master_instance(instance_);
+  for (const auto& [name, e] : nodes_) *g.add_nodes() = e.info;
+  std::map<std::string, msgs::TopicState> topics;
+  for (const auto& [id, p] : publishers_) {
+    auto& t = topics[p.topic()];
+    t.set_name(p.topic());
+    *t.add_publishers() = p;
+    auto st = publisherStats_.find(id);
+    if (st != publisherStats_.end()) *t.add_publisher_stats() = st->second;
+  }
+  for (const auto& [id, s] : subscribers_) {
+    auto& t = topics[s.topic()];
+    t.set_name(s.topic());
+    *t.add_subscribers() = s;
+    auto st = subscriberStats_.find(id);
+    if (st != subscriberStats_.end()) *t.add_subscriber_stats() = st->second;
+  }
+  for (auto& [name, t] : topics) *g.add_topics() = std::move(t);
+  return g;
+}
+
+}  // namespace modelcap
