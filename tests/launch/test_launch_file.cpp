@@ -173,7 +173,7 @@ include:
   const NodeSpec& a = plan->nodes[0];
   EXPECT_EQ(a.name, "/studio_a/camera");
   EXPECT_EQ(a.parameters, (Pairs{{"view", "front"}, {"fps", "30"}}));
-  EXPECT_EQ(a.remaps, (Pairs{{"/camera/image", "/studio_a/camera/front/image"}}));
+  EXPECT_EQ(a.remaps, (Pairs{{"/studio_a/camera/image", "/studio_a/camera/front/image"}}));
   EXPECT_EQ(a.location.file, dir.path() + "/sub/studio.yaml");
   const NodeSpec& b = plan->nodes[1];
   EXPECT_EQ(b.name, "/studio_b/camera");
@@ -213,9 +213,9 @@ nodes:
   EXPECT_EQ(names,
             (std::vector<std::string>{"/studio_a/camera@lab1", "/studio_a/inner/tracker@lab1",
                                       "/studio_b/camera@", "camera@"}));
-  EXPECT_EQ(plan->nodes[0].remaps, (Pairs{{"/silhouette/front", "/studio_a/seg/front"},
-                                          {"/clock", "/clock"},
-                                          {"image", "/studio_a/raw"}}));
+  EXPECT_EQ(plan->nodes[0].remaps, (Pairs{{"/studio_a/silhouette/front", "/studio_a/seg/front"},
+                                          {"/studio_a/clock", "/clock"},
+                                          {"/studio_a/image", "/studio_a/raw"}}));
   EXPECT_EQ(plan->nodes[1].nameSpace, "/studio_a/inner");
   EXPECT_EQ(plan->nodes[1].baseName, "tracker");
   const auto& argv = plan->nodes[1].argv;

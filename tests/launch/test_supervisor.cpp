@@ -154,7 +154,8 @@ group:
   expected.push_back("[/studio_a/cam] env MODELCAP_HOST=10.1.2.3");
   expected.push_back("[/studio_a/cam] env MODELCAP_MASTER=" + plan.master.address);
   EXPECT_EQ(nodeLines(out.text()), expected);
-  EXPECT_NE(std::find(argv.begin(), argv.end(), "/camera/image:=/studio_a/img"), argv.end());
+  EXPECT_NE(std::find(argv.begin(), argv.end(), "/studio_a/camera/image:=/studio_a/img"),
+            argv.end());
 }
 
 TEST(Supervisor, RespawnsWithBackoffUpToMaxRestarts) {

@@ -656,13 +656,17 @@ Status Loader::readNode(const FileCtx& f, const YAML::Node& n, const Scope& scop
       if (from->empty() || to->empty())
         return err(f, it->first.Mark(), "a remap needs a topic on both sides",
                    "write '/from/topic: /to/topic'");
-      std::string target = *to;
-      if (startsWith(target, "//")) {
-        target = target.substr(1);  // global: outside the group's namespace
-      } else if (!scope.ns.empty()) {
-        target = scope.ns + (startsWith(target, "/") ? "" : "/") + target;
-      }
-      spec.remaps.emplace_back(*from, target);
+      // In a namespace both sides are made absolute inside it (the node resolves the names
+      // it uses against --namespace, and remaps apply to resolved names); "//x" is the
+      // global "/x".
+      auto inNamespace = [&](const std::string& topic) {
+        if (startsWith(topic, "//")) return topic.substr(1);
+        if (scope.ns.empty()) return topic;
+        return scope.ns + (startsWith(topic, "/") ? "" : "/") + topic;
+      };
+      const std::string source = inNamespace(*from);
+      const std::string target = inNamespace(*to);
+      spec.remaps.emplace_back(source, target);
     }
   }
   if (const YAML::Node a = n["args"]) {
