@@ -317,6 +317,29 @@ TEST(Render, DistortedCameraFollowsProjection) {
   }
 }
 
+TEST(Render, DistortedStudioViewAndLargeImages) {
+  const RenderMesh scene = studioScene();
+  RenderMesh floor = makeQuad({-2.5f, 0.0f, 2.0f}, {5.0f, 0.0f, 0.0f}, {0.0f, 0.0f, -4.0f}, 1.0f);
+  floor.textures = {makeChecker(10, 16, {200, 200, 200}, {120, 120, 120})};
+  RenderMesh all = scene;
+  appendMesh(all, floor);
+  RigOptions o;
+  o.width = 1280;
+  o.height = 720;
+  o.dist.resize(5);
+  o.dist << -0.3, 0.1, 0.0, 0.0, 0.0;
+  for (const Camera& cam : ring(3, o)) {
+    RenderOptions opts;
+    opts.realism = RealismOptions::studio(1);
+    auto out = renderView(all, cam, opts);
+    ASSERT_TRUE(out.isOk()) << out.status().toString();
+    EXPECT_EQ(out->colour.cols, 1280);
+    EXPECT_EQ(out->mask.rows, 720);
+    EXPECT_GT(cv::countNonZero(out->mask), 10000);
+    cv::imwrite(outDir() + "/distorted_" + cam.name + ".png", out->colour);
+  }
+}
+
 TEST(Render, NearPlaneClipping) {
   const Camera cam = frontCamera();
   // A floor from far behind the camera to far in front: must be clipped, not mangled.
