@@ -1,4 +1,5 @@
 modelcap_test(NAME test_bag SOURCES test_bag.cpp DEPS modelcap_bag)
+modelcap_test(NAME test_bag_conformance SOURCES test_bag_conformance.cpp DEPS modelcap_bag nlohmann_json::nlohmann_json)
 modelcap_test(NAME test_bag_mutation SOURCES test_bag_mutation.cpp DEPS modelcap_bag)
 
 # The same mutation test with the library and test compiled under ASan + UBSan.
