@@ -10,6 +10,7 @@
 //   --touch FILE         create FILE
 //   --crash-times N --state FILE
 //                        count starts in FILE; abort while the count is <= N
+//   --grandchild         fork a process that waits forever; print "grandchild PID"
 //   --ignore-sigint      print "ignoring SIGINT" on SIGINT and keep running
 //   --wait               print "ready", wait for SIGINT/SIGTERM, print "got SIGINT"/"got SIGTERM"
 //   --exit CODE          exit with CODE now
@@ -98,6 +99,15 @@ int main(int argc, char** argv) {
         setrlimit(RLIMIT_CORE, &none);
         std::abort();
       }
+    } else if (a == "--grandchild") {
+      std::fflush(stdout);
+      pid_t pid = fork();
+      if (pid == 0) {
+        signal(SIGINT, SIG_IGN);
+        signal(SIGTERM, SIG_IGN);
+        for (;;) pause();
+      }
+      say(stdout, "grandchild " + std::to_string(pid), true);
     } else if (a == "--ignore-sigint") {
       gIgnoreInt = 1;
     } else if (a == "--wait") {

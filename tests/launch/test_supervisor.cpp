@@ -8,6 +8,8 @@
 #include <algorithm>
 #include <atomic>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <mutex>
 #include <thread>
 
@@ -270,8 +272,10 @@ TEST(Supervisor, SigintStopsInReverseOrderAndKillsTheStubborn) {
   RunOptions o;
   o.out = &out;
   o.onEvent = log.callback();
+  struct sigaction before {};
+  ::sigaction(SIGINT, nullptr, &before);
   o.handleSignals = true;
-  o.shutdownTimeoutSec = 0.2;
+  o.shutdownTimeoutSec = 2.0;  // generous for the nodes that do stop; the stubborn one waits it out
   int rc = -1;
   std::thread t([&] { rc = runLaunch(plan, o); });
   for (const char* n : {"first", "stubborn", "last"})
@@ -293,7 +297,7 @@ TEST(Supervisor, SigintStopsInReverseOrderAndKillsTheStubborn) {
   // The supervisor's own handler is gone again: SIGINT is back to what it was.
   struct sigaction now {};
   ::sigaction(SIGINT, nullptr, &now);
-  EXPECT_EQ(now.sa_handler, SIG_DFL);
+  EXPECT_EQ(now.sa_handler, before.sa_handler);
   expectAllReaped(log);
 }
 
@@ -416,6 +420,68 @@ TEST(Supervisor, AllNodesEndingEndsTheLaunch) {
     name: ok
 )");
   EXPECT_EQ(runLaunch(good, o), 0);
+}
+
+// Whether `pid` is gone (or only a zombie waiting for its new parent to reap it).
+bool processGone(pid_t pid) {
+  std::ifstream stat(str("/proc/", pid, "/stat"));
+  if (!stat) return true;
+  std::string all((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
+  size_t close = all.rfind(')');
+  return close != std::string::npos && close + 2 < all.size() && all[close + 2] == 'Z';
+}
+
+TEST(Supervisor, LeavesNoOrphansBehind) {
+  TempDir dir;
+  LaunchPlan plan = load(dir, R"(nodes:
+  - executable: launch_test_child
+    name: parent
+    args: [--grandchild, --exit, "0"]
+)");
+  CaptureStream out;
+  RunOptions o;
+  o.out = &out;
+  EXPECT_EQ(runLaunch(plan, o), 0);
+  pid_t grandchild = 0;
+  for (const auto& l : nodeLines(out.text()))
+    if (startsWith(l, "[parent] grandchild "))
+      grandchild = static_cast<pid_t>(*parseInt(l.substr(20)));
+  ASSERT_GT(grandchild, 0) << out.text();
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (!processGone(grandchild) && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::yield();
+  EXPECT_TRUE(processGone(grandchild)) << "grandchild " << grandchild << " survived";
+}
+
+TEST(Supervisor, MasterThatNeverComesUpFailsTheLaunch) {
+  TempDir dir;
+  LaunchPlan plan = load(dir, R"(nodes:
+  - executable: launch_test_child
+    name: a
+)");
+  CaptureStream out;
+  EventLog log;
+  RunOptions o;
+  o.out = &out;
+  o.onEvent = log.callback();
+  o.masterCommand = {exe(), "--exit", "2"};
+  o.masterReachable = [] { return false; };
+  EXPECT_EQ(runLaunch(plan, o), 1);
+  EXPECT_EQ(log.summary(), (Strings{"started master", "exited master 2"}));
+  EXPECT_NE(out.text().find("the master did not come up at tcp://127.0.0.1:11411 (it exited)"),
+            std::string::npos)
+      << out.text();
+
+  // A callback that starts the master elsewhere works too.
+  bool up = false;
+  o.masterCommand.clear();
+  o.startMaster = [&] {
+    up = true;
+    return Status::ok();
+  };
+  o.masterReachable = [&] { return up; };
+  EXPECT_EQ(runLaunch(plan, o), 0);
+  EXPECT_TRUE(up);
 }
 
 }  // namespace

@@ -164,6 +164,7 @@ class Supervisor {
   std::ostream* err_;
   std::vector<std::unique_ptr<Child>> children_;  // start order; the master first
   bool shuttingDown_ = false;
+  bool waitingForMaster_ = false;
   bool requiredEnded_ = false;
   int requiredExit_ = 0;
 };
@@ -305,8 +306,8 @@ void Supervisor::onExit(Child& c, int status) {
   event(LaunchEvent::Kind::kExited, c, code, sig);
   c.pid = -1;
   c.lastExit = code;
-  if (shuttingDown_) {
-    c.done = true;
+  if (shuttingDown_ || (c.isMaster && waitingForMaster_)) {
+    c.done = true;  // a master that dies before it ever answered is not restarted
     return;
   }
   if (c.respawn.enabled && (c.respawn.maxRestarts < 0 || c.restarts < c.respawn.maxRestarts)) {
@@ -455,8 +456,9 @@ int Supervisor::run(const LaunchPlan& plan) {
       const auto deadline =
           Clock::now() + std::chrono::duration_cast<Clock::duration>(
                              std::chrono::duration<double>(opts_.masterStartTimeoutSec));
+      waitingForMaster_ = true;
       while (!opts_.masterReachable()) {
-        const bool masterDied = !children_.empty() && children_[0]->pid <= 0;
+        const bool masterDied = !children_.empty() && children_[0]->done;
         if (masterDied || Clock::now() >= deadline || stopRequested()) {
           if (!stopRequested())
             *err_ << "[launch] error: the master did not come up at " << plan.master.address
@@ -466,6 +468,7 @@ int Supervisor::run(const LaunchPlan& plan) {
         }
         pump(std::min(deadline, Clock::now() + std::chrono::milliseconds(10)));
       }
+      waitingForMaster_ = false;
       log(str("master is up at ", plan.master.address));
     }
   }
