@@ -389,6 +389,9 @@ Status Loader::readArgs(FileCtx& f, const YAML::Node& n,
                         const std::map<std::string, std::string>& given,
                         const std::map<std::string, YAML::Mark>& argMarks, const FileCtx* parent,
                         const YAML::Mark& includeMark, bool topLevel) {
+  if (n && !n.IsSequence())
+    return err(f, n.Mark(), str("'args' must be a list, not ", typeName(n)),
+               "write each argument as '- name: NAME' with optional default and description");
   // Unknown arguments first: they are usually a misspelt required one.
   std::vector<std::string> names;
   if (n && n.IsSequence())
