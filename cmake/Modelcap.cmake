@@ -43,10 +43,11 @@ function(modelcap_test)
   target_compile_definitions(${A_NAME} PRIVATE
     MODELCAP_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
     MODELCAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-  gtest_discover_tests(${A_NAME}
-    DISCOVERY_MODE PRE_TEST
-    PROPERTIES TIMEOUT ${A_TIMEOUT} LABELS "${A_LABELS}"
-               ENVIRONMENT "MODELCAP_BIN_DIR=${CMAKE_BINARY_DIR}/bin")
+  set(props TIMEOUT ${A_TIMEOUT} ENVIRONMENT "MODELCAP_BIN_DIR=${CMAKE_BINARY_DIR}/bin")
+  if(A_LABELS)
+    list(APPEND props LABELS "${A_LABELS}")
+  endif()
+  gtest_discover_tests(${A_NAME} DISCOVERY_MODE PRE_TEST PROPERTIES ${props})
 endfunction()
 
 # modelcap_bench(NAME b SOURCES ... [DEPS ...]) -> build/bench/<b>, run by `make bench`.

@@ -37,7 +37,7 @@ class CollectingReporter : public benchmark::ConsoleReporter {
     for (const auto& run : runs) {
       if (run.error_occurred) continue;
       // Prefer the median aggregate when repetitions are used.
-      std::string name = run.run_name.str();
+      std::string name = run.run_name.function_name;
       bool isAggregate = run.run_type == Run::RT_Aggregate;
       if (isAggregate && run.aggregate_name != "median") continue;
       if (!isAggregate && results.count(name) && results[name].realTimeNs > 0 && medianSeen_[name])
@@ -108,8 +108,9 @@ int runAndReport(int argc, char** argv, const std::string& title) {
         ok = ratio >= r.target ? "yes" : "NO";
       } else if (r.slack > 0) {
         std::snprintf(buf, sizeof buf, "<=%.1fx+%g%s", r.target, r.slack, r.slackUnit.c_str());
-        double slackNs = r.slack * (r.slackUnit == "us" ? 1e3 : r.slackUnit == "ms" ? 1e6 : 1.0);
-        ok = cv <= r.target * bv + slackNs ? "yes" : "NO";
+        double slack = r.metric != "real_time" ? r.slack
+                       : r.slack * (r.slackUnit == "us" ? 1e3 : r.slackUnit == "ms" ? 1e6 : 1.0);
+        ok = cv <= r.target * bv + slack ? "yes" : "NO";
       } else {
         std::snprintf(buf, sizeof buf, "<=%.2fx", r.target);
         ok = ratio <= r.target ? "yes" : "NO";

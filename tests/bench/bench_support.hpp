@@ -16,8 +16,9 @@ struct Ratio {
   // baseline's, so <= target is good; for rates: >= target is good). 0 = no target.
   double target = 0.0;
   // Extra allowance for latencies: pass when candidate <= target * baseline + slack.
+  // For a counter, slack is in the counter's unit; for real_time, in slackUnit.
   double slack = 0.0;
-  std::string slackUnit;  // e.g. "us"; the unit real_time is compared in
+  std::string slackUnit;  // "ns", "us" or "ms", for real_time
 };
 
 void addRatio(const Ratio& ratio);

@@ -367,7 +367,9 @@ class SubscriptionCore {
       it->second.downSinceMs = -1;
       return;
     }
-    bool local = pub.host_id() == hostId() && !pub.ipc_endpoint().empty() &&
+    const char* transport = std::getenv("MODELCAP_TRANSPORT");  // "tcp" forces TCP
+    bool local = !(transport && std::string(transport) == "tcp") && pub.host_id() == hostId() &&
+                 !pub.ipc_endpoint().empty() &&
                  access(pub.ipc_endpoint().substr(6).c_str(), F_OK) == 0;
     std::string ep = local ? pub.ipc_endpoint() : pub.tcp_endpoint();
     try {

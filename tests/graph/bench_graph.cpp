@@ -1,0 +1,257 @@
+// Middleware throughput and latency, each beside raw ZeroMQ doing the same in the same run:
+// raw = an XPUB (NODROP, same high-water marks) to a SUB, one frame per message, the
+// payload copied into the frame once (as serialization does for modelcap).
+#include <benchmark/benchmark.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstring>
+#include <future>
+#include <thread>
+
+#include <zmq.hpp>
+
+#include "bench_support.hpp"
+#include "blob.pb.h"
+#include "modelcap/graph/master.hpp"
+#include "modelcap/core/strings.hpp"
+#include "modelcap/graph/node.hpp"
+
+namespace modelcap {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+const std::string& masterAddr() {
+  static std::atomic<bool> stop{false};
+  static std::string address = [] {
+    std::promise<std::string> bound;
+    auto f = bound.get_future();
+    std::thread([&bound] {
+      MasterOptions o;
+      o.address = "tcp://127.0.0.1:*";
+      (void)runMaster(o, stop, [&](const std::string& ep) { bound.set_value(ep); });
+    }).detach();
+    return f.get();
+  }();
+  return address;
+}
+
+NodeOptions nodeOpts(const std::string& name) {
+  NodeOptions o;
+  o.name = name;
+  o.masterAddress = masterAddr();
+  o.handleSignals = false;
+  o.quiet = true;
+  o.publishLog = false;
+  return o;
+}
+
+int countFor(size_t size) { return size <= 1024 ? 200000 : size <= (1u << 20) ? 2000 : 300; }
+
+void setTransport(bool tcp) {
+  if (tcp) setenv("MODELCAP_TRANSPORT", "tcp", 1);
+  else unsetenv("MODELCAP_TRANSPORT");
+}
+
+// ---- throughput --------------------------------------------------------------------------
+
+void modelcapThroughput(benchmark::State& state, size_t size, bool tcp) {
+  setTransport(tcp);
+  const int n = countFor(size);
+  static int serial = 0;
+  const std::string topic = "/bench/tp" + std::to_string(serial++);
+  msgs::Blob blob;
+  blob.set_data(std::string(size, 'x'));
+  for (auto _ : state) {
+    Node subNode(nodeOpts("bench_sub"));
+    std::atomic<int> got{0};
+    auto sub = subNode.subscribe<msgs::Blob>(topic, [&](const msgs::Blob& b, const MessageInfo&) {
+      benchmark::DoNotOptimize(b.data().data());
+      ++got;
+    });
+    Node pubNode(nodeOpts("bench_pub"));
+    auto pub = pubNode.advertise<msgs::Blob>(topic);
+    std::thread rx([&] { subNode.spinUntil([&] { return got.load() >= n; }, 120000); });
+    // The first publish waits until the subscriber is connected: start timing after it.
+    (void)pub->publish(blob);
+    while (got.load() < 1) std::this_thread::yield();
+    auto t0 = Clock::now();
+    for (int i = 1; i < n; ++i) (void)pub->publish(blob);
+    rx.join();
+    double secs = std::chrono::duration<double>(Clock::now() - t0).count();
+    state.SetIterationTime(secs);
+    state.counters["bytes_per_second"] = static_cast<double>(size) * (n - 1) / secs;
+    state.counters["msgs_per_second"] = (n - 1) / secs;
+  }
+}
+
+void rawThroughput(benchmark::State& state, size_t size, bool tcp) {
+  const int n = countFor(size);
+  std::string payload(size, 'x');
+  for (auto _ : state) {
+    zmq::context_t ctx(1);
+    zmq::socket_t pub(ctx, zmq::socket_type::xpub);
+    pub.set(zmq::sockopt::xpub_nodrop, 1);
+    pub.set(zmq::sockopt::sndhwm, 1000);
+    pub.set(zmq::sockopt::linger, 0);
+    std::string ep = tcp ? "tcp://127.0.0.1:*" : "ipc:///tmp/modelcap-bench-raw-" + std::to_string(getpid());
+    pub.bind(ep);
+    ep = pub.get(zmq::sockopt::last_endpoint);
+    zmq::socket_t sub(ctx, zmq::socket_type::sub);
+    sub.set(zmq::sockopt::rcvhwm, 1000);
+    sub.set(zmq::sockopt::linger, 0);
+    sub.set(zmq::sockopt::subscribe, "");
+    sub.connect(ep);
+    zmq::message_t s;
+    (void)pub.recv(s);  // the subscription has arrived: nothing sent from here on is lost
+    std::atomic<int> got{0};
+    std::thread rx([&] {
+      zmq::message_t m;
+      while (got.load() < n) {
+        if (sub.recv(m)) {
+          benchmark::DoNotOptimize(m.data());
+          ++got;
+        }
+      }
+    });
+    auto sendOne = [&] {
+      zmq::message_t m(size);
+      std::memcpy(m.data(), payload.data(), size);
+      (void)pub.send(m, zmq::send_flags::none);
+    };
+    sendOne();
+    while (got.load() < 1) std::this_thread::yield();
+    auto t0 = Clock::now();
+    for (int i = 1; i < n; ++i) sendOne();
+    rx.join();
+    double secs = std::chrono::duration<double>(Clock::now() - t0).count();
+    state.SetIterationTime(secs);
+    state.counters["bytes_per_second"] = static_cast<double>(size) * (n - 1) / secs;
+    state.counters["msgs_per_second"] = (n - 1) / secs;
+  }
+}
+
+// ---- latency (ping-pong round trip) --------------------------------------------------------
+
+int rttCount(size_t size) { return size <= 1024 ? 5000 : 500; }
+
+void modelcapLatency(benchmark::State& state, size_t size, bool tcp) {
+  setTransport(tcp);
+  const int n = rttCount(size);
+  static int serial = 0;
+  const std::string ping = "/bench/ping" + std::to_string(serial), pong = "/bench/pong" + std::to_string(serial);
+  ++serial;
+  msgs::Blob blob;
+  blob.set_data(std::string(size, 'x'));
+  for (auto _ : state) {
+    Node echoNode(nodeOpts("bench_echo"));
+    auto back = echoNode.advertise<msgs::Blob>(pong);
+    std::atomic<bool> stop{false};
+    auto echoSub = echoNode.subscribe<msgs::Blob>(ping, [&](const msgs::Blob& b, const MessageInfo&) {
+      (void)back->publish(b);
+    });
+    Node mainNode(nodeOpts("bench_ping"));
+    int got = 0;
+    auto sub = mainNode.subscribe<msgs::Blob>(pong, [&](const msgs::Blob&, const MessageInfo&) { ++got; });
+    auto out = mainNode.advertise<msgs::Blob>(ping);
+    std::thread echo([&] { echoNode.spinUntil([&] { return stop.load(); }, 120000); });
+    // Warm up: both directions connected.
+    (void)out->publish(blob);
+    mainNode.spinUntil([&] { return got >= 1; }, 20000);
+    auto t0 = Clock::now();
+    for (int i = 0; i < n; ++i) {
+      int want = got + 1;
+      (void)out->publish(blob);
+      while (got < want) mainNode.spinOnce(100);
+    }
+    double secs = std::chrono::duration<double>(Clock::now() - t0).count();
+    stop = true;
+    echo.join();
+    state.SetIterationTime(secs);
+    state.counters["rtt_us"] = secs / n * 1e6;
+  }
+}
+
+void rawLatency(benchmark::State& state, size_t size, bool tcp) {
+  const int n = rttCount(size);
+  std::string payload(size, 'x');
+  for (auto _ : state) {
+    zmq::context_t ctx(1);
+    auto makePair = [&](const std::string& tag, zmq::socket_t& pub, zmq::socket_t& sub) {
+      pub = zmq::socket_t(ctx, zmq::socket_type::xpub);
+      pub.set(zmq::sockopt::xpub_nodrop, 1);
+      pub.set(zmq::sockopt::linger, 0);
+      std::string ep = tcp ? "tcp://127.0.0.1:*" : "ipc:///tmp/modelcap-bench-" + tag + std::to_string(getpid());
+      pub.bind(ep);
+      ep = pub.get(zmq::sockopt::last_endpoint);
+      sub = zmq::socket_t(ctx, zmq::socket_type::sub);
+      sub.set(zmq::sockopt::linger, 0);
+      sub.set(zmq::sockopt::subscribe, "");
+      sub.connect(ep);
+      zmq::message_t s;
+      (void)pub.recv(s);
+    };
+    zmq::socket_t pingPub, pingSub, pongPub, pongSub;
+    makePair("ping", pingPub, pingSub);
+    makePair("pong", pongPub, pongSub);
+    std::thread echo([&] {
+      for (int i = 0; i < n; ++i) {
+        zmq::message_t m;
+        (void)pingSub.recv(m);
+        zmq::message_t r(m.size());
+        std::memcpy(r.data(), m.data(), m.size());
+        (void)pongPub.send(r, zmq::send_flags::none);
+      }
+    });
+    auto t0 = Clock::now();
+    for (int i = 0; i < n; ++i) {
+      zmq::message_t m(size);
+      std::memcpy(m.data(), payload.data(), size);
+      (void)pingPub.send(m, zmq::send_flags::none);
+      zmq::message_t r;
+      (void)pongSub.recv(r);
+    }
+    double secs = std::chrono::duration<double>(Clock::now() - t0).count();
+    echo.join();
+    state.SetIterationTime(secs);
+    state.counters["rtt_us"] = secs / n * 1e6;
+  }
+}
+
+struct Size {
+  const char* name;
+  size_t bytes;
+};
+
+void registerAll() {
+  const Size tpSizes[] = {{"64B", 64}, {"1MiB", 1u << 20}, {"6.2MB", 1920u * 1080u * 3u}};
+  for (bool tcp : {false, true}) {
+    const char* tr = tcp ? "tcp" : "ipc";
+    for (const auto& s : tpSizes) {
+      std::string c = std::string("throughput/modelcap/") + tr + "/" + s.name;
+      std::string b = std::string("throughput/raw/") + tr + "/" + s.name;
+      benchmark::RegisterBenchmark(b.c_str(), rawThroughput, s.bytes, tcp)->UseManualTime()->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
+      benchmark::RegisterBenchmark(c.c_str(), modelcapThroughput, s.bytes, tcp)->UseManualTime()->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
+      bench::addRatio({str(tr, " throughput ", s.name), c, b, "bytes_per_second", true,
+                       s.bytes >= (1u << 20) ? 0.9 : 0.0});
+    }
+    const Size latSizes[] = {{"64B", 64}, {"1MiB", 1u << 20}};
+    for (const auto& s : latSizes) {
+      std::string c = std::string("latency/modelcap/") + tr + "/" + s.name;
+      std::string b = std::string("latency/raw/") + tr + "/" + s.name;
+      benchmark::RegisterBenchmark(b.c_str(), rawLatency, s.bytes, tcp)->UseManualTime()->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
+      benchmark::RegisterBenchmark(c.c_str(), modelcapLatency, s.bytes, tcp)->UseManualTime()->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
+      // Round trip = two one-way trips: the allowance is 1.2x + 10 us each way.
+      bench::addRatio({str(tr, " round trip ", s.name, " (us)"), c, b, "rtt_us", false, 1.2, 20.0});
+    }
+  }
+}
+
+}  // namespace
+}  // namespace modelcap
+
+int main(int argc, char** argv) {
+  modelcap::registerAll();
+  return modelcap::bench::runAndReport(argc, argv, "graph middleware vs raw ZeroMQ");
+}

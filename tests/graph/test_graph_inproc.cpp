@@ -1,0 +1,197 @@
+// Nodes and a master inside one test process (each node on its own thread, as nodes are
+// thread-confined). Real ZeroMQ sockets on ephemeral ports.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <future>
+#include <thread>
+
+#include "graph.pb.h"
+#include "header.pb.h"
+#include "modelcap/graph/master.hpp"
+#include "modelcap/graph/node.hpp"
+#include "modelcap/graph/node_args.hpp"
+
+namespace modelcap {
+namespace {
+
+class MasterThread {
+ public:
+  MasterThread() {
+    std::promise<std::string> bound;
+    auto f = bound.get_future();
+    thread_ = std::thread([this, &bound] {
+      MasterOptions o;
+      o.address = "tcp://127.0.0.1:*";
+      Status s = runMaster(o, stop_, [&](const std::string& ep) { bound.set_value(ep); });
+      if (!s.isOk()) bound.set_value("");
+    });
+    address_ = f.get();
+  }
+  ~MasterThread() {
+    stop_ = true;
+    thread_.join();
+  }
+  const std::string& address() const { return address_; }
+
+ private:
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+  std::string address_;
+};
+
+NodeOptions opts(const std::string& name, const std::string& master) {
+  NodeOptions o;
+  o.name = name;
+  o.masterAddress = master;
+  o.handleSignals = false;
+  o.quiet = true;
+  return o;
+}
+
+TEST(InProcess, ReliableDeliversEveryMessageFromTheFirst) {
+  MasterThread master;
+  ASSERT_FALSE(master.address().empty());
+  constexpr int kCount = 10000;
+  std::promise<void> subscribed;
+  std::atomic<int> received{0};
+  std::atomic<bool> inOrder{true};
+  std::atomic<uint64_t> gaps{0};
+  std::thread subscriber([&] {
+    Node node(opts("sub", master.address()));
+    uint64_t last = 0;
+    auto sub = node.subscribe<msgs::Header>("/chatter", [&](const msgs::Header& h, const MessageInfo&) {
+      if (h.seq() != last + 1) inOrder = false;
+      last = h.seq();
+      ++received;
+    });
+    ASSERT_TRUE(sub.isOk());
+    subscribed.set_value();
+    node.spinUntil([&] { return received.load() >= kCount; }, 30000);
+    gaps = sub->counters().gaps;
+  });
+  subscribed.get_future().wait();
+  {
+    Node node(opts("pub", master.address()));
+    auto pub = node.advertise<msgs::Header>("/chatter");
+    ASSERT_TRUE(pub.isOk());
+    for (int i = 1; i <= kCount; ++i) {
+      msgs::Header h;
+      h.set_seq(static_cast<uint64_t>(i));
+      ASSERT_TRUE(pub->publish(h).isOk());
+    }
+    EXPECT_EQ(pub->counters().sent, static_cast<uint64_t>(kCount));
+  }
+  subscriber.join();
+  EXPECT_EQ(received.load(), kCount);
+  EXPECT_TRUE(inOrder.load());
+  EXPECT_EQ(gaps.load(), 0u);
+}
+
+TEST(InProcess, LatchedMessagesReachLateJoiners) {
+  MasterThread master;
+  Node pubNode(opts("calib", master.address()));
+  auto pub = pubNode.advertise<msgs::Header>("/calibration", QoS::latched(2));
+  ASSERT_TRUE(pub.isOk());
+  for (int i = 1; i <= 3; ++i) {
+    msgs::Header h;
+    h.set_seq(static_cast<uint64_t>(i));
+    ASSERT_TRUE(pub->publish(h).isOk());
+  }
+  std::atomic<bool> done{false};
+  std::vector<uint64_t> got;
+  std::thread late([&] {
+    Node node(opts("late", master.address()));
+    auto sub = node.subscribe<msgs::Header>("/calibration", [&](const msgs::Header& h, const MessageInfo&) {
+      got.push_back(h.seq());
+    });
+    node.spinUntil([&] { return got.size() >= 2; }, 10000);
+    done = true;
+  });
+  // The publisher's loop answers the late joiner's presence with the history.
+  pubNode.spinUntil([&] { return done.load(); }, 15000);
+  late.join();
+  EXPECT_EQ(got, (std::vector<uint64_t>{2, 3}));
+}
+
+TEST(InProcess, WrongTypeIsRefusedAndCounted) {
+  MasterThread master;
+  std::promise<void> subscribed;
+  std::atomic<bool> stop{false};
+  std::atomic<int> calls{0};
+  std::atomic<uint64_t> typeErrors{0};
+  std::thread subscriber([&] {
+    Node node(opts("wrong", master.address()));
+    auto sub = node.subscribe<msgs::Log>("/chatter", [&](const msgs::Log&, const MessageInfo&) { ++calls; });
+    subscribed.set_value();
+    node.spinUntil([&] { return sub->counters().typeErrors >= 5 || stop.load(); }, 10000);
+    typeErrors = sub->counters().typeErrors;
+  });
+  subscribed.get_future().wait();
+  Node node(opts("pub", master.address()));
+  auto pub = node.advertise<msgs::Header>("/chatter");
+  for (int i = 0; i < 5; ++i) ASSERT_TRUE(pub->publish(msgs::Header()).isOk());
+  subscriber.join();
+  EXPECT_EQ(calls.load(), 0);
+  EXPECT_EQ(typeErrors.load(), 5u);
+}
+
+TEST(InProcess, PublishingAnotherTypeOnARawPublisherFails) {
+  MasterThread master;
+  Node node(opts("pub", master.address()));
+  auto pub = node.advertiseRaw("/x", typeInfoOf<msgs::Header>());
+  ASSERT_TRUE(pub.isOk());
+  Status s = pub->publish(msgs::Log());
+  EXPECT_FALSE(s.isOk());
+  EXPECT_NE(s.message().find("carries modelcap.msgs.Header"), std::string::npos);
+}
+
+TEST(InProcess, NodeWithoutMasterStartsAndRegistersLater) {
+  // Nothing listens at this address when the node starts.
+  NodeOptions o = opts("early", "ipc:///tmp/modelcap-test-no-master-" + std::to_string(getpid()));
+  o.masterTimeoutMs = 200;
+  Node node(o);
+  EXPECT_FALSE(node.masterConnected());
+  auto pub = node.advertise<msgs::Header>("/t");
+  EXPECT_TRUE(pub.isOk());
+}
+
+TEST(InProcess, NamespaceAndRemapApplyToTopics) {
+  MasterThread master;
+  NodeOptions o = opts("cam", master.address());
+  o.ns = "/studio_a";
+  ASSERT_TRUE(o.remaps.add("/studio_a", "raw:=/studio_a/camera/front/image").isOk());
+  Node node(o);
+  EXPECT_EQ(node.name(), "/studio_a/cam");
+  EXPECT_EQ(*node.resolveTopic("raw"), "/studio_a/camera/front/image");
+  EXPECT_EQ(*node.resolveTopic("/clock"), "/clock");
+  auto pub = node.advertise<msgs::Header>("raw");
+  ASSERT_TRUE(pub.isOk());
+  auto g = node.queryGraph();
+  ASSERT_TRUE(g.isOk());
+  bool found = false;
+  for (const auto& t : g->topics()) found |= t.name() == "/studio_a/camera/front/image";
+  EXPECT_TRUE(found);
+}
+
+TEST(NodeArgs, ParsesFlagsAndParameters) {
+  const char* argv[] = {"modelcap-x", "--name", "seg", "--ns", "/a", "--param", "gain=2",
+                        "-r", "in:=/b/in"};
+  NodeArgs args("x", "test", 9, argv);
+  EXPECT_EQ(args.params().declare("gain", 1.0, "g"), 2.0);
+  EXPECT_FALSE(args.finish().has_value());
+  EXPECT_EQ(args.nodeOptions().name, "seg");
+  EXPECT_EQ(args.nodeOptions().remaps.apply("/a/in"), "/b/in");
+}
+
+TEST(NodeArgs, UnknownParameterIsAnErrorAtStart) {
+  const char* argv[] = {"modelcap-x", "--param", "gian=2"};
+  NodeArgs args("x", "test", 3, argv);
+  (void)args.params().declare("gain", 1.0, "g");
+  auto exit = args.finish();
+  ASSERT_TRUE(exit.has_value());
+  EXPECT_EQ(*exit, 2);
+}
+
+}  // namespace
+}  // namespace modelcap

@@ -1,0 +1,149 @@
+#include <google/protobuf/descriptor.pb.h>
+#include <gtest/gtest.h>
+
+#include "graph.pb.h"
+#include "header.pb.h"
+#include "modelcap/graph/dynamic.hpp"
+#include "modelcap/graph/names.hpp"
+#include "modelcap/graph/params.hpp"
+#include "modelcap/graph/registry.hpp"
+#include "modelcap/graph/type_support.hpp"
+
+namespace modelcap {
+namespace {
+
+TEST(Names, ResolveAgainstNamespace) {
+  EXPECT_EQ(*resolveName("/", "image"), "/image");
+  EXPECT_EQ(*resolveName("/studio_a", "camera/front/image"), "/studio_a/camera/front/image");
+  EXPECT_EQ(*resolveName("/studio_a", "/clock"), "/clock");
+  EXPECT_EQ(*resolveName("studio_a/", "x/"), "/studio_a/x");
+  EXPECT_FALSE(resolveName("/", "a//b").isOk());
+  EXPECT_FALSE(resolveName("/", "bad name").isOk());
+  Remaps r;
+  ASSERT_TRUE(r.add("/s", "image:=/raw").isOk());
+  EXPECT_EQ(r.apply("/s/image"), "/raw");
+  EXPECT_EQ(r.apply("/s/other"), "/s/other");
+  EXPECT_FALSE(r.add("/", "nonsense").isOk());
+}
+
+TEST(Params, DeclareOverridesAndErrors) {
+  ParamSet p;
+  ASSERT_TRUE(p.addOverride("rate=2.5").isOk());
+  ASSERT_TRUE(p.addOverride("count=7").isOk());
+  ASSERT_TRUE(p.addOverride("gains=[1, 2,3]").isOk());
+  EXPECT_DOUBLE_EQ(p.declare("rate", 10.0, "rate"), 2.5);
+  EXPECT_EQ(p.declare("count", int64_t{1}, "n"), 7);
+  EXPECT_EQ(p.declare("mode", "fast", "m"), "fast");
+  EXPECT_EQ(p.declare("gains", std::vector<double>{}, "g"), (std::vector<double>{1, 2, 3}));
+  EXPECT_TRUE(p.check().isOk());
+  EXPECT_NE(p.helpText().find("rate"), std::string::npos);
+  EXPECT_NE(p.helpText().find("default 10"), std::string::npos);
+}
+
+TEST(Params, UnknownAndIllTyped) {
+  ParamSet p;
+  ASSERT_TRUE(p.addOverride("count=seven").isOk());
+  ASSERT_TRUE(p.addOverride("colour=red").isOk());
+  EXPECT_EQ(p.declare("count", int64_t{3}, "n"), 3);  // the default stays
+  Status s = p.check();
+  ASSERT_FALSE(s.isOk());
+  EXPECT_NE(s.message().find("'seven' is not an integer"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("unknown parameter 'colour'"), std::string::npos) << s.message();
+  EXPECT_FALSE(p.addOverride("novalue").isOk());
+}
+
+TEST(TypeSupport, HashesAndDescriptorSets) {
+  const TypeInfo& h = typeInfoOf<msgs::Header>();
+  const TypeInfo& l = typeInfoOf<msgs::Log>();
+  EXPECT_EQ(h.name, "modelcap.msgs.Header");
+  EXPECT_NE(h.schemaHash, l.schemaHash);
+  EXPECT_EQ(&h, &typeInfoOf<msgs::Header>());  // cached
+  google::protobuf::FileDescriptorSet set;
+  ASSERT_TRUE(set.ParseFromString(l.descriptorSet));
+  // graph.proto imports header.proto: dependencies come first.
+  ASSERT_EQ(set.file_size(), 2);
+  EXPECT_EQ(set.file(0).name(), "header.proto");
+  EXPECT_EQ(set.file(1).name(), "graph.proto");
+}
+
+TEST(Dynamic, DecodesFromADescriptorSetAlone) {
+  msgs::Log log;
+  log.set_text("hello");
+  log.set_level(msgs::Log::WARN);
+  log.mutable_header()->set_frame_id("f");
+  const std::string bytes = log.SerializeAsString();
+  DynamicTypes types;
+  ASSERT_TRUE(types.addDescriptorSet(typeInfoOf<msgs::Log>().descriptorSet).isOk());
+  auto m = types.decode("modelcap.msgs.Log", bytes.data(), bytes.size());
+  ASSERT_TRUE(m.isOk()) << m.status().toString();
+  std::string json = toJson(**m);
+  EXPECT_NE(json.find("\"text\":\"hello\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"level\":\"WARN\""), std::string::npos) << json;
+  EXPECT_FALSE(types.decode("no.such.Type", bytes.data(), bytes.size()).isOk());
+  EXPECT_FALSE(types.addDescriptorSet("garbage").isOk());
+}
+
+TEST(Dynamic, TextFormatErrorsSayWhere) {
+  msgs::Header h;
+  EXPECT_TRUE(fromText("frame_id: \"x\" seq: 3", &h).isOk());
+  EXPECT_EQ(h.seq(), 3u);
+  Status s = fromText("frame_idd: 1", &h);
+  ASSERT_FALSE(s.isOk());
+  EXPECT_NE(s.message().find("column"), std::string::npos) << s.message();
+}
+
+msgs::MasterRequest registerReq(const std::string& name, uint64_t instance, int timeout = 1000) {
+  msgs::MasterRequest r;
+  auto* n = r.mutable_register_node()->mutable_node();
+  n->set_name(name);
+  n->set_instance(instance);
+  n->set_heartbeat_timeout_ms(timeout);
+  return r;
+}
+
+TEST(Registry, MatchesAndEvents) {
+  Registry reg(42);
+  reg.handle("peerA", registerReq("/a", 1), 0);
+  reg.handle("peerB", registerReq("/b", 2), 0);
+  msgs::MasterRequest sub;
+  sub.mutable_subscribe()->set_node("/b");
+  sub.mutable_subscribe()->mutable_subscriber()->set_id(7);
+  sub.mutable_subscribe()->mutable_subscriber()->set_topic("/t");
+  auto out = reg.handle("peerB", sub, 1);
+  ASSERT_EQ(out.size(), 1u);  // no publisher yet: just the reply
+  msgs::MasterRequest adv;
+  adv.mutable_advertise()->set_node("/a");
+  adv.mutable_advertise()->mutable_publisher()->set_id(9);
+  adv.mutable_advertise()->mutable_publisher()->set_topic("/t");
+  out = reg.handle("peerA", adv, 2);
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_EQ(out[0].reply.matches().subscribers_size(), 1);  // the publisher learns of /b
+  EXPECT_EQ(out[1].peer, "peerB");                         // /b learns of the publisher
+  EXPECT_TRUE(out[1].reply.has_publisher_up());
+  // Node /a stops heartbeating: after its timeout it goes and /b hears.
+  msgs::MasterRequest hb;
+  hb.mutable_heartbeat()->set_name("/b");
+  hb.mutable_heartbeat()->set_instance(2);
+  reg.handle("peerB", hb, 900);
+  EXPECT_TRUE(reg.expire(1000).empty());
+  out = reg.expire(1003);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_TRUE(out[0].reply.has_publisher_down());
+  EXPECT_EQ(reg.state().nodes_size(), 1);
+}
+
+TEST(Registry, UnknownNodeIsAskedToReregister) {
+  Registry reg(1);
+  msgs::MasterRequest hb;
+  hb.mutable_heartbeat()->set_name("/ghost");
+  auto out = reg.handle("p", hb, 0);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_TRUE(out[0].reply.reregister());
+  // A respawned node (new instance) replaces the old one's registrations.
+  reg.handle("p1", registerReq("/n", 1), 0);
+  reg.handle("p2", registerReq("/n", 2), 0);
+  EXPECT_EQ(reg.state().nodes(0).instance(), 2u);
+}
+
+}  // namespace
+}  // namespace modelcap
