@@ -1,3 +1,3 @@
 modelcap_test(NAME test_body
-  SOURCES test_skeleton.cpp test_kinematics.cpp
+  SOURCES test_skeleton.cpp test_kinematics.cpp test_motion.cpp
   DEPS modelcap_body)

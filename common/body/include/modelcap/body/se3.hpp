@@ -70,7 +70,8 @@ Eigen::Vector3d logSO3(const Eigen::Matrix3d& R);
 // exp(hat(xi)) in closed form (eq. 8 written for a non-unit w, so it also covers the root twist
 // g0 = exp(hat(xi0)) whose |w| is the angle): R = I + A hat(w) + B hat(w)^2,
 // t = (I + B hat(w) + C hat(w)^2) v with A = sin(t)/t, B = (1-cos t)/t^2, C = (t-sin t)/t^3,
-// t = |w|; Taylor series below 1e-4 rad. For unit w and angle theta this is exactly eq. 8.
+// t = |w|; series are used where the closed forms would cancel. For unit w and angle theta
+// this is exactly eq. 8.
 SE3 expSE3(const Twist& xi);
 // Inverse of expSE3 with |w| in [0, pi].
 Twist logSE3(const SE3& g);
