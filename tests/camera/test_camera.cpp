@@ -77,8 +77,8 @@ TEST(Camera, DistortionRoundTrip) {
     for (int x = 0; x < c.width; x += 32) {
       const Eigen::Vector2d px(x, y);
       bool ok = false;
-      const Eigen::Vector2d xn = c.undistortNormalized(
-          (c.K.inverse() * Eigen::Vector3d(x, y, 1)).head<2>(), &ok);
+      const Eigen::Vector2d xn =
+          c.undistortNormalized((c.K.inverse() * Eigen::Vector3d(x, y, 1)).head<2>(), &ok);
       EXPECT_TRUE(ok);
       const Eigen::Vector2d back = c.distortNormalized(xn);
       const Eigen::Vector2d xd = (c.K.inverse() * Eigen::Vector3d(x, y, 1)).head<2>();
@@ -206,20 +206,23 @@ void writeEasyMocapPair(const std::string& dir, const std::string& rotationStyle
     if (name == "01") intri += "H_01: 1080\r\nW_01: 1920\r\n";
     const double angle = name == "01" ? 0.5 : -1.0;
     if (rotationStyle == "R") {
-      extri += "R_" + name + ": !!opencv-matrix\r\n  rows: 3\r\n  cols: 1\r\n  dt: d\r\n  data: [0.0, " +
+      extri += "R_" + name +
+               ": !!opencv-matrix\r\n  rows: 3\r\n  cols: 1\r\n  dt: d\r\n  data: [0.0, " +
                std::to_string(angle) + ", 0.0]\r\n";
     } else {
-      const Eigen::Matrix3d R = Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitY()).toRotationMatrix();
+      const Eigen::Matrix3d R =
+          Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitY()).toRotationMatrix();
       char buf[512];
-      std::snprintf(buf, sizeof buf,
-                    "Rot_%s: !!opencv-matrix\r\n  rows: 3\r\n  cols: 3\r\n  dt: d\r\n  data: [%.17g, "
-                    "%.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g]\r\n",
-                    n, R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1),
-                    R(2, 2));
+      std::snprintf(
+          buf, sizeof buf,
+          "Rot_%s: !!opencv-matrix\r\n  rows: 3\r\n  cols: 3\r\n  dt: d\r\n  data: [%.17g, "
+          "%.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g]\r\n",
+          n, R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2));
       extri += buf;
     }
-    extri += "T_" + name +
-             ": !!opencv-matrix\r\n  rows: 3\r\n  cols: 1\r\n  dt: d\r\n  data: [0.1, -0.9, 4.0]\r\n";
+    extri +=
+        "T_" + name +
+        ": !!opencv-matrix\r\n  rows: 3\r\n  cols: 1\r\n  dt: d\r\n  data: [0.1, -0.9, 4.0]\r\n";
   }
   writeText(dir + "/intri.yml", intri);
   writeText(dir + "/extri.yml", extri);
@@ -260,11 +263,12 @@ std::string calibText(const std::string& name, const std::string& K, const std::
                       const std::string& t, const std::string& extra = "",
                       const std::string& width = "640") {
   auto mat = [](int r, int c, const std::string& data) {
-    return "!!opencv-matrix\n         rows: " + std::to_string(r) + "\n         cols: " +
-           std::to_string(c) + "\n         dt: d\n         data: [" + data + "]\n";
+    return "!!opencv-matrix\n         rows: " + std::to_string(r) +
+           "\n         cols: " + std::to_string(c) + "\n         dt: d\n         data: [" + data +
+           "]\n";
   };
   const int kr = K == "3x4" ? 3 : 3, kc = K == "3x4" ? 4 : 3;
-  const std::string kdata = K == "3x4" ? "500,0,320,0, 0,500,240,0, 0,0,1,0"
+  const std::string kdata = K == "3x4"    ? "500,0,320,0, 0,500,240,0, 0,0,1,0"
                             : K == "negf" ? "-500,0,320, 0,500,240, 0,0,1"
                                           : "500,0,320, 0,500,240, 0,0,1";
   std::string s = "%YAML:1.0\n---\nformat: modelcap-calibration\nversion: 1\ncameras:\n";

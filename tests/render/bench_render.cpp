@@ -47,13 +47,20 @@ void renderBench(benchmark::State& state, const RenderMesh& mesh, const RealismO
     if (!st) state.SkipWithError(st.message().c_str());
     benchmark::DoNotOptimize(out.colour.data);
   }
-  state.counters["views_per_s"] = benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["views_per_s"] =
+      benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["triangles"] = double(mesh.triangles.size());
 }
 
-void BM_Render(benchmark::State& s) { renderBench(s, benchMesh(), RealismOptions::clean()); }
-void BM_RenderTextured(benchmark::State& s) { renderBench(s, texturedMesh(), RealismOptions::clean()); }
-void BM_RenderStudio(benchmark::State& s) { renderBench(s, texturedMesh(), RealismOptions::studio(1)); }
+void BM_Render(benchmark::State& s) {
+  renderBench(s, benchMesh(), RealismOptions::clean());
+}
+void BM_RenderTextured(benchmark::State& s) {
+  renderBench(s, texturedMesh(), RealismOptions::clean());
+}
+void BM_RenderStudio(benchmark::State& s) {
+  renderBench(s, texturedMesh(), RealismOptions::studio(1));
+}
 
 void BM_FillConvexPoly(benchmark::State& state) {
   const RenderMesh& mesh = benchMesh();
@@ -72,7 +79,8 @@ void BM_FillConvexPoly(benchmark::State& state) {
     }
     benchmark::DoNotOptimize(img.data);
   }
-  state.counters["views_per_s"] = benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["views_per_s"] =
+      benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
 }
 
 BENCHMARK(BM_Render)->Unit(benchmark::kMillisecond);

@@ -3,9 +3,9 @@
 #include <Eigen/Geometry>
 #include <cstring>
 #include <filesystem>
-#include <set>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <set>
 
 #include "modelcap/camera/rigs.hpp"
 #include "modelcap/render/render.hpp"
@@ -110,7 +110,8 @@ TEST(Render, DepthIsTheCameraZOfTheSurface) {
   const Eigen::Vector3f n = Eigen::Vector3f(0.5f, 0.2f, 1.0f).normalized();
   const Eigen::Vector3f ex = Eigen::Vector3f::UnitY().cross(n).normalized();
   const Eigen::Vector3f ey = n.cross(ex);
-  RenderMesh q = makeQuad(Eigen::Vector3f(0, 1, 0) - 0.8f * ex - 0.8f * ey, 1.6f * ex, 1.6f * ey, 1);
+  RenderMesh q =
+      makeQuad(Eigen::Vector3f(0, 1, 0) - 0.8f * ex - 0.8f * ey, 1.6f * ex, 1.6f * ey, 1);
   auto out = renderView(q, cam);
   ASSERT_TRUE(out.isOk());
   int checked = 0;
@@ -152,12 +153,13 @@ TEST(Render, PerspectiveCorrectTexture) {
       const auto ray = cam.ray({x, y});
       const double s = (o.cast<double>() - ray.origin).dot(nrm) / ray.direction.dot(nrm);
       const Eigen::Vector3d p = ray.origin + s * ray.direction - o.cast<double>();
-      const double a = p.dot(ex.cast<double>()) / ex.squaredNorm();   // 0..1 along ex = u
-      const double b = p.dot(ey.cast<double>()) / ey.squaredNorm();   // 0..1 along ey = 1 - v
+      const double a = p.dot(ex.cast<double>()) / ex.squaredNorm();  // 0..1 along ex = u
+      const double b = p.dot(ey.cast<double>()) / ey.squaredNorm();  // 0..1 along ey = 1 - v
       const double u = a * cells, v = (1.0 - b) * cells;
       const double fu = u - std::floor(u), fv = v - std::floor(v);
       if (fu < 0.1 || fu > 0.9 || fv < 0.1 || fv > 0.9) continue;  // near a cell border
-      const bool white = (static_cast<int>(std::floor(u)) + static_cast<int>(std::floor(v))) % 2 == 0;
+      const bool white =
+          (static_cast<int>(std::floor(u)) + static_cast<int>(std::floor(v))) % 2 == 0;
       const cv::Vec3b c = out->colour.at<cv::Vec3b>(y, x);
       ++checked;
       if (c != (white ? cv::Vec3b(255, 255, 255) : cv::Vec3b(0, 0, 0))) ++wrong;
@@ -301,8 +303,9 @@ TEST(Render, DistortedCameraFollowsProjection) {
   cam.dist.resize(5);
   cam.dist << -0.25, 0.08, 0.0, 0.0, 0.0;
   // Small spheres near the corners, where distortion moves them most.
-  for (const Eigen::Vector3f& c : {Eigen::Vector3f(1.2f, 1.9f, 0.0f), Eigen::Vector3f(-1.3f, 0.1f, 0.0f),
-                                  Eigen::Vector3f(0.0f, 0.95f, 0.0f)}) {
+  for (const Eigen::Vector3f& c :
+       {Eigen::Vector3f(1.2f, 1.9f, 0.0f), Eigen::Vector3f(-1.3f, 0.1f, 0.0f),
+        Eigen::Vector3f(0.0f, 0.95f, 0.0f)}) {
     RenderMesh s = makeUvSphere(c, 0.06f, 16, 24);
     auto out = renderView(s, cam);
     ASSERT_TRUE(out.isOk());
@@ -361,7 +364,8 @@ TEST(Render, NearPlaneClipping) {
       }
       if (m) {
         const auto ray = cam.ray({x, y});
-        const double z = cam.toCamera(ray.origin - ray.origin.y() / ray.direction.y() * ray.direction).z();
+        const double z =
+            cam.toCamera(ray.origin - ray.origin.y() / ray.direction.y() * ray.direction).z();
         EXPECT_NEAR(out->depth.at<float>(y, x), z, 2e-5 * z + 1e-5);
       }
     }
@@ -374,9 +378,9 @@ TEST(Render, NearPlaneClipping) {
 }
 
 TEST(Render, SharedEdgesDrawnOnce) {
-  // A fan of triangles covering a square exactly: every pixel of the square is covered and
-  // (with additive counting via labels) no pixel twice: draw with cull off and compare the
-  // mask to the analytic square.
+  // A fan of triangles sharing edges and a centre vertex: rendering each triangle alone and
+  // counting coverage, every pixel of the fan is covered exactly once (top-left rule), and
+  // the union equals the mask of the whole fan.
   Camera cam;
   cam.name = "ortho";
   cam.width = 64;
@@ -389,7 +393,8 @@ TEST(Render, SharedEdgesDrawnOnce) {
   const int n = 12;
   for (int i = 0; i <= n; ++i) {
     const double a = 2 * M_PI * i / n;
-    fan.positions.emplace_back(float(0.1 + 0.6 * std::cos(a)), float(-0.05 + 0.6 * std::sin(a)), 0.0f);
+    fan.positions.emplace_back(float(0.1 + 0.6 * std::cos(a)), float(-0.05 + 0.6 * std::sin(a)),
+                               0.0f);
   }
   for (int i = 0; i < n; ++i) fan.triangles.emplace_back(0, i + 1, i + 2);
   fan.triangleLabels.assign(n, 1);

@@ -145,11 +145,12 @@ Status validateCameras(const std::vector<Camera>& cameras) {
 Result<std::string> calibrationToString(const std::vector<Camera>& cameras) {
   MC_RETURN_IF_ERROR(validateCameras(cameras));
   try {
-    cv::FileStorage fs(".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY |
-                                    cv::FileStorage::FORMAT_YAML);
+    cv::FileStorage fs(
+        ".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
     fs << "format" << kFormat;
     fs << "version" << 1;
-    fs << "cameras" << "[";
+    fs << "cameras"
+       << "[";
     for (const Camera& c : cameras) {
       fs << "{";
       fs << "name" << c.name;
@@ -265,11 +266,13 @@ Result<std::vector<Camera>> readEasyMocap(const std::string& intriPath,
   std::set<std::string> seen;
   for (const auto& n : namesNode) {
     std::string name;
-    if (n.isString()) name = n.string();
-    else if (n.isInt()) name = std::to_string(static_cast<int>(n));
+    if (n.isString())
+      name = n.string();
+    else if (n.isInt())
+      name = std::to_string(static_cast<int>(n));
     if (name.empty() || name.find('/') != std::string::npos) {
-      return invalidArgument(str(intriPath, ": key 'names': entry ", names.size(),
-                                 " is not a usable camera name"));
+      return invalidArgument(
+          str(intriPath, ": key 'names': entry ", names.size(), " is not a usable camera name"));
     }
     if (!seen.insert(name).second) {
       return invalidArgument(str(intriPath, ": key 'names': duplicate camera name '", name, "'"));

@@ -42,7 +42,9 @@ Eigen::Vector2d distortWith(const Coeffs& c, const Eigen::Vector2d& p, Eigen::Ma
   return {xd, yd};
 }
 
-bool allFinite(const Eigen::MatrixXd& m) { return m.allFinite(); }
+bool allFinite(const Eigen::MatrixXd& m) {
+  return m.allFinite();
+}
 
 }  // namespace
 
@@ -151,8 +153,8 @@ Status Camera::validate() const {
   const double orth = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
   const double det = R.determinant();
   if (orth > kRotationTolerance || std::abs(det - 1.0) > kRotationTolerance) {
-    return invalidArgument(str(who, ": R is not a rotation (|R^T R - I| = ", orth,
-                               ", det = ", det, ")"));
+    return invalidArgument(
+        str(who, ": R is not a rotation (|R^T R - I| = ", orth, ", det = ", det, ")"));
   }
   if (!allFinite(t)) return invalidArgument(str(who, ": t has a non-finite entry"));
   return Status::ok();

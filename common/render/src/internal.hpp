@@ -10,7 +10,7 @@ namespace modelcap::internal {
 
 // Canvas-space information the realism pass needs about the view.
 struct ViewGeometry {
-  Eigen::Matrix3d K;       // intrinsics of the canvas (principal point shifted by the margin)
+  Eigen::Matrix3d K;  // intrinsics of the canvas (principal point shifted by the margin)
   const Camera* camera = nullptr;
 };
 

@@ -11,14 +11,15 @@ namespace modelcap {
 Status RenderMesh::validate() const {
   const size_t nv = positions.size(), nt = triangles.size();
   for (size_t i = 0; i < nv; ++i) {
-    if (!positions[i].allFinite()) return invalidArgument(str("mesh: positions[", i, "] not finite"));
+    if (!positions[i].allFinite())
+      return invalidArgument(str("mesh: positions[", i, "] not finite"));
   }
   for (size_t i = 0; i < nt; ++i) {
     for (int k = 0; k < 3; ++k) {
       const int v = triangles[i][k];
       if (v < 0 || static_cast<size_t>(v) >= nv) {
-        return invalidArgument(str("mesh: triangles[", i, "] index ", v, " out of range (", nv,
-                                   " vertices)"));
+        return invalidArgument(
+            str("mesh: triangles[", i, "] index ", v, " out of range (", nv, " vertices)"));
       }
     }
   }
@@ -135,8 +136,10 @@ void appendMesh(RenderMesh& a, const RenderMesh& b) {
   auto fill = [](auto& dst, const auto& src, size_t nOld, size_t nNew, auto def) {
     if (dst.empty() && src.empty()) return;
     if (dst.empty()) dst.assign(nOld, def);
-    if (src.empty()) dst.resize(nOld + nNew, def);
-    else dst.insert(dst.end(), src.begin(), src.end());
+    if (src.empty())
+      dst.resize(nOld + nNew, def);
+    else
+      dst.insert(dst.end(), src.begin(), src.end());
   };
   const size_t nb = b.positions.size(), tb = b.triangles.size();
   // Normals: compute for a side that has none, so both keep their shading.
@@ -152,11 +155,12 @@ void appendMesh(RenderMesh& a, const RenderMesh& b) {
   const int16_t texOffset = static_cast<int16_t>(a.textures.size());
   if (!a.textures.empty() || !b.textures.empty()) {
     if (a.triangleTexture.empty()) {
-      a.triangleTexture.assign(ta, static_cast<int16_t>(a.textures.empty() || a.uvs.empty() ? -1 : 0));
+      a.triangleTexture.assign(ta,
+                               static_cast<int16_t>(a.textures.empty() || a.uvs.empty() ? -1 : 0));
     }
     for (size_t i = 0; i < tb; ++i) {
-      int16_t t = b.triangleTexture.empty() ? int16_t(b.textures.empty() ? -1 : 0)
-                                            : b.triangleTexture[i];
+      int16_t t =
+          b.triangleTexture.empty() ? int16_t(b.textures.empty() ? -1 : 0) : b.triangleTexture[i];
       a.triangleTexture.push_back(t < 0 ? int16_t(-1) : int16_t(t + texOffset));
     }
   }

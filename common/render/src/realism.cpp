@@ -13,19 +13,25 @@ bool RealismOptions::enabled() const {
 }
 
 Status RealismOptions::validate() const {
-  if (!(noiseSigma >= 0 && noiseSigma <= 64)) return invalidArgument("realism: noiseSigma not in [0, 64]");
+  if (!(noiseSigma >= 0 && noiseSigma <= 64))
+    return invalidArgument("realism: noiseSigma not in [0, 64]");
   if (!(unevenBackdrop >= 0 && unevenBackdrop <= 0.9)) {
     return invalidArgument("realism: unevenBackdrop not in [0, 0.9]");
   }
-  if (!(spillStrength >= 0 && spillStrength <= 1)) return invalidArgument("realism: spillStrength not in [0, 1]");
+  if (!(spillStrength >= 0 && spillStrength <= 1))
+    return invalidArgument("realism: spillStrength not in [0, 1]");
   if (!(spillWidthPx > 0)) return invalidArgument("realism: spillWidthPx must be > 0");
-  if (!(contactShadow >= 0 && contactShadow <= 1)) return invalidArgument("realism: contactShadow not in [0, 1]");
-  if (!(contactShadowRadius > 0)) return invalidArgument("realism: contactShadowRadius must be > 0");
+  if (!(contactShadow >= 0 && contactShadow <= 1))
+    return invalidArgument("realism: contactShadow not in [0, 1]");
+  if (!(contactShadowRadius > 0))
+    return invalidArgument("realism: contactShadowRadius must be > 0");
   if (!std::isfinite(floorY)) return invalidArgument("realism: floorY not finite");
   return Status::ok();
 }
 
-RealismOptions RealismOptions::clean() { return {}; }
+RealismOptions RealismOptions::clean() {
+  return {};
+}
 
 RealismOptions RealismOptions::studio(uint64_t seed) {
   RealismOptions r;
@@ -81,7 +87,8 @@ struct FloorShadow {
     const float ax = static_cast<float>(gx - ix), az = static_cast<float>(gz - iz);
     const float* r0 = grid.ptr<float>(iz);
     const float* r1 = grid.ptr<float>(iz + 1);
-    return (r0[ix] * (1 - ax) + r0[ix + 1] * ax) * (1 - az) + (r1[ix] * (1 - ax) + r1[ix + 1] * ax) * az;
+    return (r0[ix] * (1 - ax) + r0[ix + 1] * ax) * (1 - az) +
+           (r1[ix] * (1 - ax) + r1[ix + 1] * ax) * az;
   }
 };
 
@@ -159,8 +166,9 @@ void shadeBackground(const RenderMesh& mesh, const ViewGeometry& view, const Ren
           f *= 1.0 - r.contactShadow * shadow.at(C.x() + s * d.x(), C.z() + s * d.z());
         }
       }
-      crow[x] = cv::Vec3b(cv::saturate_cast<uint8_t>(bg[0] * f), cv::saturate_cast<uint8_t>(bg[1] * f),
-                          cv::saturate_cast<uint8_t>(bg[2] * f));
+      crow[x] =
+          cv::Vec3b(cv::saturate_cast<uint8_t>(bg[0] * f), cv::saturate_cast<uint8_t>(bg[1] * f),
+                    cv::saturate_cast<uint8_t>(bg[2] * f));
     }
   }
 }

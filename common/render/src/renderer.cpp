@@ -11,9 +11,9 @@
 namespace modelcap {
 namespace {
 
-constexpr int kSubBits = 8;                 // 24.8 fixed-point screen coordinates
+constexpr int kSubBits = 8;  // 24.8 fixed-point screen coordinates
 constexpr int64_t kSub = 1 << kSubBits;
-constexpr double kGuardPx = 524288.0;       // 2^19 px: guard band (keeps products < 2^57)
+constexpr double kGuardPx = 524288.0;  // 2^19 px: guard band (keeps products < 2^57)
 
 // Outside flags of a camera-space vertex.
 enum : uint8_t { kNear = 1, kLeft = 2, kRight = 4, kTop = 8, kBottom = 16 };
@@ -25,13 +25,13 @@ struct ClipVertex {
 
 // A triangle ready for scan conversion: positive area in fixed-point canvas coordinates.
 struct Prim {
-  int32_t X[3], Y[3];     // fixed-point canvas coordinates
-  float iz[3];            // 1 / camera z of the vertices
-  double izA, izB, izC;   // 1/z plane: iz(x, y) = izA * x + izB * y + izC (x, y in pixels)
-  double invArea;         // 1 / (2 * area) in fixed-point units
-  int32_t tri;            // source triangle
-  int32_t clip;           // -1, or index of 3 barycentric rows in clipBary
-  uint8_t corner[3];      // for unclipped prims: which triangle corner each vertex is
+  int32_t X[3], Y[3];    // fixed-point canvas coordinates
+  float iz[3];           // 1 / camera z of the vertices
+  double izA, izB, izC;  // 1/z plane: iz(x, y) = izA * x + izB * y + izC (x, y in pixels)
+  double invArea;        // 1 / (2 * area) in fixed-point units
+  int32_t tri;           // source triangle
+  int32_t clip;          // -1, or index of 3 barycentric rows in clipBary
+  uint8_t corner[3];     // for unclipped prims: which triangle corner each vertex is
   bool backFacing;
 };
 
@@ -65,8 +65,10 @@ inline cv::Vec3f sampleBilinear(const cv::Mat& tex, float u, float v, TextureWra
   const cv::Vec3b* r1 = tex.ptr<cv::Vec3b>(y1);
   cv::Vec3f out;
   for (int c = 0; c < 3; ++c) {
-    const float top = static_cast<float>(r0[x0][c]) * (1.0f - ax) + static_cast<float>(r0[x1][c]) * ax;
-    const float bot = static_cast<float>(r1[x0][c]) * (1.0f - ax) + static_cast<float>(r1[x1][c]) * ax;
+    const float top =
+        static_cast<float>(r0[x0][c]) * (1.0f - ax) + static_cast<float>(r0[x1][c]) * ax;
+    const float bot =
+        static_cast<float>(r1[x0][c]) * (1.0f - ax) + static_cast<float>(r1[x1][c]) * ax;
     out[c] = top * (1.0f - ay) + bot * ay;
   }
   return out;
@@ -83,8 +85,8 @@ inline uint8_t toByte(float v) {
 struct Renderer::Impl {
   // Per-view scratch, reused between renders.
   std::vector<Eigen::Vector3d> camPos;
-  std::vector<float> sx, sy;             // canvas pixel coordinates
-  std::vector<int32_t> fx, fy;           // fixed-point canvas coordinates
+  std::vector<float> sx, sy;    // canvas pixel coordinates
+  std::vector<int32_t> fx, fy;  // fixed-point canvas coordinates
   std::vector<uint8_t> outFlags;
   std::vector<Prim> prims;
   std::vector<Eigen::Vector3f> clipBary;  // 3 rows per clipped prim
@@ -109,7 +111,9 @@ struct Renderer::Impl {
 };
 
 Renderer::Renderer() : impl_(new Impl) {}
-Renderer::~Renderer() { delete impl_; }
+Renderer::~Renderer() {
+  delete impl_;
+}
 
 void Renderer::Impl::prepareDistortion(const Camera& cam) {
   if (cam.K == cacheK && cam.dist.size() == cacheDist.size() && cam.dist == cacheDist &&
@@ -183,8 +187,10 @@ void Renderer::Impl::addPrim(const Eigen::Vector3d* pc, const Eigen::Vector3d* b
     area = -area;
   }
   // Bounding box in pixels (centres at integer coordinates), clamped to the canvas.
-  const int32_t minX = std::min({p.X[0], p.X[1], p.X[2]}), maxX = std::max({p.X[0], p.X[1], p.X[2]});
-  const int32_t minY = std::min({p.Y[0], p.Y[1], p.Y[2]}), maxY = std::max({p.Y[0], p.Y[1], p.Y[2]});
+  const int32_t minX = std::min({p.X[0], p.X[1], p.X[2]}),
+                maxX = std::max({p.X[0], p.X[1], p.X[2]});
+  const int32_t minY = std::min({p.Y[0], p.Y[1], p.Y[2]}),
+                maxY = std::max({p.Y[0], p.Y[1], p.Y[2]});
   const int x0 = std::max(0, (minX + static_cast<int32_t>(kSub) - 1) >> kSubBits);
   const int x1 = std::min(w - 1, maxX >> kSubBits);
   const int y0 = std::max(0, (minY + static_cast<int32_t>(kSub) - 1) >> kSubBits);
@@ -217,8 +223,10 @@ void Renderer::Impl::addPrim(const Eigen::Vector3d* pc, const Eigen::Vector3d* b
 }
 
 void Renderer::Impl::rasterize(const Prim& p, int primIndex, int w, int h) {
-  const int32_t minX = std::min({p.X[0], p.X[1], p.X[2]}), maxX = std::max({p.X[0], p.X[1], p.X[2]});
-  const int32_t minY = std::min({p.Y[0], p.Y[1], p.Y[2]}), maxY = std::max({p.Y[0], p.Y[1], p.Y[2]});
+  const int32_t minX = std::min({p.X[0], p.X[1], p.X[2]}),
+                maxX = std::max({p.X[0], p.X[1], p.X[2]});
+  const int32_t minY = std::min({p.Y[0], p.Y[1], p.Y[2]}),
+                maxY = std::max({p.Y[0], p.Y[1], p.Y[2]});
   const int x0 = std::max(0, (minX + static_cast<int32_t>(kSub) - 1) >> kSubBits);
   const int x1 = std::min(w - 1, maxX >> kSubBits);
   const int y0 = std::max(0, (minY + static_cast<int32_t>(kSub) - 1) >> kSubBits);
@@ -298,8 +306,10 @@ Status Renderer::render(const RenderMesh& mesh, const Camera& camera, const Rend
   const Eigen::Matrix3d& K = camera.K;
   const double nearZ = options.nearPlane;
   // Guard planes in normalised coordinates: x/z in [gxLo, gxHi], y/z in [gyLo, gyHi].
-  const double gxLo = (-kGuardPx + ox - K(0, 2)) / K(0, 0), gxHi = (kGuardPx + ox - K(0, 2)) / K(0, 0);
-  const double gyLo = (-kGuardPx + oy - K(1, 2)) / K(1, 1), gyHi = (kGuardPx + oy - K(1, 2)) / K(1, 1);
+  const double gxLo = (-kGuardPx + ox - K(0, 2)) / K(0, 0),
+               gxHi = (kGuardPx + ox - K(0, 2)) / K(0, 0);
+  const double gyLo = (-kGuardPx + oy - K(1, 2)) / K(1, 1),
+               gyHi = (kGuardPx + oy - K(1, 2)) / K(1, 1);
   const double skewX = K(0, 1) / K(0, 0);
   for (size_t i = 0; i < nv; ++i) {
     const Eigen::Vector3d pc = camera.R * mesh.positions[i].cast<double>() + camera.t;
@@ -350,11 +360,16 @@ Status Renderer::render(const RenderMesh& mesh, const Camera& camera, const Rend
       auto dist = [&](const Eigen::Vector3d& q) {
         const double xs = q.x() + skewX * q.y();
         switch (plane) {
-          case kNear: return q.z() - nearZ;
-          case kLeft: return xs - gxLo * q.z();
-          case kRight: return gxHi * q.z() - xs;
-          case kTop: return q.y() - gyLo * q.z();
-          default: return gyHi * q.z() - q.y();
+          case kNear:
+            return q.z() - nearZ;
+          case kLeft:
+            return xs - gxLo * q.z();
+          case kRight:
+            return gxHi * q.z() - xs;
+          case kTop:
+            return q.y() - gyLo * q.z();
+          default:
+            return gyHi * q.z() - q.y();
         }
       };
       // Near clipping can create vertices beyond a guard plane no input vertex crossed, so
@@ -381,8 +396,7 @@ Status Renderer::render(const RenderMesh& mesh, const Camera& camera, const Rend
       const Eigen::Vector3d p3[3] = {in[0].p, in[k].p, in[k + 1].p};
       const Eigen::Vector3d b3[3] = {in[0].bary, in[k].bary, in[k + 1].bary};
       if (p3[0].z() <= 0 || p3[1].z() <= 0 || p3[2].z() <= 0) continue;
-      m.addPrim(p3, b3, true, static_cast<int>(ti), K, ox, oy, w, h, options.cullBackFaces,
-                stats_);
+      m.addPrim(p3, b3, true, static_cast<int>(ti), K, ox, oy, w, h, options.cullBackFaces, stats_);
     }
   }
 
@@ -419,8 +433,10 @@ Status Renderer::render(const RenderMesh& mesh, const Camera& camera, const Rend
       ++covered;
       const Prim& p = m.prims[static_cast<size_t>(id)];
       const int64_t PX = int64_t(x) * kSub, PY = int64_t(y) * kSub;
-      const double l0 = static_cast<double>(edgeAt(p.X[1], p.Y[1], p.X[2], p.Y[2], PX, PY)) * p.invArea;
-      const double l1 = static_cast<double>(edgeAt(p.X[2], p.Y[2], p.X[0], p.Y[0], PX, PY)) * p.invArea;
+      const double l0 =
+          static_cast<double>(edgeAt(p.X[1], p.Y[1], p.X[2], p.Y[2], PX, PY)) * p.invArea;
+      const double l1 =
+          static_cast<double>(edgeAt(p.X[2], p.Y[2], p.X[0], p.Y[0], PX, PY)) * p.invArea;
       const double l2 = 1.0 - l0 - l1;
       const float iz = izAt(p, x, y);
       // Perspective-correct weights of the prim's vertices.
@@ -454,7 +470,8 @@ Status Renderer::render(const RenderMesh& mesh, const Camera& camera, const Rend
                           : mesh.triangleTexture[static_cast<size_t>(p.tri)];
       if (tex >= 0) {
         const Eigen::Vector2f uv = mesh.uvs[v0] * b[0] + mesh.uvs[v1] * b[1] + mesh.uvs[v2] * b[2];
-        albedo = sampleBilinear(mesh.textures[static_cast<size_t>(tex)], uv.x(), uv.y(), options.wrap);
+        albedo =
+            sampleBilinear(mesh.textures[static_cast<size_t>(tex)], uv.x(), uv.y(), options.wrap);
       } else if (hasColours) {
         const cv::Vec3b& c0 = mesh.vertexColours[v0];
         const cv::Vec3b& c1 = mesh.vertexColours[v1];
@@ -502,13 +519,13 @@ Status Renderer::render(const RenderMesh& mesh, const Camera& camera, const Rend
   if (distorted) {
     // Background outside the canvas cannot occur (the canvas holds the whole frame); the
     // border value covers the clamped, extreme-distortion case.
-    cv::remap(m.canvas.colour, out->colour, m.mapX, m.mapY, cv::INTER_LINEAR,
-              cv::BORDER_CONSTANT, cv::Scalar(bg[0], bg[1], bg[2]));
+    cv::remap(m.canvas.colour, out->colour, m.mapX, m.mapY, cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+              cv::Scalar(bg[0], bg[1], bg[2]));
     cv::remap(m.canvas.mask, out->mask, m.mapX, m.mapY, cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
-    cv::remap(m.canvas.labels, out->labels, m.mapX, m.mapY, cv::INTER_NEAREST,
-              cv::BORDER_CONSTANT, 0);
-    cv::remap(m.canvas.depth, out->depth, m.mapX, m.mapY, cv::INTER_NEAREST,
-              cv::BORDER_CONSTANT, 0);
+    cv::remap(m.canvas.labels, out->labels, m.mapX, m.mapY, cv::INTER_NEAREST, cv::BORDER_CONSTANT,
+              0);
+    cv::remap(m.canvas.depth, out->depth, m.mapX, m.mapY, cv::INTER_NEAREST, cv::BORDER_CONSTANT,
+              0);
   }
   if (r.spillStrength > 0.0 || r.blur || r.noiseSigma > 0.0) {
     internal::applySensorEffects(camera, options, out->mask, out->colour, m.realism);
@@ -517,7 +534,8 @@ Status Renderer::render(const RenderMesh& mesh, const Camera& camera, const Rend
 }
 
 Status RenderOptions::validate() const {
-  if (!(nearPlane > 0.0)) return invalidArgument(str("render: nearPlane ", nearPlane, " must be > 0"));
+  if (!(nearPlane > 0.0))
+    return invalidArgument(str("render: nearPlane ", nearPlane, " must be > 0"));
   if (!lightDirection.allFinite() || lightDirection.norm() == 0.0f) {
     return invalidArgument("render: lightDirection must be a non-zero vector");
   }

@@ -15,8 +15,8 @@
 namespace modelcap {
 
 struct Camera {
-  std::string name;   // view name ("front", ...), also the capture sub-folder name
-  int width = 0;      // image size in pixels
+  std::string name;  // view name ("front", ...), also the capture sub-folder name
+  int width = 0;     // image size in pixels
   int height = 0;
   Eigen::Matrix3d K = Eigen::Matrix3d::Identity();  // [fu 0 ou; 0 fv ov; 0 0 1], pixels
   // OpenCV distortion coefficients: empty (none), 4 (k1 k2 p1 p2), 5 (k1 k2 p1 p2 k3) or

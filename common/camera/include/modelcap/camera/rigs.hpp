@@ -9,10 +9,10 @@
 namespace modelcap {
 
 struct RigOptions {
-  int width = 640;    // image size in pixels, 320x240 .. 1920x1080 (any aspect)
+  int width = 640;  // image size in pixels, 320x240 .. 1920x1080 (any aspect)
   int height = 480;
-  double distance = 4.0;   // horizontal distance from the Y axis to each camera centre, metres
-  double aimHeight = 0.95; // height of the camera centres and of the point they look at, metres
+  double distance = 4.0;    // horizontal distance from the Y axis to each camera centre, metres
+  double aimHeight = 0.95;  // height of the camera centres and of the point they look at, metres
   // Vertical extent of the world seen at `distance`, metres. 2.3 m makes a 1.9 m person fill
   // ~83% of the image height; with a 4:3 image the 3.07 m horizontal extent holds a 1.9 m arm
   // span. The focal length follows: f = (height / 2) * distance / (verticalCoverage / 2).

@@ -36,11 +36,11 @@ struct RenderMesh {
   // Per-vertex texture coordinates: (0,0) is the top-left corner of the texture image,
   // (1,1) the bottom-right (v points down the rows, as in glTF).
   std::vector<Eigen::Vector2f> uvs;
-  std::vector<cv::Mat> textures;           // CV_8UC3 BGR albedo maps
+  std::vector<cv::Mat> textures;  // CV_8UC3 BGR albedo maps
   // Per triangle: index into `textures`, -1 = untextured. Empty = texture 0 for every
   // triangle when there is a texture and UVs.
   std::vector<int16_t> triangleTexture;
-  std::vector<cv::Vec3b> vertexColours;    // per vertex BGR albedo (untextured triangles)
+  std::vector<cv::Vec3b> vertexColours;  // per vertex BGR albedo (untextured triangles)
   // Part ids for the label image (1..255; 0 is the background). Per triangle wins over per
   // vertex; with per-vertex labels a pixel takes the label of the triangle corner nearest to
   // it (largest barycentric weight). Neither: label 1 everywhere.
@@ -59,20 +59,20 @@ std::vector<Eigen::Vector3f> computeVertexNormals(const RenderMesh& mesh);
 // the camera name.
 struct RealismOptions {
   uint64_t seed = 0;
-  double noiseSigma = 0.0;        // Gaussian sensor noise, grey levels (0..255 scale)
-  double unevenBackdrop = 0.0;    // relative brightness swing of the blue screen (0.1 = +-10%)
-  double spillStrength = 0.0;     // 0..1: blend of the backdrop colour into the subject's rim
-  double spillWidthPx = 3.0;      // 1/e width of the spill inside the silhouette, pixels
-  double contactShadow = 0.0;     // 0..1: darkening of the floor right under the feet
+  double noiseSigma = 0.0;            // Gaussian sensor noise, grey levels (0..255 scale)
+  double unevenBackdrop = 0.0;        // relative brightness swing of the blue screen (0.1 = +-10%)
+  double spillStrength = 0.0;         // 0..1: blend of the backdrop colour into the subject's rim
+  double spillWidthPx = 3.0;          // 1/e width of the spill inside the silhouette, pixels
+  double contactShadow = 0.0;         // 0..1: darkening of the floor right under the feet
   double contactShadowRadius = 0.15;  // metres: softness of that shadow
-  double floorY = 0.0;            // floor height, metres (the backdrop covers the floor)
-  bool blur = false;              // 3x3 Gaussian lens blur
+  double floorY = 0.0;                // floor height, metres (the backdrop covers the floor)
+  bool blur = false;                  // 3x3 Gaussian lens blur
 
   bool enabled() const;
   Status validate() const;
-  static RealismOptions clean();                     // none of the above
-  static RealismOptions studio(uint64_t seed = 0);   // a good real studio
-  static RealismOptions harsh(uint64_t seed = 0);    // a bad day: strong noise, spill, blotches
+  static RealismOptions clean();                    // none of the above
+  static RealismOptions studio(uint64_t seed = 0);  // a good real studio
+  static RealismOptions harsh(uint64_t seed = 0);   // a bad day: strong noise, spill, blotches
   // "clean", "studio" or "harsh".
   static Result<RealismOptions> preset(std::string_view name, uint64_t seed = 0);
 };
@@ -80,7 +80,7 @@ struct RealismOptions {
 enum class TextureWrap { kClamp, kRepeat };
 
 struct RenderOptions {
-  cv::Vec3b background{190, 80, 30};     // blue screen, BGR
+  cv::Vec3b background{190, 80, 30};       // blue screen, BGR
   cv::Vec3b defaultAlbedo{170, 170, 170};  // BGR, for triangles without texture or colours
   // Direction towards the light. In the camera frame (a light beside each camera, so every
   // view is lit alike) when lightInCameraFrame, else in the world frame. Normalised on use.
@@ -91,7 +91,7 @@ struct RenderOptions {
   bool cullBackFaces = true;  // skip triangles seen from behind (closed meshes)
   double nearPlane = 0.01;    // metres
   TextureWrap wrap = TextureWrap::kClamp;
-  RealismOptions realism;     // default: clean
+  RealismOptions realism;  // default: clean
 
   Status validate() const;
 };
