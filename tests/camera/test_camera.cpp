@@ -258,6 +258,24 @@ TEST(Calibration, ReadsEasyMocapPair) {
   }
 }
 
+TEST(Calibration, EasyMocapWriteReadRoundTrip) {
+  const std::string dir = tempDir("easymocap_roundtrip");
+  std::vector<Camera> cams = orthogonal4();
+  cams.push_back(distortedCamera());
+  cams.back().name = "01";  // looks like a number: must stay a string
+  ASSERT_TRUE(writeEasyMocap(dir + "/intri.yml", dir + "/extri.yml", cams).isOk());
+  auto back = readEasyMocap(dir + "/intri.yml", dir + "/extri.yml");
+  ASSERT_TRUE(back.isOk()) << back.status().toString();
+  ASSERT_EQ(back->size(), cams.size());
+  for (size_t i = 0; i < cams.size(); ++i) {
+    EXPECT_EQ((*back)[i].name, cams[i].name);
+    EXPECT_EQ((*back)[i].width, cams[i].width);
+    EXPECT_EQ((*back)[i].K, cams[i].K);
+    EXPECT_EQ((*back)[i].R, cams[i].R);  // Rot_ is read, exactly
+    EXPECT_EQ((*back)[i].t, cams[i].t);
+  }
+}
+
 // A valid one-camera modelcap file whose parts can be swapped out.
 std::string calibText(const std::string& name, const std::string& K, const std::string& R,
                       const std::string& t, const std::string& extra = "",

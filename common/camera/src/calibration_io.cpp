@@ -251,6 +251,42 @@ Result<std::vector<Camera>> readCalibration(const std::string& path) {
   return cams;
 }
 
+Status writeEasyMocap(const std::string& intriPath, const std::string& extriPath,
+                      const std::vector<Camera>& cameras) {
+  MC_RETURN_IF_ERROR(validateCameras(cameras));
+  std::string intriText, extriText;
+  try {
+    const int mode =
+        cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML;
+    cv::FileStorage intri(".yml", mode), extri(".yml", mode);
+    for (cv::FileStorage* fs : {&intri, &extri}) {
+      *fs << "names"
+          << "[";
+      for (const Camera& c : cameras) *fs << c.name;
+      *fs << "]";
+    }
+    for (const Camera& c : cameras) {
+      intri << "K_" + c.name << toMat(c.K);
+      Eigen::VectorXd d = c.dist;
+      if (d.size() == 0) d = Eigen::VectorXd::Zero(5);
+      intri << "dist_" + c.name << toMat(d.transpose());
+      intri << "H_" + c.name << c.height;
+      intri << "W_" + c.name << c.width;
+      const Eigen::AngleAxisd aa(c.R);
+      const Eigen::Vector3d rvec = aa.angle() * aa.axis();
+      extri << "R_" + c.name << toMat(rvec);
+      extri << "Rot_" + c.name << toMat(c.R);
+      extri << "T_" + c.name << toMat(c.t);
+    }
+    intriText = intri.releaseAndGetString();
+    extriText = extri.releaseAndGetString();
+  } catch (const cv::Exception& e) {
+    return internalError(str("cannot format EasyMocap calibration: ", e.what()));
+  }
+  MC_RETURN_IF_ERROR(writeFileAtomic(intriPath, intriText));
+  return writeFileAtomic(extriPath, extriText);
+}
+
 Result<std::vector<Camera>> readEasyMocap(const std::string& intriPath,
                                           const std::string& extriPath,
                                           const EasyMocapOptions& options) {

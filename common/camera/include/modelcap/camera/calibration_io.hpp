@@ -47,6 +47,11 @@ Result<std::vector<Camera>> readEasyMocap(const std::string& intriPath,
                                           const std::string& extriPath,
                                           const EasyMocapOptions& options = {});
 
+// Writes the EasyMocap pair (names, K_, dist_, H_, W_ in intri; Rot_, R_ as a Rodrigues
+// vector, T_ in extri), for tools that read that layout.
+Status writeEasyMocap(const std::string& intriPath, const std::string& extriPath,
+                      const std::vector<Camera>& cameras);
+
 // Checks a camera list as the readers do: each camera valid, names unique and usable as
 // folder names (non-empty, no '/').
 Status validateCameras(const std::vector<Camera>& cameras);
