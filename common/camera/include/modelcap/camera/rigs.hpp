@@ -31,6 +31,7 @@ struct RigOptions {
 // This is ring(4) with names: each view is the previous one turned +90 degrees about +Y.
 std::vector<Camera> orthogonal4(const RigOptions& options = {});
 
+// Both rig functions abort on invalid options: check user-supplied ones with validate() first.
 // n cameras evenly spaced on a horizontal circle, camera i at angle 2*pi*i/n about +Y from the
 // front position (+Z), named "cam00", "cam01", ...; n >= 1.
 std::vector<Camera> ring(int n, const RigOptions& options = {});
