@@ -19,6 +19,7 @@ using Runner = std::function<int()>;
 
 void addMasterCommand(CLI::App& app, Globals& g, Runner& run);
 void addGraphCommands(CLI::App& app, Globals& g, Runner& run);  // node, topic, graph
+void addLaunchCommand(CLI::App& app, Globals& g, Runner& run);
 
 // Prints "modelcap: <message>" on stderr and returns exit code 1.
 int fail(const std::string& message);

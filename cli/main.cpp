@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
                  "Master address (default: $MODELCAP_MASTER or tcp://127.0.0.1:11411)");
   addMasterCommand(app, g, run);
   addGraphCommands(app, g, run);
+  addLaunchCommand(app, g, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -29,6 +29,8 @@ TEST(Strings, StrictParses) {
   EXPECT_DOUBLE_EQ(*parseDouble("2.5"), 2.5);
   EXPECT_FALSE(parseDouble("2.5.1"));
   EXPECT_FALSE(parseDouble("nan"));
+  EXPECT_FALSE(parseDouble("1e999"));
+  EXPECT_TRUE(parseDouble("1e-320"));  // subnormal: still a number
   EXPECT_EQ(parseBool("true"), true);
   EXPECT_FALSE(parseBool("maybe"));
   EXPECT_EQ(split("a,b,,c", ','), (std::vector<std::string>{"a", "b", "", "c"}));

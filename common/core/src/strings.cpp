@@ -57,7 +57,9 @@ std::optional<double> parseDouble(std::string_view s) {
   char* end = nullptr;
   errno = 0;
   double v = std::strtod(tmp.c_str(), &end);
-  if (errno != 0 || end != tmp.c_str() + tmp.size() || !std::isfinite(v)) return std::nullopt;
+  // Underflow (a subnormal or zero result) is still the number written; overflow is not.
+  bool overflow = errno == ERANGE && std::fabs(v) > 1.0;
+  if (overflow || end != tmp.c_str() + tmp.size() || !std::isfinite(v)) return std::nullopt;
   return v;
 }
 
