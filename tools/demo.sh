@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# make demo: a master and a small live graph, and what the CLI shows of it.
+set -euo pipefail
+build=${1:-build}
+bin="$build/bin"
+work=$(mktemp -d)
+cleanup() {
+  [[ -n "${launch_pid:-}" ]] && kill -INT "$launch_pid" 2>/dev/null && wait "$launch_pid" 2>/dev/null || true
+  [[ -n "${master_pid:-}" ]] && kill -INT "$master_pid" 2>/dev/null && wait "$master_pid" 2>/dev/null || true
+  rm -rf "$work"
+}
+trap cleanup EXIT
+
+say() { printf '\n\033[1m== %s\033[0m\n' "$*"; }
+
+say "starting a master on a free port"
+"$bin/modelcap" master --master 'tcp://127.0.0.1:*' >"$work/master.log" 2>&1 &
+master_pid=$!
+for _ in $(seq 100); do
+  grep -q 'listening on' "$work/master.log" 2>/dev/null && break
+  sleep 0.05
+done
+master=$(awk '/listening on/ {print $NF}' "$work/master.log")
+[[ -n "$master" ]] || { echo "the master did not start:"; cat "$work/master.log"; exit 1; }
+echo "master: $master"
+export MODELCAP_MASTER="$master"
+
+say "modelcap launch launch/demo.yaml (talker -> /chatter -> listener)"
+"$bin/modelcap" launch launch/demo.yaml >"$work/launch.log" 2>&1 &
+launch_pid=$!
+for _ in $(seq 200); do
+  "$bin/modelcap" topic list 2>/dev/null | grep -q '^/chatter$' && break
+  sleep 0.05
+done
+
+say "modelcap node list";           "$bin/modelcap" node list
+say "modelcap topic list -v";       "$bin/modelcap" topic list -v
+say "modelcap topic echo /chatter --count 3"; "$bin/modelcap" topic echo /chatter --count 3
+say "modelcap topic echo /chatter --count 3 --json"; "$bin/modelcap" topic echo /chatter --count 3 --json
+say "modelcap topic hz /chatter";   "$bin/modelcap" topic hz /chatter --reports 2
+say "modelcap topic bw /chatter";   "$bin/modelcap" topic bw /chatter --reports 1
+say "modelcap topic info /chatter"; "$bin/modelcap" topic info /chatter
+say "modelcap graph";               "$bin/modelcap" graph
+say "what the nodes printed";       cat "$work/launch.log"
