@@ -1,4 +1,4 @@
 # The `modelcap` command: one verb group per source file, registered in main.cpp.
 modelcap_executable(NAME modelcap
-  SOURCES main.cpp graph_commands.cpp launch_command.cpp
-  DEPS modelcap_graph modelcap_launch CLI11::CLI11)
+  SOURCES main.cpp graph_commands.cpp launch_command.cpp bag_command.cpp
+  DEPS modelcap_graph modelcap_launch modelcap_bagtools CLI11::CLI11)

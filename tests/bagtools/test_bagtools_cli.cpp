@@ -1,0 +1,236 @@
+// `modelcap bag` against a live graph: the master, a talker, a listener, the recorder and the
+// player as real processes. Every wait is on a condition with a deadline; ports are ephemeral.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <thread>
+
+#include "modelcap/bag/reader.hpp"
+#include "modelcap/core/strings.hpp"
+#include "modelcap/graph/master.hpp"
+#include "process.hpp"
+
+namespace modelcap {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::binPath;
+using testing::Process;
+
+constexpr int kStartMs = 10000;
+
+fs::path tempDir(const std::string& name) {
+  fs::path d = fs::temp_directory_path() / str("modelcap_bagcli_", getpid(), "_", name);
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+struct Master {
+  std::unique_ptr<Process> proc;
+  std::string address;
+  Master() {
+    proc = std::make_unique<Process>(
+        std::vector<std::string>{binPath("modelcap"), "master", "--master", "tcp://127.0.0.1:*"});
+    auto line = proc->waitForPrefix("modelcap master: listening on ", kStartMs);
+    if (line) address = line->substr(line->rfind(' ') + 1);
+  }
+};
+
+std::unique_ptr<Process> node(const std::string& exe, const std::string& name,
+                              const std::string& master, std::vector<std::string> params) {
+  std::vector<std::string> argv{binPath(exe), "--name", name, "--master", master};
+  for (auto& p : params) {
+    argv.push_back("--param");
+    argv.push_back(p);
+  }
+  return std::make_unique<Process>(argv);
+}
+
+std::unique_ptr<Process> modelcap(const std::string& master, std::vector<std::string> args) {
+  std::vector<std::string> argv{binPath("modelcap")};
+  if (!master.empty()) {
+    argv.push_back("--master");
+    argv.push_back(master);
+  }
+  argv.insert(argv.end(), args.begin(), args.end());
+  return std::make_unique<Process>(argv);
+}
+
+// Runs a modelcap command to completion: (exit code, output).
+std::pair<int, std::string> run(std::vector<std::string> args, int timeoutMs = 60000) {
+  auto p = modelcap("", std::move(args));
+  std::string out;
+  while (auto line = p->readLine(timeoutMs)) out += *line + "\n";
+  auto code = p->waitExit(timeoutMs);
+  return {code.value_or(-1), out};
+}
+
+bool waitUntil(const std::function<bool()>& cond, int timeoutMs) {
+  auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeoutMs);
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (cond()) return true;
+    // Polling the master is the condition; a short pause keeps it from spinning hot.
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return cond();
+}
+
+// What the recorder's subscription on `topic` has received, as the master knows it.
+uint64_t recorderReceived(const std::string& master, const std::string& topic) {
+  auto g = queryMaster(master, 1000);
+  if (!g) return 0;
+  for (const auto& t : g->topics()) {
+    if (t.name() != topic) continue;
+    std::set<uint64_t> ids;
+    for (const auto& s : t.subscribers())
+      if (s.node().rfind("/_modelcap_bag/record", 0) == 0) ids.insert(s.id());
+    for (const auto& s : t.subscriber_stats())
+      if (ids.count(s.id())) return s.received();
+  }
+  return 0;
+}
+
+// Records 500 talker messages on /chatter into `path`. With kill, the recorder is SIGKILLed
+// once everything arrived (before it could finish the file); else stopped with SIGINT.
+std::string recordChatter(const Master& m, const fs::path& path, bool kill,
+                          std::vector<std::string> extra = {}) {
+  std::vector<std::string> args{"bag", "record", "-o", path.string(), "/chatter"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  auto rec = modelcap(m.address, args);
+  EXPECT_TRUE(rec->waitForPrefix("recording to ", kStartMs)) << rec->output();
+  auto talker = node("modelcap-test-talker", "talker", m.address, {"count=500"});
+  EXPECT_EQ(talker->waitExit(30000), 0) << talker->rest();
+  // The counts reach the master with the recorder's next heartbeat.
+  EXPECT_TRUE(waitUntil([&] { return recorderReceived(m.address, "/chatter") >= 500; }, 15000));
+  rec->signal(kill ? SIGKILL : SIGINT);
+  auto code = rec->waitExit(15000);
+  EXPECT_EQ(code, kill ? 128 + SIGKILL : 0) << rec->rest();
+  return rec->rest();
+}
+
+int countLines(const std::string& s, const std::string& needle) {
+  int n = 0;
+  for (const auto& l : split(s, '\n'))
+    if (!l.empty() && l.find(needle) != std::string::npos) ++n;
+  return n;
+}
+
+// Reads FILE with npm @mcap/core through tests/bag/interop.mjs (installed on first use into
+// <build>/npm, as test_bag_interop does).
+int mcapCoreRead(const fs::path& file, int expected) {
+  const fs::path npm = fs::path(MODELCAP_BIN_DIR).parent_path() / "npm";
+  auto sh = [](const std::string& cmd) {
+    int rc = std::system(cmd.c_str());
+    return WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
+  };
+  if (!fs::exists(npm / "node_modules/@mcap/core/package.json") ||
+      !fs::exists(npm / "node_modules/fzstd") || !fs::exists(npm / "node_modules/lz4js")) {
+    fs::create_directories(npm);
+    if (sh("npm install --silent --no-audit --no-fund --prefix '" + npm.string() +
+           "' @mcap/core@2 fzstd lz4js > '" + (npm / "install.log").string() + "' 2>&1") != 0)
+      return 200;
+  }
+  fs::copy_file(fs::path(MODELCAP_SOURCE_DIR) / "tests/bag/interop.mjs", npm / "interop.mjs",
+                fs::copy_options::overwrite_existing);
+  return sh("cd '" + npm.string() + "' && node interop.mjs read '" + file.string() + "' " +
+            std::to_string(expected));
+}
+
+TEST(BagCli, RecordInfoCatPlayInterop) {
+  Master m;
+  ASSERT_FALSE(m.address.empty()) << m.proc->output();
+  auto dir = tempDir("record");
+  auto bagPath = dir / "chatter.mcap";
+  std::string summary = recordChatter(m, bagPath, false);
+  EXPECT_NE(summary.find("/chatter [modelcap.msgs.Header]: 500 messages"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("file: " + bagPath.string()), std::string::npos) << summary;
+
+  auto [infoCode, info] = run({"bag", "info", bagPath.string()});
+  EXPECT_EQ(infoCode, 0) << info;
+  EXPECT_NE(info.find("/chatter  500 msgs  [modelcap.msgs.Header]"), std::string::npos) << info;
+  EXPECT_NE(info.find("messages:    500"), std::string::npos) << info;
+
+  auto [catCode, cat] = run({"bag", "cat", bagPath.string(), "--json"});
+  EXPECT_EQ(catCode, 0);
+  EXPECT_EQ(countLines(cat, "{\"topic\":\"/chatter\""), 500);
+  EXPECT_EQ(countLines(cat, "{"), 500);
+
+  EXPECT_EQ(mcapCoreRead(bagPath, 500), 0);
+
+  auto listener = node("modelcap-test-listener", "listener", m.address, {"expect=500"});
+  ASSERT_TRUE(listener->waitForPrefix("ready", kStartMs)) << listener->output();
+  auto play = modelcap(m.address, {"bag", "play", bagPath.string(), "--rate", "20",
+                                   "--wait-subscribers", "10"});
+  auto played = play->waitExit(60000);
+  std::string playOut = play->rest();
+  EXPECT_EQ(played, 0) << playOut;
+  EXPECT_NE(playOut.find("played 500 messages"), std::string::npos) << playOut;
+  auto done = listener->waitForPrefix("done ", 30000);
+  ASSERT_TRUE(done) << listener->output();
+  EXPECT_NE(done->find("received=500 inorder=1"), std::string::npos) << *done;
+}
+
+TEST(BagCli, KilledRecorderIsRecoverable) {
+  Master m;
+  ASSERT_FALSE(m.address.empty()) << m.proc->output();
+  auto dir = tempDir("killed");
+  auto bagPath = dir / "killed.mcap";
+  recordChatter(m, bagPath, true, {"--chunk-size", "1024", "--compression", "lz4"});
+  // Messages in the complete chunks the recorder flushed before it died.
+  auto src = bag::FileSource::open(bagPath.string());
+  ASSERT_TRUE(src.isOk());
+  bag::StreamReader sr(**src);
+  bag::StreamRecord r;
+  uint64_t complete = 0;
+  for (;;) {
+    auto n = sr.next(r);
+    if (!n || !*n) break;
+    if (std::holds_alternative<bag::Message>(r.record)) ++complete;
+  }
+  EXPECT_GT(complete, 400u);  // at most the open chunk (~20 messages) is lost
+  EXPECT_LE(complete, 500u);
+
+  auto [infoCode, info] = run({"bag", "info", bagPath.string()});
+  EXPECT_NE(infoCode, 0);
+  EXPECT_NE(info.find("offset"), std::string::npos) << info;
+  auto [playCode, playOut] = run({"bag", "play", bagPath.string(), "--master", m.address});
+  EXPECT_NE(playCode, 0);
+  EXPECT_NE(playOut.find("offset"), std::string::npos) << playOut;
+
+  auto fixed = dir / "fixed.mcap";
+  auto [code, out] = run({"bag", "recover", bagPath.string(), fixed.string()});
+  EXPECT_EQ(code, 0) << out;
+  EXPECT_NE(out.find("kept:"), std::string::npos) << out;
+  EXPECT_NE(out.find("dropped:"), std::string::npos) << out;
+  auto reader = bag::McapReader::open(fixed.string());
+  ASSERT_TRUE(reader.isOk()) << reader.status().message();
+  EXPECT_TRUE((*reader)->indexed());
+  EXPECT_EQ((*reader)->info().messageCount, complete);
+  EXPECT_EQ(mcapCoreRead(fixed, static_cast<int>(complete)), 0);
+}
+
+TEST(BagCli, CorruptFilesFailWithOffset) {
+  auto dir = tempDir("corrupt");
+  {
+    std::ofstream f(dir / "junk.mcap", std::ios::binary);
+    f << std::string("\x89MCAP0\r\n", 8) << std::string(40, '\x01');
+  }
+  auto [code, out] = run({"bag", "info", (dir / "junk.mcap").string()});
+  EXPECT_NE(code, 0);
+  EXPECT_NE(out.find("offset"), std::string::npos) << out;
+  auto [pcode, pout] = run({"bag", "play", (dir / "junk.mcap").string()});
+  EXPECT_NE(pcode, 0);
+  EXPECT_NE(pout.find("offset"), std::string::npos) << pout;
+  auto [mcode, mout] = run({"bag", "info", (dir / "missing.mcap").string()});
+  EXPECT_NE(mcode, 0);
+  EXPECT_NE(mout.find("no such file"), std::string::npos) << mout;
+  auto [rcode, rout] = run({"bag", "record", "-o", (dir / "x.mcap").string()});
+  EXPECT_NE(rcode, 0);
+  EXPECT_NE(rout.find("--all"), std::string::npos) << rout;
+}
+
+}  // namespace
+}  // namespace modelcap
