@@ -1,0 +1,555 @@
+#include "modelcap/segment/segmenter.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+
+#include "modelcap/core/strings.hpp"
+#include "modelcap/segment/chain.hpp"
+
+namespace modelcap {
+namespace {
+
+constexpr int kLutBits = 6;  // per channel
+constexpr int kLutSize = 1 << (3 * kLutBits);
+constexpr uint8_t kClassWeak = 128;
+constexpr uint8_t kClassStrong = 255;
+
+inline int lutIndex(const uint8_t* p) {
+  return ((p[0] >> 2) << 12) | ((p[1] >> 2) << 6) | (p[2] >> 2);
+}
+
+std::array<double, 3> chromaticity(cv::Vec3b c, double e) {
+  const double s = c[0] + c[1] + c[2] + 3 * e;
+  return {(c[0] + e) / s, (c[1] + e) / s, (c[2] + e) / s};
+}
+
+double greyDistance(const std::array<double, 3>& k) {
+  double g2 = 0;
+  for (double v : k) g2 += (v - 1.0 / 3.0) * (v - 1.0 / 3.0);
+  return std::sqrt(g2);
+}
+
+bool touchesBorder(const cv::Rect& r, cv::Size s, std::string* sides) {
+  std::vector<std::string> v;
+  if (r.x <= 0) v.push_back("left");
+  if (r.y <= 0) v.push_back("top");
+  if (r.x + r.width >= s.width) v.push_back("right");
+  if (r.y + r.height >= s.height) v.push_back("bottom");
+  *sides = join(v, ", ");
+  return !v.empty();
+}
+
+}  // namespace
+
+const char* toString(SegmentStatus status) {
+  switch (status) {
+    case SegmentStatus::kOk:
+      return "ok";
+    case SegmentStatus::kNoPerson:
+      return "no person";
+    case SegmentStatus::kBadInput:
+      return "bad input";
+    case SegmentStatus::kBadKey:
+      return "bad key";
+  }
+  return "?";
+}
+
+Status SegmenterOptions::validate() const {
+  auto in01 = [](double v) { return std::isfinite(v) && v >= 0.0 && v <= 1.0; };
+  if (keyBorderPx < 0) return invalidArgument("segmenter: keyBorderPx must be >= 0");
+  if (!(keyRetuneTolerance >= 0 && keyRetuneTolerance < 1)) {
+    return invalidArgument("segmenter: keyRetuneTolerance must be in [0, 1)");
+  }
+  if (!(minKeySaturation > 0 && minKeySaturation < 0.8)) {
+    return invalidArgument("segmenter: minKeySaturation must be in (0, 0.8)");
+  }
+  if (!(darkBias >= 0 && darkBias <= 64)) return invalidArgument("segmenter: darkBias in [0, 64]");
+  if (!in01(keyLikeThreshold) || !in01(weakThreshold) || !in01(strongThreshold) ||
+      !(keyLikeThreshold < weakThreshold && weakThreshold <= strongThreshold)) {
+    return invalidArgument(
+        str("segmenter: need 0 <= keyLikeThreshold < weakThreshold <= strongThreshold <= 1 (got ",
+            keyLikeThreshold, ", ", weakThreshold, ", ", strongThreshold, ")"));
+  }
+  if (!(plateChromaGain > 0) || !(plateLumaGain > 0) || !in01(plateShadowTolerance) ||
+      !(plateHighlightTolerance >= 0)) {
+    return invalidArgument("segmenter: plate gains must be > 0, tolerances >= 0 (shadow <= 1)");
+  }
+  if (morphRadiusPx < 0 || morphRadiusPx > 15) {
+    return invalidArgument("segmenter: morphRadiusPx must be in [0, 15]");
+  }
+  if (minBlobAreaPx < 1 || minPersonAreaPx < minBlobAreaPx) {
+    return invalidArgument("segmenter: need 1 <= minBlobAreaPx <= minPersonAreaPx");
+  }
+  if (!in01(secondBlobFraction)) return invalidArgument("segmenter: secondBlobFraction in [0, 1]");
+  if (maxFilledHoleAreaPx < 0) return invalidArgument("segmenter: maxFilledHoleAreaPx >= 0");
+  if (!in01(holeKeyFraction)) return invalidArgument("segmenter: holeKeyFraction in [0, 1]");
+  if (!in01(minAreaFraction) || !in01(maxAreaFraction) || minAreaFraction >= maxAreaFraction) {
+    return invalidArgument("segmenter: need 0 <= minAreaFraction < maxAreaFraction <= 1");
+  }
+  if (!(edgeAlphaThreshold > 0 && edgeAlphaThreshold < 1) || !(edgeMinContrast >= 0)) {
+    return invalidArgument("segmenter: edgeAlphaThreshold in (0, 1), edgeMinContrast >= 0");
+  }
+  if (despillRadiusPx < 1 || despillRadiusPx > 64) {
+    return invalidArgument("segmenter: despillRadiusPx in [1, 64]");
+  }
+  if (keyMode == KeyMode::kGiven) {
+    const double sat = greyDistance(chromaticity(keyColour, darkBias));
+    if (sat < minKeySaturation) {
+      return invalidArgument(str("segmenter: the given key colour is too grey (saturation ", sat,
+                                 " < minKeySaturation ", minKeySaturation, ")"));
+    }
+  }
+  return Status::ok();
+}
+
+struct Segmenter::Impl {
+  SegmenterOptions o;
+  // Chroma-key tables, indexed by lutIndex: class (0 / weak / strong) and soft alpha.
+  std::vector<uint8_t> lutClass, lutAlpha;
+  bool hasLut = false;
+  cv::Vec3b lutKey{0, 0, 0};
+  std::array<double, 3> lutKeyChroma{0, 0, 0};
+  cv::Mat plate;  // clean plate, BGR
+  bool plateKeyValid = false;
+  cv::Vec3b plateKey{0, 0, 0};
+  // Scratch.
+  cv::Mat cls, roiMask, tmp, tmp2, inner, outer, bandHi, bandLo, refined;
+  std::vector<std::vector<cv::Point>> contours;
+  std::vector<cv::Vec4i> hierarchy;
+
+  uint8_t classOf(double d) const {
+    return d >= o.strongThreshold ? kClassStrong : (d >= o.weakThreshold ? kClassWeak : 0);
+  }
+  uint8_t alphaOf(double d) const {
+    const double a = (d - o.keyLikeThreshold) / (o.strongThreshold - o.keyLikeThreshold);
+    return cv::saturate_cast<uint8_t>(255.0 * std::clamp(a, 0.0, 1.0));
+  }
+
+  void buildLut(cv::Vec3b key) {
+    lutClass.resize(kLutSize);
+    lutAlpha.resize(kLutSize);
+    const double e = o.darkBias;
+    const auto k = chromaticity(key, e);
+    const double g = std::max(1e-9, greyDistance(k));
+    const double step = 256.0 / (1 << kLutBits);
+    for (int b = 0; b < (1 << kLutBits); ++b) {
+      const double vb = b * step + (step - 1) / 2 + e;
+      for (int gi = 0; gi < (1 << kLutBits); ++gi) {
+        const double vg = gi * step + (step - 1) / 2 + e;
+        for (int r = 0; r < (1 << kLutBits); ++r) {
+          const double vr = r * step + (step - 1) / 2 + e;
+          const double s = vb + vg + vr;
+          const double db = vb / s - k[0], dg = vg / s - k[1], dr = vr / s - k[2];
+          const double d = std::sqrt(db * db + dg * dg + dr * dr) / g;
+          const int i = (b << (2 * kLutBits)) | (gi << kLutBits) | r;
+          lutClass[i] = classOf(d);
+          lutAlpha[i] = alphaOf(d);
+        }
+      }
+    }
+    lutKey = key;
+    lutKeyChroma = k;
+    hasLut = true;
+  }
+
+  void ensureLut(cv::Vec3b key) {
+    const auto k = chromaticity(key, o.darkBias);
+    double d2 = 0;
+    for (int c = 0; c < 3; ++c) d2 += (k[c] - lutKeyChroma[c]) * (k[c] - lutKeyChroma[c]);
+    if (!hasLut || std::sqrt(d2) > o.keyRetuneTolerance) buildLut(key);
+  }
+
+  // Clean-plate difference score of pixel c against plate pixel p (0 = background).
+  double plateScore(const uint8_t* c, const uint8_t* p) const {
+    const double e = o.darkBias;
+    const double sc = c[0] + c[1] + c[2] + 3 * e, sp = p[0] + p[1] + p[2] + 3 * e;
+    double d2 = 0;
+    for (int i = 0; i < 3; ++i) {
+      const double dc = (c[i] + e) / sc - (p[i] + e) / sp;
+      d2 += dc * dc;
+    }
+    const double ratio = sc / sp;
+    const double dl = std::max(
+        {0.0, (1.0 - o.plateShadowTolerance) - ratio, ratio - (1.0 + o.plateHighlightTolerance)});
+    return std::max(std::sqrt(d2) * o.plateChromaGain, dl * o.plateLumaGain);
+  }
+
+  bool plateMode() const { return o.method == SegmentMethod::kPlateDifference; }
+
+  // Alpha of pixel (x, y) of `bgr` (full-image coordinates).
+  uint8_t alphaAt(const cv::Mat& bgr, int x, int y) const {
+    const uint8_t* c = bgr.ptr<uint8_t>(y) + 3 * x;
+    if (plateMode()) return alphaOf(plateScore(c, plate.ptr<uint8_t>(y) + 3 * x));
+    return lutAlpha[lutIndex(c)];
+  }
+
+  // Re-decides the pixels within 1 px of the mask's rim by a local two-colour model: the
+  // subject colour S (mean of mask pixels >= 2 px inside, in a 7x7 window), the backdrop K
+  // (mean of pixels >= 2 px outside; the plate pixel in plate mode) and the pixel's mixing
+  // fraction a = (P - K).(S - K) / |S - K|^2, which is linear in coverage (unlike chroma).
+  void refineEdges(const cv::Mat& bgr, const cv::Rect& roi) {
+    const cv::Mat cross = cv::getStructuringElement(cv::MORPH_CROSS, {3, 3});
+    const cv::Mat box5 = cv::getStructuringElement(cv::MORPH_RECT, {5, 5});
+    cv::erode(roiMask, inner, box5, {-1, -1}, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+    cv::dilate(roiMask, outer, box5, {-1, -1}, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+    cv::dilate(roiMask, bandHi, cross);
+    cv::erode(roiMask, bandLo, cross, {-1, -1}, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+    refined = roiMask.clone();
+    const int w = roi.width, h = roi.height;
+    const int thr = static_cast<int>(std::lround(o.edgeAlphaThreshold * 1024));
+    for (int y = 0; y < h; ++y) {
+      const uint8_t* hi = bandHi.ptr<uint8_t>(y);
+      const uint8_t* lo = bandLo.ptr<uint8_t>(y);
+      uint8_t* dst = refined.ptr<uint8_t>(y);
+      for (int x = 0; x < w; ++x) {
+        if (hi[x] == lo[x]) continue;  // not within 1 px of the rim
+        int sS[3] = {0, 0, 0}, sK[3] = {0, 0, 0}, nS = 0, nK = 0;
+        const int y0 = std::max(0, y - 3), y1 = std::min(h - 1, y + 3);
+        const int x0 = std::max(0, x - 3), x1 = std::min(w - 1, x + 3);
+        for (int yy = y0; yy <= y1; ++yy) {
+          const uint8_t* in = inner.ptr<uint8_t>(yy);
+          const uint8_t* ou = outer.ptr<uint8_t>(yy);
+          const uint8_t* c = bgr.ptr<uint8_t>(roi.y + yy) + 3 * roi.x;
+          for (int xx = x0; xx <= x1; ++xx) {
+            if (in[xx]) {
+              sS[0] += c[3 * xx];
+              sS[1] += c[3 * xx + 1];
+              sS[2] += c[3 * xx + 2];
+              ++nS;
+            } else if (!ou[xx] && !plateMode()) {
+              sK[0] += c[3 * xx];
+              sK[1] += c[3 * xx + 1];
+              sK[2] += c[3 * xx + 2];
+              ++nK;
+            }
+          }
+        }
+        if (nS == 0) continue;
+        double K[3];
+        if (plateMode()) {
+          const uint8_t* q = plate.ptr<uint8_t>(roi.y + y) + 3 * (roi.x + x);
+          for (int c = 0; c < 3; ++c) K[c] = q[c];
+        } else {
+          if (nK == 0) continue;
+          for (int c = 0; c < 3; ++c) K[c] = double(sK[c]) / nK;
+        }
+        const uint8_t* P = bgr.ptr<uint8_t>(roi.y + y) + 3 * (roi.x + x);
+        double num = 0, den = 0;
+        for (int c = 0; c < 3; ++c) {
+          const double d = double(sS[c]) / nS - K[c];
+          num += (P[c] - K[c]) * d;
+          den += d * d;
+        }
+        if (den < o.edgeMinContrast * o.edgeMinContrast) continue;
+        dst[x] = num * 1024 >= thr * den ? 255 : 0;
+      }
+    }
+    std::swap(roiMask, refined);
+  }
+
+  void classify(const cv::Mat& bgr) {
+    cls.create(bgr.size(), CV_8U);
+    const int w = bgr.cols;
+    if (plateMode()) {
+      for (int y = 0; y < bgr.rows; ++y) {
+        const uint8_t* p = bgr.ptr<uint8_t>(y);
+        const uint8_t* q = plate.ptr<uint8_t>(y);
+        uint8_t* out = cls.ptr<uint8_t>(y);
+        for (int x = 0; x < w; ++x) out[x] = classOf(plateScore(p + 3 * x, q + 3 * x));
+      }
+      return;
+    }
+    const uint8_t* lut = lutClass.data();
+    int rows = bgr.rows, cols = w;
+    if (bgr.isContinuous() && cls.isContinuous()) {
+      cols *= rows;
+      rows = 1;
+    }
+    for (int y = 0; y < rows; ++y) {
+      const uint8_t* p = bgr.ptr<uint8_t>(y);
+      uint8_t* out = cls.ptr<uint8_t>(y);
+      for (int x = 0; x < cols; ++x, p += 3) out[x] = lut[lutIndex(p)];
+    }
+  }
+};
+
+Segmenter::Segmenter(const SegmenterOptions& options) : impl_(std::make_unique<Impl>()) {
+  const Status s = options.validate();
+  MC_CHECK(s.isOk(), s.message().c_str());
+  impl_->o = options;
+  if (options.method == SegmentMethod::kChromaKey) impl_->buildLut(options.keyColour);
+}
+Segmenter::~Segmenter() = default;
+Segmenter::Segmenter(Segmenter&&) noexcept = default;
+Segmenter& Segmenter::operator=(Segmenter&&) noexcept = default;
+
+const SegmenterOptions& Segmenter::options() const {
+  return impl_->o;
+}
+cv::Vec3b Segmenter::currentKey() const {
+  return impl_->lutKey;
+}
+
+double Segmenter::chromaScore(cv::Vec3b bgr) const {
+  return chromaDistance(bgr, impl_->lutKey, impl_->o.darkBias);
+}
+
+Status Segmenter::setCleanPlate(const cv::Mat& bgr) {
+  if (bgr.empty() || bgr.type() != CV_8UC3) {
+    return invalidArgument("segmenter: the clean plate must be a non-empty BGR8 image");
+  }
+  impl_->plate = bgr.clone();
+  impl_->plateKeyValid = false;
+  if (impl_->o.keyMode == KeyMode::kPlate && impl_->o.method == SegmentMethod::kChromaKey) {
+    auto key = estimateKeyColour(bgr, 0, impl_->o.minKeySaturation);
+    if (!key) return key.status();
+    impl_->plateKey = *key;
+    impl_->plateKeyValid = true;
+    impl_->buildLut(*key);
+  }
+  return Status::ok();
+}
+
+void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
+  Impl& m = *impl_;
+  const SegmenterOptions& o = m.o;
+  out->status = SegmentStatus::kBadInput;
+  out->flags = 0;
+  out->chain.clear();
+  out->chainCode.clear();
+  out->bbox = cv::Rect();
+  out->area = 0;
+  out->blobs = 0;
+  out->alpha.release();
+  out->despilled.release();
+  if (bgr.empty() || bgr.type() != CV_8UC3) {
+    out->mask.release();
+    out->flags = kFlagEmpty;
+    out->reason = bgr.empty() ? "bad input: empty image"
+                              : str("bad input: need an 8-bit BGR image (OpenCV type ", bgr.type(),
+                                    ", ", bgr.channels(), " channels)");
+    return;
+  }
+  out->mask.create(bgr.size(), CV_8U);
+  out->mask.setTo(0);
+  out->flags = kFlagEmpty;
+
+  if (static_cast<int64_t>(bgr.cols) * bgr.rows < o.minPersonAreaPx) {
+    out->status = SegmentStatus::kNoPerson;
+    out->reason = str("no person: the image (", bgr.cols, "x", bgr.rows,
+                      ") is smaller than min person area ", o.minPersonAreaPx, " px");
+    return;
+  }
+
+  // 1. Key colour / plate.
+  if (m.plateMode()) {
+    if (m.plate.empty() || m.plate.size() != bgr.size()) {
+      out->status = SegmentStatus::kBadKey;
+      out->reason = m.plate.empty() ? "bad key: plate difference mode without a clean plate"
+                                    : str("bad key: clean plate is ", m.plate.cols, "x",
+                                          m.plate.rows, ", image ", bgr.cols, "x", bgr.rows);
+      return;
+    }
+  } else {
+    cv::Vec3b key = o.keyColour;
+    if (o.keyMode == KeyMode::kAuto) {
+      auto est = estimateKeyColour(bgr, o.keyBorderPx, o.minKeySaturation);
+      if (!est) {
+        out->status = SegmentStatus::kBadKey;
+        out->reason = str("bad key: ", est.status().message());
+        return;
+      }
+      key = *est;
+    } else if (o.keyMode == KeyMode::kPlate) {
+      if (!m.plateKeyValid) {
+        out->status = SegmentStatus::kBadKey;
+        out->reason = "bad key: key mode 'plate' without a clean plate";
+        return;
+      }
+      key = m.plateKey;
+    }
+    m.ensureLut(key);
+    out->keyColour = m.lutKey;
+  }
+
+  // 2. Per-pixel class, 3. seeded blobs.
+  m.classify(bgr);
+  m.contours.clear();
+  cv::findContours(m.cls, m.contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+  struct Blob {
+    int index;
+    double area;  // pixels, approximately
+  };
+  std::vector<Blob> blobs;
+  double largestUnseeded = 0;
+  for (int i = 0; i < static_cast<int>(m.contours.size()); ++i) {
+    const auto& c = m.contours[i];
+    const double area = cv::contourArea(c) + cv::arcLength(c, true) / 2 + 1;
+    if (area < o.minBlobAreaPx) continue;
+    const cv::Rect r = cv::boundingRect(c);
+    m.tmp.create(r.size(), CV_8U);
+    m.tmp.setTo(0);
+    cv::drawContours(m.tmp, m.contours, i, cv::Scalar(255), cv::FILLED, cv::LINE_8, cv::noArray(),
+                     0, -r.tl());
+    bool seeded = false;
+    for (int y = 0; y < r.height && !seeded; ++y) {
+      const uint8_t* t = m.tmp.ptr<uint8_t>(y);
+      const uint8_t* k = m.cls.ptr<uint8_t>(y + r.y) + r.x;
+      for (int x = 0; x < r.width; ++x) {
+        if (t[x] && k[x] == kClassStrong) {
+          seeded = true;
+          break;
+        }
+      }
+    }
+    if (seeded) {
+      blobs.push_back({i, area});
+    } else {
+      largestUnseeded = std::max(largestUnseeded, area);
+    }
+  }
+  std::sort(blobs.begin(), blobs.end(), [](const Blob& a, const Blob& b) {
+    return a.area > b.area || (a.area == b.area && a.index < b.index);
+  });
+  out->blobs = static_cast<int>(blobs.size());
+  if (blobs.empty() || blobs[0].area < o.minPersonAreaPx) {
+    out->status = SegmentStatus::kNoPerson;
+    out->reason = str("no person: no seeded foreground blob of at least ", o.minPersonAreaPx,
+                      " px (largest ", blobs.empty() ? 0 : static_cast<int>(blobs[0].area),
+                      " px seeded, ", static_cast<int>(largestUnseeded), " px unseeded)");
+    return;
+  }
+  std::vector<std::string> reasons;
+  const double personApprox = blobs[0].area;
+  int others = 0;
+  for (size_t i = 1; i < blobs.size(); ++i) {
+    if (blobs[i].area >= o.secondBlobFraction * personApprox) ++others;
+  }
+
+  // 4. The person's box: candidate pixels inside its outer border, clean-up.
+  const int pad = o.morphRadiusPx + 2;
+  const cv::Rect imageRect({0, 0}, bgr.size());
+  const cv::Rect pr = cv::boundingRect(m.contours[blobs[0].index]);
+  const cv::Rect roi =
+      cv::Rect(pr.x - pad, pr.y - pad, pr.width + 2 * pad, pr.height + 2 * pad) & imageRect;
+  m.roiMask.create(roi.size(), CV_8U);
+  m.roiMask.setTo(0);
+  cv::drawContours(m.roiMask, m.contours, blobs[0].index, cv::Scalar(255), cv::FILLED, cv::LINE_8,
+                   cv::noArray(), 0, -roi.tl());
+  cv::compare(m.cls(roi), 0, m.tmp, cv::CMP_GT);
+  cv::bitwise_and(m.roiMask, m.tmp, m.roiMask);
+  if (o.morphRadiusPx > 0) {
+    const int k = 2 * o.morphRadiusPx + 1;
+    const cv::Mat se = cv::getStructuringElement(cv::MORPH_ELLIPSE, {k, k});
+    cv::morphologyEx(m.roiMask, m.roiMask, cv::MORPH_OPEN, se);
+    cv::morphologyEx(m.roiMask, m.roiMask, cv::MORPH_CLOSE, se);
+  }
+  if (o.refineEdges) m.refineEdges(bgr, roi);
+
+  // 5. Outer border and enclosed holes.
+  m.contours.clear();
+  m.hierarchy.clear();
+  cv::findContours(m.roiMask, m.contours, m.hierarchy, cv::RETR_CCOMP, cv::CHAIN_APPROX_NONE);
+  int outer = -1;
+  double outerArea = -1;
+  for (int i = 0; i < static_cast<int>(m.contours.size()); ++i) {
+    if (m.hierarchy[i][3] >= 0) continue;
+    const double a = cv::contourArea(m.contours[i]) + m.contours[i].size() / 2.0;
+    if (a > outerArea) {
+      outerArea = a;
+      outer = i;
+    }
+  }
+  if (outer < 0) {
+    out->status = SegmentStatus::kNoPerson;
+    out->reason = "no person: the clean-up removed the only blob";
+    return;
+  }
+  cv::Mat dst = out->mask(roi);
+  cv::drawContours(dst, m.contours, outer, cv::Scalar(255), cv::FILLED, cv::LINE_8);
+  cv::bitwise_and(dst, m.roiMask, dst);  // the person's pixels (and islands in its holes)
+  int filledHoles = 0, keptHoles = 0;
+  for (int h = m.hierarchy[outer][2]; h >= 0; h = m.hierarchy[h][0]) {
+    const cv::Rect hr = cv::boundingRect(m.contours[h]);
+    m.tmp.create(hr.size(), CV_8U);
+    m.tmp.setTo(0);
+    cv::drawContours(m.tmp, m.contours, h, cv::Scalar(255), cv::FILLED, cv::LINE_8, cv::noArray(),
+                     0, -hr.tl());
+    // The hole's border pixels belong to the person: clear them from the hole region.
+    for (const cv::Point& p : m.contours[h]) m.tmp.at<uint8_t>(p - hr.tl()) = 0;
+    int n = 0, keyLike = 0;
+    for (int y = 0; y < hr.height; ++y) {
+      const uint8_t* t = m.tmp.ptr<uint8_t>(y);
+      for (int x = 0; x < hr.width; ++x) {
+        if (!t[x]) continue;
+        ++n;
+        if (m.alphaAt(bgr, roi.x + hr.x + x, roi.y + hr.y + y) == 0) ++keyLike;
+      }
+    }
+    cv::Mat dh = dst(hr);
+    if (n < o.maxFilledHoleAreaPx || keyLike < o.holeKeyFraction * n) {
+      dh.setTo(255, m.tmp);
+      ++filledHoles;
+    } else {
+      dh.setTo(0, m.tmp);
+      ++keptHoles;
+    }
+  }
+
+  // 6. Chain, box, area, flags.
+  out->chain = std::move(m.contours[outer]);
+  for (cv::Point& p : out->chain) p += roi.tl();
+  auto code = encodeChain(out->chain);
+  MC_CHECK(code.has_value(), "segmenter: OpenCV's outer border is not a closed 8-connected chain");
+  out->chainCode = std::move(*code);
+  out->bbox = cv::boundingRect(out->chain);
+  out->area = cv::countNonZero(dst);
+  out->status = SegmentStatus::kOk;
+  out->flags = 0;
+  std::string sides;
+  if (touchesBorder(out->bbox, bgr.size(), &sides)) {
+    out->flags |= kFlagTouchesBorder;
+    reasons.push_back(str("the silhouette touches the image border (", sides, "): cut off"));
+  }
+  if (others > 0) {
+    out->flags |= kFlagSeveralBlobs;
+    reasons.push_back(str(others, " other large blob(s) besides the person (>= ",
+                          static_cast<int>(o.secondBlobFraction * 100), "% of its area)"));
+  }
+  const double frac = double(out->area) / (double(bgr.cols) * bgr.rows);
+  if (frac < o.minAreaFraction || frac > o.maxAreaFraction) {
+    out->flags |= kFlagImplausibleArea;
+    reasons.push_back(str("implausible area: ", out->area, " px = ", frac * 100,
+                          "% of the image (expected ", o.minAreaFraction * 100, "..",
+                          o.maxAreaFraction * 100, "%)"));
+  }
+  out->reason = reasons.empty() ? "ok" : join(reasons, "; ");
+  (void)filledHoles;
+  (void)keptHoles;
+
+  // 7. Optional products.
+  if (o.computeAlpha) {
+    out->alpha = cv::Mat::zeros(bgr.size(), CV_8U);
+    for (int y = roi.y; y < roi.y + roi.height; ++y) {
+      uint8_t* a = out->alpha.ptr<uint8_t>(y);
+      for (int x = roi.x; x < roi.x + roi.width; ++x) a[x] = m.alphaAt(bgr, x, y);
+    }
+  }
+  if (o.despill) {
+    out->despilled = bgr.clone();
+    if (!m.plateMode()) {
+      const int k = 2 * o.despillRadiusPx + 1;
+      cv::erode(dst, m.tmp2, cv::getStructuringElement(cv::MORPH_ELLIPSE, {k, k}), {-1, -1}, 1,
+                cv::BORDER_CONSTANT, cv::Scalar(0));
+      cv::Mat band;
+      cv::subtract(dst, m.tmp2, band);
+      cv::Mat region = out->despilled(roi);
+      despillInPlace(region, band, m.lutKey);
+    }
+  }
+}
+
+}  // namespace modelcap

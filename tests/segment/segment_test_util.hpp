@@ -1,0 +1,138 @@
+// Scenes and measures shared by the segmenter tests and benchmark.
+#pragma once
+
+#include <filesystem>
+#include <opencv2/imgproc.hpp>
+#include <string>
+#include <vector>
+
+#include "modelcap/camera/rigs.hpp"
+#include "modelcap/render/render.hpp"
+#include "modelcap/render/shapes.hpp"
+
+namespace modelcap::segtest {
+
+inline Camera frontCamera(int w = 640, int h = 480) {
+  RigOptions o;
+  o.width = w;
+  o.height = h;
+  return orthogonal4(o)[0];
+}
+
+inline RenderMesh colouredBox(const Eigen::Vector3f& a, const Eigen::Vector3f& b, cv::Vec3b bgr) {
+  RenderMesh m = makeBox(a, b);
+  m.vertexColours.assign(m.positions.size(), bgr);
+  return m;
+}
+
+// A blocky person, 1.79 m tall, facing the front camera, feet on the floor, shifted by dx
+// metres along X. Its left arm (image right) hangs away from the body: the gap between arm and
+// torso opens downwards to the outside. Its right arm (image left) is akimbo: the hand back on
+// the hip encloses a 0.10 x 0.32 m hole. The torso is a red/white checker.
+inline RenderMesh blockPerson(float dx = 0.0f) {
+  const Eigen::Vector3f o(dx, 0, 0);
+  auto box = [&](Eigen::Vector3f a, Eigen::Vector3f b, cv::Vec3b c) {
+    return colouredBox(a + o, b + o, c);
+  };
+  RenderMesh m = makeBox(Eigen::Vector3f(-0.18f, 0.88f, -0.1f) + o,
+                         Eigen::Vector3f(0.18f, 1.5f, 0.1f) + o);  // torso
+  m.textures.push_back(makeChecker(6, 16, cv::Vec3b(50, 50, 190), cv::Vec3b(210, 210, 210)));
+  appendMesh(m, makeUvSphere(Eigen::Vector3f(0, 1.67f, 0) + o, 0.12f, 16, 24));         // head
+  appendMesh(m, box({-0.03f, 1.48f, -0.04f}, {0.03f, 1.58f, 0.04f}, {120, 150, 200}));  // neck
+  appendMesh(m, box({-0.17f, 0.0f, -0.07f}, {-0.03f, 0.9f, 0.07f}, {100, 120, 140}));   // legs
+  appendMesh(m, box({0.03f, 0.0f, -0.07f}, {0.17f, 0.9f, 0.07f}, {100, 120, 140}));
+  // Left arm (+X): shoulder and a hanging arm 7 cm from the torso.
+  appendMesh(m, box({0.17f, 1.40f, -0.05f}, {0.33f, 1.48f, 0.05f}, {60, 140, 60}));
+  appendMesh(m, box({0.25f, 0.86f, -0.05f}, {0.33f, 1.48f, 0.05f}, {60, 140, 60}));
+  // Right arm (-X): akimbo loop.
+  appendMesh(m, box({-0.38f, 1.40f, -0.05f}, {-0.17f, 1.48f, 0.05f}, {60, 140, 60}));
+  appendMesh(m, box({-0.38f, 1.0f, -0.05f}, {-0.28f, 1.48f, 0.05f}, {60, 140, 60}));
+  appendMesh(m, box({-0.38f, 1.0f, -0.05f}, {-0.17f, 1.08f, 0.05f}, {60, 140, 60}));
+  return m;
+}
+
+// World points (at z = 0) inside the two gaps of blockPerson.
+inline Eigen::Vector3d openGapPoint(float dx = 0.0f) {
+  return {0.215 + dx, 1.1, 0.0};
+}
+inline Eigen::Vector3d enclosedHolePoint(float dx = 0.0f) {
+  return {-0.225 + dx, 1.24, 0.0};
+}
+
+inline double iou(const cv::Mat& a, const cv::Mat& b) {
+  cv::Mat i, u;
+  cv::bitwise_and(a, b, i);
+  cv::bitwise_or(a, b, u);
+  const int nu = cv::countNonZero(u);
+  return nu == 0 ? 1.0 : double(cv::countNonZero(i)) / nu;
+}
+
+// Boundary pixels of a mask: mask pixels with a 4-neighbour outside it (or on the image edge).
+inline cv::Mat boundaryOf(const cv::Mat& mask) {
+  cv::Mat er;
+  cv::erode(mask, er, cv::getStructuringElement(cv::MORPH_CROSS, {3, 3}), {-1, -1}, 1,
+            cv::BORDER_CONSTANT, cv::Scalar(0));
+  return mask - er;
+}
+
+struct BoundaryError {
+  double mean = 0, max = 0;  // pixels, symmetric (both boundaries to the other)
+};
+
+inline BoundaryError boundaryError(const cv::Mat& est, const cv::Mat& truth) {
+  BoundaryError e;
+  const cv::Mat be = boundaryOf(est), bt = boundaryOf(truth);
+  double sum = 0;
+  int n = 0;
+  for (int pass = 0; pass < 2; ++pass) {
+    const cv::Mat& from = pass == 0 ? be : bt;
+    const cv::Mat& to = pass == 0 ? bt : be;
+    cv::Mat inv = 255 - to, dist;
+    cv::distanceTransform(inv, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+    for (int y = 0; y < from.rows; ++y) {
+      for (int x = 0; x < from.cols; ++x) {
+        if (!from.at<uint8_t>(y, x)) continue;
+        const double d = dist.at<float>(y, x);
+        sum += d;
+        ++n;
+        e.max = std::max(e.max, d);
+      }
+    }
+  }
+  e.mean = n ? sum / n : 0;
+  return e;
+}
+
+inline std::string outDir() {
+  const std::filesystem::path dir =
+      std::filesystem::path(MODELCAP_BIN_DIR).parent_path() / "tests" / "segment_png";
+  std::filesystem::create_directories(dir);
+  return dir.string();
+}
+
+// Colour image with the truth boundary in yellow-ish, the estimate's mask errors tinted
+// (missed: red, extra: magenta) and the chain in green.
+inline cv::Mat overlay(const cv::Mat& colour, const cv::Mat& est, const cv::Mat& truth,
+                       const std::vector<cv::Point>& chain) {
+  cv::Mat out = colour.clone();
+  for (int y = 0; y < out.rows; ++y) {
+    for (int x = 0; x < out.cols; ++x) {
+      const bool e = est.at<uint8_t>(y, x), t = truth.empty() ? e : truth.at<uint8_t>(y, x);
+      if (t && !e) out.at<cv::Vec3b>(y, x) = {0, 0, 255};
+      if (e && !t) out.at<cv::Vec3b>(y, x) = {255, 0, 255};
+    }
+  }
+  for (const cv::Point& p : chain) out.at<cv::Vec3b>(p) = {0, 255, 0};
+  return out;
+}
+
+// `img` cropped to `box` (grown by 8 px) and enlarged `zoom` times without smoothing.
+inline cv::Mat zoomed(const cv::Mat& img, cv::Rect box, int zoom = 3) {
+  box = cv::Rect(box.x - 8, box.y - 8, box.width + 16, box.height + 16) &
+        cv::Rect(0, 0, img.cols, img.rows);
+  cv::Mat out;
+  cv::resize(img(box), out, {}, zoom, zoom, cv::INTER_NEAREST);
+  return out;
+}
+
+}  // namespace modelcap::segtest

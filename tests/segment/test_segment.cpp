@@ -1,0 +1,387 @@
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <opencv2/imgcodecs.hpp>
+#include <random>
+#include <set>
+
+#include "modelcap/segment/chain.hpp"
+#include "modelcap/segment/segmenter.hpp"
+#include "segment_test_util.hpp"
+
+namespace modelcap {
+namespace {
+
+using namespace segtest;
+
+RenderOutput renderScene(const RenderMesh& mesh, const RealismOptions& realism,
+                         const Camera& cam = frontCamera()) {
+  RenderOptions ro;
+  ro.realism = realism;
+  auto out = renderView(mesh, cam, ro);
+  MC_CHECK(out.isOk(), out.status().message().c_str());
+  return std::move(*out);
+}
+
+cv::Point pixelOf(const Camera& cam, const Eigen::Vector3d& world) {
+  const auto p = cam.project(world);
+  return {static_cast<int>(std::lround(p.pixel.x())), static_cast<int>(std::lround(p.pixel.y()))};
+}
+
+// --- chain code -------------------------------------------------------------------------
+
+TEST(Chain, EncodeDecodeRoundTrip) {
+  const std::vector<cv::Point> sq = {{2, 2}, {3, 2}, {4, 3}, {3, 4}, {2, 4}, {1, 3}};
+  auto code = encodeChain(sq);
+  ASSERT_TRUE(code.has_value());
+  EXPECT_EQ(code->size(), sq.size());
+  EXPECT_EQ((*code)[0], 0);  // east
+  EXPECT_EQ((*code)[1], 7);  // south-east (y down)
+  auto back = decodeChain(sq[0], *code);
+  ASSERT_TRUE(back.has_value());
+  EXPECT_EQ(*back, sq);
+  EXPECT_FALSE(encodeChain({{0, 0}, {2, 0}}).has_value());  // a jump
+  EXPECT_FALSE(decodeChain({0, 0}, {0, 0}).has_value());    // does not close
+  EXPECT_FALSE(decodeChain({0, 0}, {9}).has_value());
+  auto one = encodeChain({{5, 5}});
+  ASSERT_TRUE(one.has_value());
+  EXPECT_TRUE(one->empty());
+  for (int k = 0; k < 8; ++k) {
+    EXPECT_EQ(chainDirection({0, 0}, {kChainDx[k], kChainDy[k]}), k);
+  }
+}
+
+// --- chroma key on rendered scenes ------------------------------------------------------
+
+struct SceneResult {
+  double iou = 0;
+  BoundaryError be;
+};
+
+SceneResult checkScene(const std::string& name, const RenderMesh& mesh,
+                       const RealismOptions& realism, Segmentation* seg,
+                       const SegmenterOptions& so = {}) {
+  const Camera cam = frontCamera();
+  const RenderOutput r = renderScene(mesh, realism, cam);
+  Segmenter s(so);
+  s.segment(r.colour, seg);
+  SceneResult res;
+  EXPECT_EQ(seg->status, SegmentStatus::kOk) << name << ": " << seg->reason;
+  if (seg->mask.empty()) return res;
+  res.iou = iou(seg->mask, r.mask);
+  res.be = boundaryError(seg->mask, r.mask);
+  std::printf("[segment] %-22s IoU %.4f  boundary mean %.3f px max %.2f px  area %d/%d  %s\n",
+              name.c_str(), res.iou, res.be.mean, res.be.max, seg->area, cv::countNonZero(r.mask),
+              seg->reason.c_str());
+  const cv::Mat ov = overlay(r.colour, seg->mask, r.mask, seg->chain);
+  cv::imwrite(outDir() + "/" + name + ".png", ov);
+  cv::imwrite(outDir() + "/" + name + "_zoom.png", zoomed(ov, cv::boundingRect(r.mask)));
+  return res;
+}
+
+// The chain is closed, 8-connected, decodes from its code, and is exactly the set of mask
+// pixels 4-adjacent to the background outside the person.
+void checkChain(const Segmentation& seg) {
+  ASSERT_FALSE(seg.chain.empty());
+  EXPECT_TRUE(isClosed8Connected(seg.chain));
+  auto back = decodeChain(seg.chain.front(), seg.chainCode);
+  ASSERT_TRUE(back.has_value());
+  EXPECT_EQ(*back, seg.chain);
+  // Exterior background: 4-connected to the image frame (padded).
+  cv::Mat padded;
+  cv::copyMakeBorder(seg.mask, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::Mat ext = padded.clone();
+  cv::floodFill(ext, cv::Point(0, 0), cv::Scalar(128), nullptr, 0, 0, 4);
+  std::set<std::pair<int, int>> expected, got;
+  for (int y = 0; y < seg.mask.rows; ++y) {
+    for (int x = 0; x < seg.mask.cols; ++x) {
+      if (!seg.mask.at<uint8_t>(y, x)) continue;
+      const int py = y + 1, px = x + 1;
+      if (ext.at<uint8_t>(py - 1, px) == 128 || ext.at<uint8_t>(py + 1, px) == 128 ||
+          ext.at<uint8_t>(py, px - 1) == 128 || ext.at<uint8_t>(py, px + 1) == 128) {
+        expected.insert({x, y});
+      }
+    }
+  }
+  for (const cv::Point& p : seg.chain) {
+    EXPECT_EQ(seg.mask.at<uint8_t>(p), 255);
+    got.insert({p.x, p.y});
+  }
+  EXPECT_EQ(got, expected);
+  EXPECT_EQ(seg.bbox, cv::boundingRect(seg.mask));
+  EXPECT_EQ(seg.area, cv::countNonZero(seg.mask));
+}
+
+TEST(Segment, BlockPersonCleanIsExact) {
+  Segmentation seg;
+  const auto r = checkScene("person_clean", blockPerson(), RealismOptions::clean(), &seg);
+  EXPECT_GE(r.iou, 0.99);
+  EXPECT_LE(r.be.mean, 0.2);
+  EXPECT_LE(r.be.max, 1.5);
+  checkChain(seg);
+  EXPECT_EQ(seg.flags, 0u) << seg.reason;
+  EXPECT_NEAR(seg.keyColour[0], 190, 2);
+  EXPECT_NEAR(seg.keyColour[1], 80, 2);
+  EXPECT_NEAR(seg.keyColour[2], 30, 2);
+  const Camera cam = frontCamera();
+  // The open gap between the hanging arm and the torso, and the enclosed akimbo hole, stay
+  // background.
+  EXPECT_EQ(seg.mask.at<uint8_t>(pixelOf(cam, openGapPoint())), 0);
+  EXPECT_EQ(seg.mask.at<uint8_t>(pixelOf(cam, enclosedHolePoint())), 0);
+}
+
+class Realism : public ::testing::TestWithParam<std::tuple<std::string, uint64_t>> {};
+
+TEST_P(Realism, BlockPersonMatchesTruth) {
+  const auto& [preset, seed] = GetParam();
+  auto realism = RealismOptions::preset(preset, seed);
+  ASSERT_TRUE(realism.isOk());
+  Segmentation seg;
+  const auto r =
+      checkScene("person_" + preset + "_" + std::to_string(seed), blockPerson(), *realism, &seg);
+  EXPECT_GE(r.iou, preset == "clean" ? 0.99 : 0.98);
+  EXPECT_LE(r.be.mean, preset == "harsh" ? 0.6 : 0.4);
+  checkChain(seg);
+  EXPECT_EQ(seg.flags, 0u) << seg.reason;
+  const Camera cam = frontCamera();
+  EXPECT_EQ(seg.mask.at<uint8_t>(pixelOf(cam, openGapPoint())), 0);
+  EXPECT_EQ(seg.mask.at<uint8_t>(pixelOf(cam, enclosedHolePoint())), 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Presets, Realism,
+                         ::testing::Combine(::testing::Values("clean", "studio", "harsh"),
+                                            ::testing::Values(uint64_t{1}, uint64_t{7})),
+                         [](const auto& info) {
+                           return std::get<0>(info.param) + "_" +
+                                  std::to_string(std::get<1>(info.param));
+                         });
+
+TEST(Segment, SphereOnHarshBackdrop) {
+  Segmentation seg;
+  RenderMesh sphere = makeUvSphere({0, 0.95f, 0}, 0.5f, 32, 48);
+  const auto r = checkScene("sphere_harsh", sphere, RealismOptions::harsh(3), &seg);
+  EXPECT_GE(r.iou, 0.98);
+  checkChain(seg);
+}
+
+TEST(Segment, EmptyStudioIsNoPerson) {
+  Segmentation seg;
+  RenderMesh nothing = makeBox({50, 50, 50}, {51, 51, 51});  // behind the camera
+  const RenderOutput r = renderScene(nothing, RealismOptions::harsh(2));
+  Segmenter s;
+  s.segment(r.colour, &seg);
+  EXPECT_EQ(seg.status, SegmentStatus::kNoPerson);
+  EXPECT_NE(seg.reason.find("no person"), std::string::npos) << seg.reason;
+  EXPECT_TRUE(seg.flags & kFlagEmpty);
+  EXPECT_EQ(cv::countNonZero(seg.mask), 0);
+  EXPECT_TRUE(seg.chain.empty());
+}
+
+TEST(Segment, TwoPeopleRaiseSeveralBlobs) {
+  RenderMesh two = blockPerson(-0.6f);
+  appendMesh(two, blockPerson(0.6f));
+  Segmentation seg;
+  const RenderOutput r = renderScene(two, RealismOptions::studio(4));
+  Segmenter s;
+  s.segment(r.colour, &seg);
+  EXPECT_EQ(seg.status, SegmentStatus::kOk);
+  EXPECT_TRUE(seg.flags & kFlagSeveralBlobs) << seg.reason;
+  EXPECT_NE(seg.reason.find("other large blob"), std::string::npos) << seg.reason;
+  EXPECT_EQ(seg.blobs, 2);
+  cv::imwrite(outDir() + "/two_people.png", overlay(r.colour, seg.mask, cv::Mat(), seg.chain));
+}
+
+TEST(Segment, CutByTheBorderIsFlagged) {
+  Segmentation seg;
+  const RenderOutput r = renderScene(blockPerson(1.35f), RealismOptions::studio(5));
+  Segmenter s;
+  s.segment(r.colour, &seg);
+  EXPECT_EQ(seg.status, SegmentStatus::kOk);
+  EXPECT_TRUE(seg.flags & kFlagTouchesBorder) << seg.reason;
+  EXPECT_NE(seg.reason.find("right"), std::string::npos) << seg.reason;
+  checkChain(seg);
+  EXPECT_GE(iou(seg.mask, r.mask), 0.98);
+  cv::imwrite(outDir() + "/cut_by_border.png", overlay(r.colour, seg.mask, r.mask, seg.chain));
+}
+
+TEST(Segment, BadInputsGiveAStatus) {
+  Segmenter s;
+  Segmentation seg;
+  s.segment(cv::Mat(), &seg);
+  EXPECT_EQ(seg.status, SegmentStatus::kBadInput);
+  s.segment(cv::Mat(10, 10, CV_8U, cv::Scalar(3)), &seg);
+  EXPECT_EQ(seg.status, SegmentStatus::kBadInput);
+  EXPECT_NE(seg.reason.find("BGR"), std::string::npos);
+  s.segment(cv::Mat(10, 10, CV_32FC3, cv::Scalar(0.5, 0.2, 0.1)), &seg);
+  EXPECT_EQ(seg.status, SegmentStatus::kBadInput);
+  for (cv::Size sz : {cv::Size(1, 1), cv::Size(1, 7), cv::Size(9, 1), cv::Size(3, 3)}) {
+    s.segment(cv::Mat(sz, CV_8UC3, cv::Scalar(190, 80, 30)), &seg);
+    EXPECT_EQ(seg.status, SegmentStatus::kNoPerson) << sz << seg.reason;
+    s.segment(cv::Mat(sz, CV_8UC3, cv::Scalar(100, 100, 100)), &seg);
+    EXPECT_NE(seg.status, SegmentStatus::kOk) << sz;
+  }
+  // No blue screen at all: grey and black frames.
+  s.segment(cv::Mat(480, 640, CV_8UC3, cv::Scalar(128, 128, 128)), &seg);
+  EXPECT_EQ(seg.status, SegmentStatus::kBadKey);
+  EXPECT_NE(seg.reason.find("no key colour"), std::string::npos) << seg.reason;
+  s.segment(cv::Mat(480, 640, CV_8UC3, cv::Scalar(0, 0, 0)), &seg);
+  EXPECT_EQ(seg.status, SegmentStatus::kBadKey);
+  // A non-continuous view (a sub-rectangle) works like a copy.
+  const RenderOutput r = renderScene(blockPerson(), RealismOptions::studio(1));
+  const cv::Rect sub(20, 10, 600, 460);
+  Segmentation a, b;
+  s.segment(r.colour(sub), &a);
+  s.segment(r.colour(sub).clone(), &b);
+  EXPECT_EQ(a.status, SegmentStatus::kOk);
+  EXPECT_EQ(cv::countNonZero(a.mask != b.mask), 0);
+  // Plate-difference mode without a plate.
+  SegmenterOptions po;
+  po.method = SegmentMethod::kPlateDifference;
+  Segmenter p(po);
+  p.segment(r.colour, &seg);
+  EXPECT_EQ(seg.status, SegmentStatus::kBadKey);
+  EXPECT_FALSE(p.setCleanPlate(cv::Mat()).isOk());
+}
+
+TEST(Segment, OptionsValidate) {
+  SegmenterOptions o;
+  EXPECT_TRUE(o.validate().isOk());
+  o.weakThreshold = 0.7;
+  EXPECT_FALSE(o.validate().isOk());
+  o = {};
+  o.morphRadiusPx = -1;
+  EXPECT_FALSE(o.validate().isOk());
+  o = {};
+  o.keyMode = KeyMode::kGiven;
+  o.keyColour = {120, 120, 120};
+  EXPECT_FALSE(o.validate().isOk());
+  EXPECT_NE(o.validate().message().find("grey"), std::string::npos);
+  o = {};
+  o.minAreaFraction = 0.9;
+  EXPECT_FALSE(o.validate().isOk());
+}
+
+// Enclosed holes on a drawn image: a small key-coloured one is filled, a large one stays, a
+// large one of a colour that is not the key (but below the weak threshold) is filled.
+TEST(Segment, EnclosedHoles) {
+  const cv::Vec3b key(190, 80, 30);
+  // A colour between the key and grey whose score is between keyLike and weak.
+  cv::Vec3b nearKey = key;
+  for (double t = 0; t <= 1.0; t += 0.01) {
+    cv::Vec3b c;
+    for (int i = 0; i < 3; ++i) c[i] = cv::saturate_cast<uint8_t>(key[i] * (1 - t) + 150 * t);
+    const double d = chromaDistance(c, key);
+    if (d > 0.16 && d < 0.22) {
+      nearKey = c;
+      break;
+    }
+  }
+  ASSERT_NE(nearKey, key);
+  cv::Mat img(480, 640, CV_8UC3, cv::Scalar(key[0], key[1], key[2]));
+  cv::rectangle(img, cv::Rect(200, 60, 240, 380), cv::Scalar(90, 110, 160), cv::FILLED);
+  cv::rectangle(img, cv::Rect(220, 80, 8, 8), cv::Scalar(key[0], key[1], key[2]), cv::FILLED);
+  cv::rectangle(img, cv::Rect(250, 100, 60, 60), cv::Scalar(key[0], key[1], key[2]), cv::FILLED);
+  cv::rectangle(img, cv::Rect(330, 220, 60, 60), cv::Scalar(nearKey[0], nearKey[1], nearKey[2]),
+                cv::FILLED);
+  Segmenter s;
+  Segmentation seg;
+  s.segment(img, &seg);
+  ASSERT_EQ(seg.status, SegmentStatus::kOk) << seg.reason;
+  EXPECT_EQ(seg.mask.at<uint8_t>(84, 224), 255);   // small key hole: filled
+  EXPECT_EQ(seg.mask.at<uint8_t>(130, 280), 0);    // large key hole: kept
+  EXPECT_EQ(seg.mask.at<uint8_t>(250, 360), 255);  // large subject-coloured hole: filled
+  EXPECT_EQ(seg.area, 240 * 380 - 60 * 60);
+  EXPECT_EQ(seg.bbox, cv::Rect(200, 60, 240, 380));
+  cv::imwrite(outDir() + "/holes.png", overlay(img, seg.mask, cv::Mat(), seg.chain));
+}
+
+TEST(Segment, GivenAndPlateKeyModes) {
+  const RenderOutput r = renderScene(blockPerson(), RealismOptions::studio(9));
+  const RenderOutput plate =
+      renderScene(makeBox({50, 50, 50}, {51, 51, 51}), RealismOptions::studio(9));
+  SegmenterOptions g;
+  g.keyMode = KeyMode::kGiven;
+  Segmenter sg(g);
+  Segmentation a;
+  sg.segment(r.colour, &a);
+  EXPECT_GE(iou(a.mask, r.mask), 0.98);
+  SegmenterOptions p;
+  p.keyMode = KeyMode::kPlate;
+  Segmenter sp(p);
+  Segmentation b;
+  sp.segment(r.colour, &b);
+  EXPECT_EQ(b.status, SegmentStatus::kBadKey);
+  ASSERT_TRUE(sp.setCleanPlate(plate.colour).isOk());
+  sp.segment(r.colour, &b);
+  EXPECT_GE(iou(b.mask, r.mask), 0.98);
+}
+
+TEST(Segment, CleanPlateDifferenceWithoutBlueScreen) {
+  RenderOptions ro;
+  ro.background = {190, 150, 200};  // a lilac wall
+  ro.realism = RealismOptions::studio(11);
+  const Camera cam = frontCamera();
+  auto plate = renderView(makeBox({50, 50, 50}, {51, 51, 51}), cam, ro);
+  auto frame = renderView(blockPerson(), cam, ro);
+  ASSERT_TRUE(plate.isOk() && frame.isOk());
+  SegmenterOptions o;
+  o.method = SegmentMethod::kPlateDifference;
+  Segmenter s(o);
+  ASSERT_TRUE(s.setCleanPlate(plate->colour).isOk());
+  Segmentation seg;
+  s.segment(frame->colour, &seg);
+  ASSERT_EQ(seg.status, SegmentStatus::kOk) << seg.reason;
+  const double v = iou(seg.mask, frame->mask);
+  std::printf("[segment] plate difference       IoU %.4f\n", v);
+  EXPECT_GE(v, 0.97);
+  cv::imwrite(outDir() + "/plate_difference.png",
+              overlay(frame->colour, seg.mask, frame->mask, seg.chain));
+  checkChain(seg);
+}
+
+TEST(Segment, DespillRemovesBlueFromTheRim) {
+  const RenderOutput r = renderScene(blockPerson(), RealismOptions::harsh(2));
+  SegmenterOptions o;
+  o.despill = true;
+  o.computeAlpha = true;
+  Segmenter s(o);
+  Segmentation seg;
+  s.segment(r.colour, &seg);
+  ASSERT_EQ(seg.status, SegmentStatus::kOk);
+  ASSERT_FALSE(seg.despilled.empty());
+  ASSERT_FALSE(seg.alpha.empty());
+  const cv::Mat rim = boundaryOf(seg.mask);
+  double before = 0, after = 0;
+  int n = 0;
+  for (int y = 0; y < rim.rows; ++y) {
+    for (int x = 0; x < rim.cols; ++x) {
+      if (!rim.at<uint8_t>(y, x)) continue;
+      const cv::Vec3b a = r.colour.at<cv::Vec3b>(y, x), b = seg.despilled.at<cv::Vec3b>(y, x);
+      before += a[0] - std::max(a[1], a[2]);
+      after += b[0] - std::max(b[1], b[2]);
+      ++n;
+      EXPECT_LE(b[0], std::max(b[1], b[2]));
+    }
+  }
+  std::printf("[segment] despill: rim blue excess %.1f -> %.1f grey levels\n", before / n,
+              after / n);
+  EXPECT_GT(before / n, 10.0);
+  // Far from the rim the image is untouched.
+  EXPECT_EQ(r.colour.at<cv::Vec3b>(5, 5), seg.despilled.at<cv::Vec3b>(5, 5));
+  cv::imwrite(outDir() + "/despilled.png", seg.despilled);
+  cv::imwrite(outDir() + "/alpha.png", seg.alpha);
+}
+
+TEST(Segment, Deterministic) {
+  const RenderOutput r = renderScene(blockPerson(), RealismOptions::harsh(5));
+  Segmenter s;
+  Segmentation a, b;
+  s.segment(r.colour, &a);
+  Segmenter s2;
+  s2.segment(r.colour, &b);
+  EXPECT_EQ(cv::countNonZero(a.mask != b.mask), 0);
+  EXPECT_EQ(a.chainCode, b.chainCode);
+}
+
+}  // namespace
+}  // namespace modelcap
