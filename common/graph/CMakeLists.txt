@@ -9,4 +9,5 @@ modelcap_library(NAME modelcap_graph
     src/node.cpp
     src/node_args.cpp
     src/dynamic.cpp
+    src/lockstep.cpp
   DEPS modelcap_core modelcap_msgs cppzmq CLI11::CLI11 Threads::Threads)

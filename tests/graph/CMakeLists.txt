@@ -10,3 +10,4 @@ if(MODELCAP_BUILD_TESTS)
 endif()
 
 modelcap_bench(NAME bench_graph SOURCES bench_graph.cpp DEPS modelcap_graph)
+modelcap_test(NAME test_lockstep SOURCES test_lockstep.cpp DEPS modelcap_graph)

@@ -116,4 +116,15 @@ inline constexpr size_t kFrameHeader = 4;
 inline constexpr char kTokenPrefix = '\xff';
 std::string subscriberToken(uint64_t subscriberId);
 
+// Lock-step bookkeeping of one node (loop thread only): the token of the message being
+// handled and the messages published while handling it.
+struct LockstepContext {
+  uint64_t token = 0;
+  std::vector<msgs::MessageRef> produced;
+  // Graph-internal topics are neither tagged nor counted.
+  static bool excluded(const std::string& topic) {
+    return topic == "/log" || topic.rfind("/lockstep/", 0) == 0;
+  }
+};
+
 }  // namespace modelcap::internal

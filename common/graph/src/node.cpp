@@ -56,8 +56,9 @@ using LogFn = std::function<void(LogLevel, const std::string&)>;
 class PublisherCore {
  public:
   PublisherCore(zmq::context_t& ctx, const NodeOptions& opts, std::string topic, TypeInfo type,
-                QoS qos, std::string node, LogFn log)
-      : topic_(std::move(topic)),
+                QoS qos, std::string node, LogFn log, LockstepContext* lockstep)
+      : lockstep_(LockstepContext::excluded(topic) ? nullptr : lockstep),
+        topic_(std::move(topic)),
         type_(std::move(type)),
         qos_(qos),
         node_(std::move(node)),
@@ -133,6 +134,13 @@ class PublisherCore {
     env.set_publisher_id(id_);
     env.set_seq(seq_ + 1);
     env.set_publish_time_ns(nowNs);
+    if (lockstep_ && lockstep_->token) {
+      env.set_lockstep_token(lockstep_->token);
+      msgs::MessageRef& ref = lockstep_->produced.emplace_back();
+      ref.set_publisher_id(id_);
+      ref.set_seq(seq_ + 1);
+      ref.set_topic(topic_);
+    }
     const size_t envSize = env.ByteSizeLong();
     zmq::message_t frame(kFrameHeader + envSize + payloadSize);
     auto* p = static_cast<uint8_t*>(frame.data());
@@ -203,6 +211,12 @@ class PublisherCore {
     s.set_sent(sent_.load());
     s.set_bytes(bytes_.load());
     s.set_send_failures(failures_.load());
+    std::lock_guard<std::mutex> lock(expectMutex_);
+    s.set_connected(static_cast<uint32_t>(present_.size()));
+  }
+  uint64_t lastSeq() {
+    std::lock_guard<std::mutex> lock(socketMutex_);
+    return seq_;
   }
   PublisherCounters counters() const { return {sent_.load(), bytes_.load(), failures_.load()}; }
 
@@ -292,6 +306,7 @@ class PublisherCore {
     }
   }
 
+  LockstepContext* lockstep_;
   std::string topic_;
   TypeInfo type_;
   QoS qos_;
@@ -305,7 +320,7 @@ class PublisherCore {
   uint64_t seq_ = 0;
   bool closed_ = false;
   std::deque<zmq::message_t> history_;
-  std::mutex expectMutex_;
+  mutable std::mutex expectMutex_;
   std::map<uint64_t, int64_t> expected_;  // subscriber id -> wait deadline (steady ms)
   std::set<uint64_t> present_;
   std::atomic<bool> needWait_{false};
@@ -319,10 +334,17 @@ class SubscriptionCore {
   using Typed = std::function<void(const RawMessage&, google::protobuf::Message*)>;
   using Raw = std::function<void(const RawMessage&)>;
 
+  // Called after a callback handled a message that carried a lockstep token.
+  using LockstepDone = std::function<void(const msgs::Envelope&, const std::string& topic,
+                                          uint64_t subscriberId)>;
+
   SubscriptionCore(zmq::context_t& ctx, const NodeOptions& opts, std::string topic,
                    const TypeInfo* type, google::protobuf::Message* scratch, Typed typed, Raw raw,
-                   QoS qos, std::string node, LogFn log)
-      : topic_(std::move(topic)),
+                   QoS qos, std::string node, LogFn log, LockstepContext* lockstep,
+                   LockstepDone lockstepDone)
+      : lockstep_(lockstep),
+        lockstepDone_(std::move(lockstepDone)),
+        topic_(std::move(topic)),
         type_(type),
         scratch_(scratch),
         typed_(std::move(typed)),
@@ -497,6 +519,22 @@ class SubscriptionCore {
     if (env.seq() <= last) return;  // a latched message seen before
     if (last != 0 && env.seq() > last + 1) gaps_ += env.seq() - last - 1;
     last = env.seq();
+    // Lock-step: whatever happens to the message below, it is acknowledged once.
+    struct StepScope {
+      SubscriptionCore* self;
+      const msgs::Envelope* env;
+      bool active;
+      ~StepScope() {
+        if (!active) return;
+        self->lockstep_->token = 0;
+        self->lockstepDone_(*env, self->topic_, self->id_);
+        self->lockstep_->produced.clear();
+      }
+    } scope{this, &env, env.lockstep_token() != 0 && lockstep_ != nullptr && lockstepDone_ != nullptr};
+    if (scope.active) {
+      lockstep_->token = env.lockstep_token();
+      lockstep_->produced.clear();
+    }
 
     RawMessage raw;
     raw.info.topic = topic_;
@@ -535,6 +573,8 @@ class SubscriptionCore {
     }
   }
 
+  LockstepContext* lockstep_;
+  LockstepDone lockstepDone_;
   std::string topic_;
   const TypeInfo* type_;
   google::protobuf::Message* scratch_;
@@ -615,6 +655,41 @@ class NodeImpl {
       auto pub = advertiseImpl("/log", typeInfoOf<msgs::Log>(), QoS::bestEffort(100));
       if (pub) logPub_ = *pub;
     }
+    // A node on sim time may be replayed in lock-step: its acknowledgements are ready.
+    if (opts_.useSimTime) ensureAckPublisher();
+  }
+
+  void ensureAckPublisher() {
+    if (ackPub_) return;
+    auto pub = advertiseImpl("/lockstep/ack", typeInfoOf<msgs::LockstepAck>(), QoS::reliable());
+    if (pub) ackPub_ = *pub;
+    else log(LogLevel::kError, str("cannot advertise /lockstep/ack: ", pub.status().message()));
+  }
+
+  void sendLockstepAck(const msgs::Envelope& env, const std::string& topic, uint64_t subId) {
+    ensureAckPublisher();
+    if (!ackPub_) return;
+    msgs::LockstepAck ack;
+    ack.set_token(env.lockstep_token());
+    ack.set_node(name_);
+    ack.set_subscriber_id(subId);
+    ack.mutable_handled()->set_publisher_id(env.publisher_id());
+    ack.mutable_handled()->set_seq(env.seq());
+    ack.mutable_handled()->set_topic(topic);
+    for (auto& p : lockstep_.produced) *ack.add_produced() = std::move(p);
+    Status s = ackPub_->publishWith(
+        ack.ByteSizeLong(), [&](uint8_t* p) { ack.SerializeWithCachedSizesToArray(p); }, now());
+    if (!s.isOk()) log(LogLevel::kError, str("lock-step acknowledgement failed: ", s.message()));
+  }
+
+  void setLockstepToken(uint64_t token) {
+    if (token != 0) lockstep_.produced.clear();  // a new step; 0 keeps them for takeProduced
+    lockstep_.token = token;
+  }
+  std::vector<msgs::MessageRef> takeProduced() {
+    std::vector<msgs::MessageRef> out;
+    out.swap(lockstep_.produced);
+    return out;
   }
 
   ~NodeImpl() {
@@ -624,6 +699,7 @@ class NodeImpl {
       pubs = pubs_;
     }
     logPub_.reset();
+    ackPub_.reset();
     for (auto& p : pubs) p->close();
     if (master_->connected()) {
       msgs::MasterRequest un;
@@ -656,7 +732,7 @@ class NodeImpl {
     if (!resolved) return resolved.status();
     auto core = std::make_shared<PublisherCore>(
         ctx_, opts_, *resolved, type, qos, name_,
-        [this](LogLevel l, const std::string& t) { log(l, t); });
+        [this](LogLevel l, const std::string& t) { log(l, t); }, &lockstep_);
     MC_RETURN_IF_ERROR(core->bind(opts_.host));
     {
       std::lock_guard<std::mutex> lock(registryMutex_);
@@ -687,7 +763,12 @@ class NodeImpl {
     }
     auto core = std::make_shared<SubscriptionCore>(
         ctx_, opts_, *resolved, type, scratch, std::move(typed), std::move(raw), qos, name_,
-        [this](LogLevel l, const std::string& t) { log(l, t); });
+        [this](LogLevel l, const std::string& t) { log(l, t); }, &lockstep_,
+        LockstepContext::excluded(*resolved)
+            ? SubscriptionCore::LockstepDone()
+            : [this](const msgs::Envelope& env, const std::string& topic, uint64_t subId) {
+                sendLockstepAck(env, topic, subId);
+              });
     {
       std::lock_guard<std::mutex> lock(registryMutex_);
       subs_.push_back(core);
@@ -712,6 +793,7 @@ class NodeImpl {
   }
 
   void spinOnce(int timeoutMs) {
+    spinning_ = true;
     int64_t now = steadyNs();
     int64_t wait = timeoutMs;
     for (const auto& t : timers_) wait = std::min<int64_t>(wait, std::max<int64_t>(0, (t.nextNs - now) / 1000000));
@@ -868,6 +950,7 @@ class NodeImpl {
   }
 
   void fillHeartbeat(msgs::Heartbeat& hb) {
+    hb.set_spinning(spinning_.load());
     std::lock_guard<std::mutex> lock(registryMutex_);
     for (auto& p : pubs_) p->counters(*hb.add_publishers());
     for (auto& s : subs_) s->counters(*hb.add_subscribers());
@@ -888,6 +971,9 @@ class NodeImpl {
   std::atomic<bool> shutdown_{false};
   std::atomic<int64_t> simTimeNs_{0};
   std::shared_ptr<PublisherCore> logPub_;
+  std::shared_ptr<PublisherCore> ackPub_;
+  LockstepContext lockstep_;
+  std::atomic<bool> spinning_{false};
   Result<Subscription> simTimeSub_ = Subscription();
   int64_t lastCleanupMs_ = 0;
 };
@@ -917,6 +1003,8 @@ Status RawPublisher::publish(const google::protobuf::Message& message) {
 const std::string& RawPublisher::topic() const { return core_->topic(); }
 PublisherCounters RawPublisher::counters() const { return core_->counters(); }
 size_t RawPublisher::connectedSubscribers() const { return core_->connected(); }
+uint64_t RawPublisher::id() const { return core_->id(); }
+uint64_t RawPublisher::lastSeq() const { return core_->lastSeq(); }
 
 const std::string& Subscription::topic() const { return core_->topic(); }
 SubscriberCounters Subscription::counters() const { return core_->counters(); }
@@ -976,5 +1064,7 @@ void Node::log(LogLevel level, const std::string& text) { impl_->log(level, text
 Result<msgs::GraphState> Node::queryGraph(int timeoutMs) { return impl_->queryGraph(timeoutMs); }
 bool Node::masterConnected() const { return impl_->masterConnected(); }
 bool Node::signalled() { return internal::g_signalled.load(); }
+void Node::setLockstepToken(uint64_t token) { impl_->setLockstepToken(token); }
+std::vector<msgs::MessageRef> Node::takeLockstepProduced() { return impl_->takeProduced(); }
 
 }  // namespace modelcap

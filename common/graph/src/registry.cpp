@@ -77,6 +77,7 @@ std::vector<Outgoing> Registry::handle(const std::string& peer, const msgs::Mast
       }
       it->second.lastSeenMs = nowMs;
       it->second.peer = peer;
+      it->second.info.set_spinning(hb.spinning());
       for (const auto& s : hb.publishers())
         if (publishers_.count(s.id())) publisherStats_[s.id()] = s;
       for (const auto& s : hb.subscribers())

@@ -15,6 +15,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "graph.pb.h"
 #include "modelcap/core/status.hpp"
@@ -103,6 +104,9 @@ class RawPublisher {
   PublisherCounters counters() const;
   // Subscribers the master told this publisher about that have connected.
   size_t connectedSubscribers() const;
+  // Random id of this publisher, and the sequence number of its last message.
+  uint64_t id() const;
+  uint64_t lastSeq() const;
   explicit operator bool() const { return core_ != nullptr; }
 
  protected:
@@ -199,6 +203,11 @@ class Node {
 
   // True once SIGINT/SIGTERM arrived in this process.
   static bool signalled();
+
+  // Lock-step players only (see lockstep.hpp): tags what this node publishes next with
+  // `token` (0: stop tagging), and hands back the messages published under it.
+  void setLockstepToken(uint64_t token);
+  std::vector<msgs::MessageRef> takeLockstepProduced();
 
  private:
   using TypedCallback = std::function<void(const RawMessage&, google::protobuf::Message*)>;
