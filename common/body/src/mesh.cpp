@@ -248,9 +248,13 @@ TriMesh skin(const TriMesh& rest, const std::vector<SE3>& world_T_segment) {
     const SkinInfluence& s = rest.skin[i];
     Eigen::Matrix3d R = Eigen::Matrix3d::Zero();
     Eigen::Vector3d t = Eigen::Vector3d::Zero();
+    double sum = 0;  // float weights sum to 1 only to ~1e-7: renormalise in double
+    for (int k = 0; k < 4; ++k)
+      if (s.joint[static_cast<size_t>(k)] >= 0) sum += s.weight[static_cast<size_t>(k)];
+    if (sum <= 0) continue;
     for (int k = 0; k < 4; ++k) {
       if (s.joint[static_cast<size_t>(k)] < 0) continue;
-      const double w = s.weight[static_cast<size_t>(k)];
+      const double w = s.weight[static_cast<size_t>(k)] / sum;
       const SE3& g = world_T_segment.at(static_cast<size_t>(s.joint[static_cast<size_t>(k)]));
       R += w * g.R;
       t += w * g.t;
