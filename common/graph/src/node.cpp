@@ -713,6 +713,8 @@ class NodeImpl {
       subs_.clear();
       pubs_.clear();
     }
+    pollSubs_.clear();
+    pollPubs_.clear();
     pubs.clear();
     // ctx_ closes last and lingers for the publishers' queued messages.
   }
@@ -737,6 +739,7 @@ class NodeImpl {
     {
       std::lock_guard<std::mutex> lock(registryMutex_);
       pubs_.push_back(core);
+      ++generation_;
     }
     msgs::MasterRequest req;
     req.mutable_advertise()->set_node(name_);
@@ -772,6 +775,7 @@ class NodeImpl {
     {
       std::lock_guard<std::mutex> lock(registryMutex_);
       subs_.push_back(core);
+      ++generation_;
     }
     msgs::MasterRequest req;
     req.mutable_subscribe()->set_node(name_);
@@ -797,17 +801,21 @@ class NodeImpl {
     int64_t now = steadyNs();
     int64_t wait = timeoutMs;
     for (const auto& t : timers_) wait = std::min<int64_t>(wait, std::max<int64_t>(0, (t.nextNs - now) / 1000000));
-    std::vector<std::shared_ptr<SubscriptionCore>> subs;
-    std::vector<std::shared_ptr<PublisherCore>> pubs;
-    {
+    // The poll set is rebuilt only when publishers or subscriptions were added.
+    if (pollGeneration_ != generation_.load()) {
       std::lock_guard<std::mutex> lock(registryMutex_);
-      subs = subs_;
-      pubs = pubs_;
+      pollGeneration_ = generation_.load();
+      pollSubs_ = subs_;
+      pollPubs_ = pubs_;
+      pollItems_.clear();
+      pollItems_.push_back({nullptr, wake_.fd(), ZMQ_POLLIN, 0});
+      for (auto& sub : pollSubs_) pollItems_.push_back({sub->handle(), 0, ZMQ_POLLIN, 0});
+      for (auto& pub : pollPubs_) pollItems_.push_back({pub->handle(), 0, ZMQ_POLLIN, 0});
     }
-    std::vector<zmq::pollitem_t> items;
-    items.push_back({nullptr, wake_.fd(), ZMQ_POLLIN, 0});
-    for (auto& s : subs) items.push_back({s->handle(), 0, ZMQ_POLLIN, 0});
-    for (auto& p : pubs) items.push_back({p->handle(), 0, ZMQ_POLLIN, 0});
+    // Copies: a callback may spin a nested loop that rebuilds the poll set.
+    auto subs = pollSubs_;
+    auto pubs = pollPubs_;
+    auto items = pollItems_;
     int rc = zmq_poll(items.data(), static_cast<int>(items.size()), static_cast<long>(wait));
     if (rc < 0) return;  // EINTR: the caller checks ok()
     if (items[0].revents & ZMQ_POLLIN) {
@@ -974,6 +982,11 @@ class NodeImpl {
   std::shared_ptr<PublisherCore> ackPub_;
   LockstepContext lockstep_;
   std::atomic<bool> spinning_{false};
+  std::atomic<uint64_t> generation_{1};
+  uint64_t pollGeneration_ = 0;
+  std::vector<std::shared_ptr<SubscriptionCore>> pollSubs_;
+  std::vector<std::shared_ptr<PublisherCore>> pollPubs_;
+  std::vector<zmq::pollitem_t> pollItems_;
   Result<Subscription> simTimeSub_ = Subscription();
   int64_t lastCleanupMs_ = 0;
 };
