@@ -1,2 +1,6 @@
 modelcap_test(NAME test_segment SOURCES test_segment.cpp
   DEPS modelcap_segment modelcap_render opencv_imgcodecs)
+if(TARGET modelcap_segmenter)
+  modelcap_test(NAME test_segmenter_node SOURCES test_segmenter_node.cpp
+    DEPS modelcap_segmenter modelcap_render opencv_imgcodecs)
+endif()
