@@ -202,7 +202,7 @@ std::vector<Part> makeParts(const Skeleton& sk, const BodyShape& sh, const Cloth
   const double cloth = cl.clothThickness;
   {
     Part p;
-    const double y0 = hipY - 0.12 * span, y1 = hipY + 1.09 * span;
+    const double y0 = hipY - 0.12 * span, y1 = hipY + 1.10 * span;
     setFrame(&p, Vector3d(0, y0, 0), Vector3d(0, y1, 0), Vector3d::UnitZ());
     p.power = 2.4;
     p.capScale = 0.55;
@@ -210,14 +210,14 @@ std::vector<Part> makeParts(const Skeleton& sk, const BodyShape& sh, const Cloth
     struct Lv { double f, hw, df, db; };
     const Lv lv[] = {{-0.12, 0.118, 0.072, 0.080}, {-0.06, 0.168, 0.084, 0.112}, {0.07, 0.163, 0.092, 0.104},
                      {0.20, 0.146, 0.098, 0.090},  {0.32, 0.137, 0.094, 0.084}, {0.50, 0.148, 0.102, 0.088},
-                     {0.68, 0.160, 0.112, 0.094},  {0.84, 0.168, 0.104, 0.094}, {0.97, 0.170, 0.076, 0.080},
-                     {1.09, 0.088, 0.055, 0.058}};
+                     {0.68, 0.160, 0.112, 0.094},  {0.84, 0.168, 0.104, 0.094}, {0.97, 0.168, 0.078, 0.082},
+                     {1.04, 0.130, 0.066, 0.070}, {1.10, 0.080, 0.056, 0.058}};
     for (const Lv& l : lv) {
       const double wr = hipRatio + (shRatio - hipRatio) * std::clamp((l.f - 0.1) / 0.6, 0.0, 1.0);
       const double g = l.f < 0.15 ? sh.hipGirth : (l.f < 0.45 ? sh.torsoGirth : sh.chestGirth);
       const double bellyW = std::exp(-std::pow((l.f - 0.2) / 0.14, 2));
       const double buttW = std::exp(-std::pow((l.f + 0.04) / 0.08, 2));
-      Knot k{(l.f + 0.12) / 1.21, l.hw * sc * wr * g + cloth, l.df * sc * g + sh.belly * bellyW + cloth,
+      Knot k{(l.f + 0.12) / 1.22, l.hw * sc * wr * g + cloth, l.df * sc * g + sh.belly * bellyW + cloth,
              l.db * sc * g + sh.buttocks * buttW + cloth};
       p.knots.push_back(k);
     }
@@ -234,8 +234,8 @@ std::vector<Part> makeParts(const Skeleton& sk, const BodyShape& sh, const Cloth
     Part p;
     setFrame(&p, vc4 - Vector3d(0, 0.06 * sc, 0), skb + Vector3d(0, 0.02 * sc, 0), Vector3d::UnitZ());
     const double g = sh.neckGirth * sc;
-    p.knots = {scaled({0.0, 0.060, 0.058, 0.060, 0, 0.0}, g), scaled({0.5, 0.052, 0.050, 0.054, 0, 0.006}, g),
-               scaled({1.0, 0.050, 0.050, 0.052, 0, 0.01}, g)};
+    p.knots = {scaled({0.0, 0.068, 0.062, 0.066, 0, 0.0}, g), scaled({0.5, 0.057, 0.054, 0.058, 0, 0.006}, g),
+               scaled({1.0, 0.054, 0.054, 0.056, 0, 0.01}, g)};
     p.joint = JI("vc4");
     p.capScale = 0.8;
     parts.push_back(p);
@@ -256,14 +256,14 @@ std::vector<Part> makeParts(const Skeleton& sk, const BodyShape& sh, const Cloth
       return p;
     };
     const double top = tip.y();
-    parts.push_back(ell(Vector3d(0, top - 0.105 * hs, -0.008 * hs), 0.076 * hs, 0.105 * hs, 0.097 * hs));
-    parts.push_back(ell(Vector3d(0, top - 0.168 * hs, 0.022 * hs), 0.056 * hs, 0.062 * hs, 0.070 * hs));
+    parts.push_back(ell(Vector3d(0, top - 0.105 * hs, -0.008 * hs), 0.080 * hs, 0.107 * hs, 0.100 * hs));
+    parts.push_back(ell(Vector3d(0, top - 0.168 * hs, 0.022 * hs), 0.061 * hs, 0.064 * hs, 0.072 * hs));
     Part nose = ell(Vector3d(0, top - 0.142 * hs, 0.086 * hs), 0.014 * hs, 0.026 * hs, 0.022 * hs);
     nose.blend = 0.012 * hs;
     parts.push_back(nose);
     // ears
     for (double sx : {1.0, -1.0}) {
-      Part ear = ell(Vector3d(sx * 0.075 * hs, top - 0.118 * hs, -0.01 * hs), 0.012 * hs, 0.03 * hs, 0.02 * hs);
+      Part ear = ell(Vector3d(sx * 0.079 * hs, top - 0.118 * hs, -0.01 * hs), 0.012 * hs, 0.03 * hs, 0.02 * hs);
       ear.blend = 0.01 * hs;
       parts.push_back(ear);
     }
@@ -281,7 +281,7 @@ std::vector<Part> makeParts(const Skeleton& sk, const BodyShape& sh, const Cloth
       const double g = sh.armGirth * sc;
       const double c = coat + (cl.longSleeves ? cloth : cloth * 0.5);
       auto k = [&](double t, double r1, double r2) { return Knot{t, r1 * g + c, r2 * g + c, r2 * g + c}; };
-      p.knots = {k(-0.14, 0.046, 0.048), k(0.0, 0.054, 0.056), k(0.25, 0.050, 0.049), k(0.6, 0.044, 0.043),
+      p.knots = {k(-0.14, 0.040, 0.044), k(0.0, 0.050, 0.053), k(0.25, 0.050, 0.049), k(0.6, 0.044, 0.043),
                  k(1.0, 0.038, 0.037)};
       p.joint = JI(nm("shoulder").c_str());
       parts.push_back(p);
@@ -304,8 +304,8 @@ std::vector<Part> makeParts(const Skeleton& sk, const BodyShape& sh, const Cloth
       setFrame(&p, wr, ht, Vector3d::UnitZ());
       const double g = sh.handSize * sc;
       auto k = [&](double t, double r1, double r2) { return Knot{t, r1 * g, r2 * g, r2 * g}; };
-      p.knots = {k(-0.04, 0.019, 0.027), k(0.3, 0.0165, 0.044), k(0.55, 0.0145, 0.045), k(0.8, 0.0125, 0.039),
-                 k(0.93, 0.0115, 0.031)};
+      p.knots = {k(-0.04, 0.021, 0.028), k(0.3, 0.0185, 0.045), k(0.55, 0.016, 0.046), k(0.8, 0.0135, 0.040),
+                 k(0.93, 0.012, 0.032)};
       p.power = 2.3;
       p.capScale = 0.9;
       p.joint = JI(nm("wrist").c_str());
@@ -506,10 +506,32 @@ TriMesh polygonize(const ImplicitBody& body, double h) {
                     lo.z() + static_cast<double>(k) * h);
   };
   std::vector<float> f(static_cast<size_t>(nx) * ny * nz);
+  // Coarse pass every 4th point: fine points whose coarse cell is far from the surface on all
+  // corners take the coarse sign without evaluating the field.
+  const int S = 4;
+  const int cx = (nx - 1) / S + 2, cy = (ny - 1) / S + 2, cz = (nz - 1) / S + 2;
+  std::vector<float> coarse(static_cast<size_t>(cx) * cy * cz);
+  auto cidx = [&](int i, int j, int k) { return (static_cast<size_t>(k) * cy + j) * cx + i; };
+  for (int k = 0; k < cz; ++k)
+    for (int j = 0; j < cy; ++j)
+      for (int i = 0; i < cx; ++i)
+        coarse[cidx(i, j, k)] = static_cast<float>(
+            body.value(Vector3d(lo.x() + i * S * h, lo.y() + j * S * h, lo.z() + k * S * h)));
+  const float farAway = static_cast<float>(2.2 * S * h);
   for (int k = 0; k < nz; ++k)
     for (int j = 0; j < ny; ++j)
       for (int i = 0; i < nx; ++i) {
-        double v = body.value(pos(idx(i, j, k)));
+        const int ci = i / S, cj = j / S, ck = k / S;
+        bool allOut = true, allIn = true;
+        for (int c = 0; c < 8; ++c) {
+          const float v = coarse[cidx(ci + (c & 1), cj + ((c >> 1) & 1), ck + ((c >> 2) & 1))];
+          allOut = allOut && v > farAway;
+          allIn = allIn && v < -farAway;
+        }
+        double v;
+        if (allOut) v = farAway;
+        else if (allIn) v = -farAway;
+        else v = body.value(pos(idx(i, j, k)));
         if (i == 0 || j == 0 || k == 0 || i == nx - 1 || j == ny - 1 || k == nz - 1) v = std::max(v, h);
         if (v == 0.0) v = 1e-9;
         f[static_cast<size_t>(idx(i, j, k))] = static_cast<float>(v);

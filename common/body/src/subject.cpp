@@ -312,6 +312,7 @@ cv::Mat paintTexture(const BodyModel& body, const ClothingGeometry& clothing, co
     }
   // grow covered texels into the gaps (bilinear lookups near chart borders stay on colour)
   cv::Mat covered = region != kNone;
+  tex.setTo(cv::Scalar(0, 0, 0), ~covered);  // dilation takes the max: empty texels must be 0
   for (int it = 0; it < 4; ++it) {
     cv::Mat grown;
     cv::dilate(tex, grown, cv::Mat());
@@ -321,6 +322,7 @@ cv::Mat paintTexture(const BodyModel& body, const ClothingGeometry& clothing, co
     grown.copyTo(tex, fill);
     covered = newCovered;
   }
+  tex.setTo(cv::Scalar(look.skin[0], look.skin[1], look.skin[2]), ~covered);
 
   // Face and print, drawn in the front chart.
   auto px = [&](const Vector3d& p) {
