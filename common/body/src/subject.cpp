@@ -250,7 +250,7 @@ cv::Mat paintTexture(const BodyModel& body, const ClothingGeometry& clothing, co
   c.waistY = c.hipY + 0.2 * (c.shY - c.hipY);
   c.neckY = c.hipY + 1.06 * (c.shY - c.hipY);
   c.coatHemY = clothing.coatHem * c.hipY;
-  c.skirtHemY = clothing.skirtHem * c.hipY + 0.01;
+  c.skirtHemY = clothing.skirtHem * c.hipY - 0.02 * c.sc;  // includes the hem's underside
   for (const auto& j : sk.joints()) c.jointName.push_back(j.name);
 
   // Bake 3D position, label and chart of every covered texel from the corner-UV triangles.
