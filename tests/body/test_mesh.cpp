@@ -22,9 +22,11 @@ namespace {
 TEST(GenericModel, ClosedManifoldInRange) {
   const BodyModel& g = genericModel();
   const MeshTopology topo = analyzeTopology(g.mesh);
-  std::printf("generic: %d vertices, %d triangles, %d components, euler %d, boundary %d, nonmanifold %d, flipped %d, degenerate %d\n",
-              topo.vertices, topo.triangles, topo.components, topo.eulerCharacteristic, topo.boundaryEdges,
-              topo.nonManifoldEdges, topo.inconsistentEdges, topo.degenerateTriangles);
+  std::printf(
+      "generic: %d vertices, %d triangles, %d components, euler %d, boundary %d, nonmanifold %d, "
+      "flipped %d, degenerate %d\n",
+      topo.vertices, topo.triangles, topo.components, topo.eulerCharacteristic, topo.boundaryEdges,
+      topo.nonManifoldEdges, topo.inconsistentEdges, topo.degenerateTriangles);
   EXPECT_TRUE(topo.closedManifold());
   EXPECT_EQ(topo.components, 1);
   EXPECT_GE(topo.triangles, 5000);
@@ -51,12 +53,16 @@ void expectValidModel(const BodyModel& m, const std::string& what) {
   const Status st = validateAttributes(m.mesh, m.skeleton);
   EXPECT_TRUE(st.isOk()) << what << ": " << st.toString();
   std::set<int> labels(m.mesh.segment.begin(), m.mesh.segment.end());
-  EXPECT_EQ(static_cast<int>(labels.size()), m.skeleton.size() - 1) << what << ": every segment has vertices";
+  EXPECT_EQ(static_cast<int>(labels.size()), m.skeleton.size() - 1)
+      << what << ": every segment has vertices";
   for (int j = 0; j < m.skeleton.size(); ++j)
-    EXPECT_TRUE(isInside(m.mesh, m.skeleton.joint(j).center)) << what << ": joint " << m.skeleton.joint(j).name;
+    EXPECT_TRUE(isInside(m.mesh, m.skeleton.joint(j).center))
+        << what << ": joint " << m.skeleton.joint(j).name;
 }
 
-TEST(GenericModel, LabelsWeightsJointsInside) { expectValidModel(genericModel(), "generic"); }
+TEST(GenericModel, LabelsWeightsJointsInside) {
+  expectValidModel(genericModel(), "generic");
+}
 
 TEST(GenericModel, JointsInsideByRayParityToo) {
   const BodyModel& g = genericModel();
@@ -82,9 +88,12 @@ TEST(GenericModel, DeterministicBytes) {
   const BodyModel b = buildBodyModel(Skeleton::capture(1.75));
   ASSERT_EQ(a.mesh.numVertices(), b.mesh.numVertices());
   ASSERT_EQ(a.mesh.numTriangles(), b.mesh.numTriangles());
-  EXPECT_EQ(0, std::memcmp(a.mesh.positions.data(), b.mesh.positions.data(), a.mesh.positions.size() * sizeof(Eigen::Vector3d)));
-  EXPECT_EQ(0, std::memcmp(a.mesh.triangles.data(), b.mesh.triangles.data(), a.mesh.triangles.size() * sizeof(Eigen::Vector3i)));
-  EXPECT_EQ(0, std::memcmp(a.mesh.skin.data(), b.mesh.skin.data(), a.mesh.skin.size() * sizeof(SkinInfluence)));
+  EXPECT_EQ(0, std::memcmp(a.mesh.positions.data(), b.mesh.positions.data(),
+                           a.mesh.positions.size() * sizeof(Eigen::Vector3d)));
+  EXPECT_EQ(0, std::memcmp(a.mesh.triangles.data(), b.mesh.triangles.data(),
+                           a.mesh.triangles.size() * sizeof(Eigen::Vector3i)));
+  EXPECT_EQ(0, std::memcmp(a.mesh.skin.data(), b.mesh.skin.data(),
+                           a.mesh.skin.size() * sizeof(SkinInfluence)));
   EXPECT_EQ(a.mesh.segment, b.mesh.segment);
 }
 
@@ -93,7 +102,8 @@ TEST(GenericModel, ZeroPoseSkinIsRest) {
   const KinematicModel km(g.skeleton, DofSet::kFull);
   const TriMesh posed = skin(g.mesh, km, km.zeroPose());
   double err = 0;
-  for (size_t i = 0; i < posed.positions.size(); ++i) err = std::max(err, (posed.positions[i] - g.mesh.positions[i]).norm());
+  for (size_t i = 0; i < posed.positions.size(); ++i)
+    err = std::max(err, (posed.positions[i] - g.mesh.positions[i]).norm());
   EXPECT_LT(err, 1e-9);
 }
 
@@ -106,7 +116,8 @@ TEST(GenericModel, RaisedArmMovesTheHandWithTheWrist) {
   const TriMesh posed = skin(g.mesh, fk.world_T_segment);
   const int wrist = *g.skeleton.indexOf("l_wrist");
   const SE3& T = fk.world_T_segment[static_cast<size_t>(wrist)];
-  EXPECT_GT(fk.jointPosition(km, wrist).y(), g.skeleton.joint(*g.skeleton.indexOf("skullbase")).center.y());
+  EXPECT_GT(fk.jointPosition(km, wrist).y(),
+            g.skeleton.joint(*g.skeleton.indexOf("skullbase")).center.y());
   int hand = 0;
   for (size_t i = 0; i < posed.positions.size(); ++i) {
     if (g.mesh.segment[i] != wrist) continue;
@@ -152,7 +163,8 @@ TEST(Subjects, SkirtAndCoatStayClosed) {
   p.clothing.looseSleeves = true;
   const Subject s = makeSubject(p);
   expectValidModel(s.body, "skirt+coat");
-  cv::imwrite(outDir() + "/subject_skirt_coat_preview.png", previewSheet(s.body.mesh, s.texture, 500));
+  cv::imwrite(outDir() + "/subject_skirt_coat_preview.png",
+              previewSheet(s.body.mesh, s.texture, 500));
 }
 
 TEST(Subjects, SameSeedSamePersonBitIdentical) {
@@ -200,7 +212,8 @@ TEST(Subjects, WriteObjTexturesAndPreviews) {
   for (uint64_t seed : {1, 2, 3, 4}) {
     const Subject s = makeSubject(seed);
     const std::string base = dir + "/subject" + std::to_string(seed);
-    ASSERT_TRUE(writeObj(base + ".obj", s.body.mesh, "subject" + std::to_string(seed) + ".png").isOk());
+    ASSERT_TRUE(
+        writeObj(base + ".obj", s.body.mesh, "subject" + std::to_string(seed) + ".png").isOk());
     cv::imwrite(base + ".png", s.texture);
     cv::imwrite(base + "_preview.png", previewSheet(s.body.mesh, s.texture, 500));
     EXPECT_EQ(s.texture.rows, 1024);
@@ -226,8 +239,12 @@ TEST(TriMesh, SplitUvSeamsKeepsGeometry) {
   EXPECT_EQ(s.numTriangles(), g.mesh.numTriangles());
   for (size_t t = 0; t < s.triangles.size(); ++t)
     for (int k = 0; k < 3; ++k) {
-      EXPECT_LT((s.uvs[static_cast<size_t>(s.triangles[t][k])] - g.mesh.cornerUvs[t][static_cast<size_t>(k)]).norm(), 1e-12);
-      EXPECT_EQ(s.positions[static_cast<size_t>(s.triangles[t][k])], g.mesh.positions[static_cast<size_t>(g.mesh.triangles[t][k])]);
+      EXPECT_LT((s.uvs[static_cast<size_t>(s.triangles[t][k])] -
+                 g.mesh.cornerUvs[t][static_cast<size_t>(k)])
+                    .norm(),
+                1e-12);
+      EXPECT_EQ(s.positions[static_cast<size_t>(s.triangles[t][k])],
+                g.mesh.positions[static_cast<size_t>(g.mesh.triangles[t][k])]);
     }
 }
 

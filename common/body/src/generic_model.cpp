@@ -37,18 +37,19 @@ enum class LabelRule { kFixed, kSplitAlongAxis, kSkirt };
 
 struct ImplicitBody::Part {
   bool ellipsoid = false;
-  Vector3d a = Vector3d::Zero(), d = Vector3d::UnitY(), e1 = Vector3d::UnitX(), e2 = Vector3d::UnitZ();
+  Vector3d a = Vector3d::Zero(), d = Vector3d::UnitY(), e1 = Vector3d::UnitX(),
+           e2 = Vector3d::UnitZ();
   double L = 1;
   std::vector<Knot> knots;  // sweep; ellipsoid: knots[0] = (0, r1, r2, r3(axial))
   double power = 2.0;       // superellipse exponent of the cross-section
   double capScale = 1.0;    // axial radius of the end caps / min cross-section radius
   double blend = -1;        // smooth-union radius with the rest (-1: the body's default)
   LabelRule rule = LabelRule::kFixed;
-  int joint = 1, jointHigh = 1;   // label joint(s)
+  int joint = 1, jointHigh = 1;          // label joint(s)
   double splitS = 0, splitWidth = 0.04;  // kSplitAlongAxis: metres along the axis from a
-  int skirtL = 1, skirtR = 1;     // kSkirt: left/right thigh joints (jointHigh = pelvis)
+  int skirtL = 1, skirtR = 1;            // kSkirt: left/right thigh joints (jointHigh = pelvis)
   double skirtSplitY = 0;
-  Vector3d lo, hi;                // conservative bounds
+  Vector3d lo, hi;  // conservative bounds
 
   Knot knotAt(double t) const {
     if (knots.size() == 1 || t <= knots.front().t) return knots.front();
@@ -97,7 +98,8 @@ struct ImplicitBody::Part {
     if (power == 2.0) {
       n = std::sqrt((u / k.r1) * (u / k.r1) + (v / r2) * (v / r2));
     } else {
-      n = std::pow(std::pow(std::abs(u) / k.r1, power) + std::pow(std::abs(v) / r2, power), 1.0 / power);
+      n = std::pow(std::pow(std::abs(u) / k.r1, power) + std::pow(std::abs(v) / r2, power),
+                   1.0 / power);
     }
     const double e = (t - tc) * L / (rmin * capScale);
     return (std::sqrt(n * n + e * e) - 1.0) * rmin;
@@ -188,7 +190,9 @@ Knot scaled(Knot k, double s) {
 std::vector<Part> makeParts(const Skeleton& sk, const BodyShape& sh, const ClothingGeometry& cl) {
   auto J = [&](const char* n) { return sk.joint(*sk.indexOf(n)).center; };
   auto JI = [&](const char* n) { return *sk.indexOf(n); };
-  auto S = [&](const char* n) { return sk.sites()[static_cast<size_t>(*sk.siteIndexOf(n))].position; };
+  auto S = [&](const char* n) {
+    return sk.sites()[static_cast<size_t>(*sk.siteIndexOf(n))].position;
+  };
   const double H = sk.height();
   const double sc = H / 1.75;
   std::vector<Part> parts;
@@ -207,17 +211,21 @@ std::vector<Part> makeParts(const Skeleton& sk, const BodyShape& sh, const Cloth
     p.power = 2.4;
     p.capScale = 0.55;
     // level (fraction of hip->shoulder span), half-width, front depth, back depth (metres @1.75)
-    struct Lv { double f, hw, df, db; };
-    const Lv lv[] = {{-0.12, 0.126, 0.074, 0.090}, {-0.06, 0.168, 0.086, 0.113}, {0.07, 0.163, 0.092, 0.104},
-                     {0.20, 0.146, 0.098, 0.090},  {0.32, 0.137, 0.094, 0.084}, {0.50, 0.148, 0.102, 0.088},
-                     {0.68, 0.160, 0.112, 0.094},  {0.84, 0.168, 0.104, 0.094}, {0.97, 0.168, 0.078, 0.082},
-                     {1.04, 0.130, 0.066, 0.070}, {1.10, 0.080, 0.056, 0.058}};
+    struct Lv {
+      double f, hw, df, db;
+    };
+    const Lv lv[] = {
+        {-0.12, 0.126, 0.074, 0.090}, {-0.06, 0.168, 0.086, 0.113}, {0.07, 0.163, 0.092, 0.104},
+        {0.20, 0.146, 0.098, 0.090},  {0.32, 0.137, 0.094, 0.084},  {0.50, 0.148, 0.102, 0.088},
+        {0.68, 0.160, 0.112, 0.094},  {0.84, 0.168, 0.104, 0.094},  {0.97, 0.168, 0.078, 0.082},
+        {1.04, 0.130, 0.066, 0.070},  {1.10, 0.080, 0.056, 0.058}};
     for (const Lv& l : lv) {
       const double wr = hipRatio + (shRatio - hipRatio) * std::clamp((l.f - 0.1) / 0.6, 0.0, 1.0);
       const double g = l.f < 0.15 ? sh.hipGirth : (l.f < 0.45 ? sh.torsoGirth : sh.chestGirth);
       const double bellyW = std::exp(-std::pow((l.f - 0.2) / 0.14, 2));
       const double buttW = std::exp(-std::pow((l.f + 0.04) / 0.08, 2));
-      Knot k{(l.f + 0.12) / 1.22, l.hw * sc * wr * g + cloth, l.df * sc * g + sh.belly * bellyW + cloth,
+      Knot k{(l.f + 0.12) / 1.22, l.hw * sc * wr * g + cloth,
+             l.df * sc * g + sh.belly * bellyW + cloth,
              l.db * sc * g + sh.buttocks * buttW + cloth};
       p.knots.push_back(k);
     }
@@ -232,9 +240,11 @@ std::vector<Part> makeParts(const Skeleton& sk, const BodyShape& sh, const Cloth
   const Vector3d vc4 = J("vc4"), skb = J("skullbase"), tip = S("skull_tip");
   {
     Part p;
-    setFrame(&p, vc4 - Vector3d(0, 0.06 * sc, 0), skb + Vector3d(0, 0.02 * sc, 0), Vector3d::UnitZ());
+    setFrame(&p, vc4 - Vector3d(0, 0.06 * sc, 0), skb + Vector3d(0, 0.02 * sc, 0),
+             Vector3d::UnitZ());
     const double g = sh.neckGirth * sc;
-    p.knots = {scaled({0.0, 0.068, 0.062, 0.066, 0, 0.0}, g), scaled({0.5, 0.057, 0.054, 0.058, 0, 0.006}, g),
+    p.knots = {scaled({0.0, 0.068, 0.062, 0.066, 0, 0.0}, g),
+               scaled({0.5, 0.057, 0.054, 0.058, 0, 0.006}, g),
                scaled({1.0, 0.054, 0.054, 0.056, 0, 0.01}, g)};
     p.joint = JI("vc4");
     p.capScale = 0.8;
@@ -256,14 +266,17 @@ std::vector<Part> makeParts(const Skeleton& sk, const BodyShape& sh, const Cloth
       return p;
     };
     const double top = tip.y();
-    parts.push_back(ell(Vector3d(0, top - 0.105 * hs, -0.008 * hs), 0.080 * hs, 0.107 * hs, 0.100 * hs));
-    parts.push_back(ell(Vector3d(0, top - 0.168 * hs, 0.022 * hs), 0.061 * hs, 0.064 * hs, 0.072 * hs));
+    parts.push_back(
+        ell(Vector3d(0, top - 0.105 * hs, -0.008 * hs), 0.080 * hs, 0.107 * hs, 0.100 * hs));
+    parts.push_back(
+        ell(Vector3d(0, top - 0.168 * hs, 0.022 * hs), 0.061 * hs, 0.064 * hs, 0.072 * hs));
     Part nose = ell(Vector3d(0, top - 0.142 * hs, 0.086 * hs), 0.014 * hs, 0.026 * hs, 0.022 * hs);
     nose.blend = 0.012 * hs;
     parts.push_back(nose);
     // ears
     for (double sx : {1.0, -1.0}) {
-      Part ear = ell(Vector3d(sx * 0.079 * hs, top - 0.118 * hs, -0.01 * hs), 0.012 * hs, 0.03 * hs, 0.02 * hs);
+      Part ear = ell(Vector3d(sx * 0.079 * hs, top - 0.118 * hs, -0.01 * hs), 0.012 * hs, 0.03 * hs,
+                     0.02 * hs);
       ear.blend = 0.01 * hs;
       parts.push_back(ear);
     }
@@ -272,7 +285,8 @@ std::vector<Part> makeParts(const Skeleton& sk, const BodyShape& sh, const Cloth
   for (int side = 0; side < 2; ++side) {
     const char* L = side == 0 ? "l_" : "r_";
     auto nm = [&](const char* base) { return std::string(L) + base; };
-    const Vector3d sh_ = J(nm("shoulder").c_str()), el = J(nm("elbow").c_str()), wr = J(nm("wrist").c_str());
+    const Vector3d sh_ = J(nm("shoulder").c_str()), el = J(nm("elbow").c_str()),
+                   wr = J(nm("wrist").c_str());
     const Vector3d ht = S(nm("hand_tip").c_str());
     const double coat = cl.longCoat ? 0.012 : 0.0;
     {
@@ -280,9 +294,11 @@ std::vector<Part> makeParts(const Skeleton& sk, const BodyShape& sh, const Cloth
       setFrame(&p, sh_, el, Vector3d::UnitZ());
       const double g = sh.armGirth * sc;
       const double c = coat + (cl.longSleeves ? cloth : cloth * 0.5);
-      auto k = [&](double t, double r1, double r2) { return Knot{t, r1 * g + c, r2 * g + c, r2 * g + c}; };
-      p.knots = {k(-0.14, 0.040, 0.044), k(0.0, 0.050, 0.053), k(0.25, 0.050, 0.049), k(0.6, 0.044, 0.043),
-                 k(1.0, 0.038, 0.037)};
+      auto k = [&](double t, double r1, double r2) {
+        return Knot{t, r1 * g + c, r2 * g + c, r2 * g + c};
+      };
+      p.knots = {k(-0.14, 0.040, 0.044), k(0.0, 0.050, 0.053), k(0.25, 0.050, 0.049),
+                 k(0.6, 0.044, 0.043), k(1.0, 0.038, 0.037)};
       p.joint = JI(nm("shoulder").c_str());
       parts.push_back(p);
     }
@@ -295,7 +311,8 @@ std::vector<Part> makeParts(const Skeleton& sk, const BodyShape& sh, const Cloth
         const double loose = cl.looseSleeves ? (0.004 + 0.022 * smoothstep(0.1, 0.95, t)) : 0.0;
         return Knot{t, r1 * g + c + loose, r2 * g + c + loose * 1.3, r2 * g + c + loose * 1.3};
       };
-      p.knots = {k(0.0, 0.039, 0.040), k(0.22, 0.042, 0.044), k(0.6, 0.033, 0.034), k(1.0, 0.022, 0.029)};
+      p.knots = {k(0.0, 0.039, 0.040), k(0.22, 0.042, 0.044), k(0.6, 0.033, 0.034),
+                 k(1.0, 0.022, 0.029)};
       p.joint = JI(nm("elbow").c_str());
       parts.push_back(p);
     }
@@ -304,8 +321,8 @@ std::vector<Part> makeParts(const Skeleton& sk, const BodyShape& sh, const Cloth
       setFrame(&p, wr, ht, Vector3d::UnitZ());
       const double g = sh.handSize * sc;
       auto k = [&](double t, double r1, double r2) { return Knot{t, r1 * g, r2 * g, r2 * g}; };
-      p.knots = {k(-0.04, 0.021, 0.028), k(0.3, 0.0185, 0.045), k(0.55, 0.016, 0.046), k(0.8, 0.0135, 0.040),
-                 k(0.93, 0.012, 0.032)};
+      p.knots = {k(-0.04, 0.021, 0.028), k(0.3, 0.0185, 0.045), k(0.55, 0.016, 0.046),
+                 k(0.8, 0.0135, 0.040), k(0.93, 0.012, 0.032)};
       p.power = 2.3;
       p.capScale = 0.9;
       p.joint = JI(nm("wrist").c_str());
@@ -327,7 +344,8 @@ std::vector<Part> makeParts(const Skeleton& sk, const BodyShape& sh, const Cloth
   for (int side = 0; side < 2; ++side) {
     const char* L = side == 0 ? "l_" : "r_";
     auto nm = [&](const char* base) { return std::string(L) + base; };
-    const Vector3d hp = J(nm("hip").c_str()), kn = J(nm("knee").c_str()), an = J(nm("ankle").c_str());
+    const Vector3d hp = J(nm("hip").c_str()), kn = J(nm("knee").c_str()),
+                   an = J(nm("ankle").c_str());
     const Vector3d heel = S(nm("heel").c_str()), toe = S(nm("forefoot_tip").c_str());
     const double trousers = cl.lower == LowerGarment::kTrousers ? cloth : 0.0;
     {
@@ -337,13 +355,15 @@ std::vector<Part> makeParts(const Skeleton& sk, const BodyShape& sh, const Cloth
       auto k = [&](double t, double r1, double r2, double o2) {
         return Knot{t, r1 * g + trousers, r2 * g + trousers, r2 * g + trousers, 0, o2 * g};
       };
-      p.knots = {k(-0.1, 0.078, 0.082, 0.0), k(0.1, 0.080, 0.083, 0.004), k(0.4, 0.069, 0.071, 0.006),
-                 k(0.75, 0.057, 0.057, 0.004), k(1.0, 0.050, 0.052, 0.0)};
+      p.knots = {k(-0.1, 0.078, 0.082, 0.0), k(0.1, 0.080, 0.083, 0.004),
+                 k(0.4, 0.069, 0.071, 0.006), k(0.75, 0.057, 0.057, 0.004),
+                 k(1.0, 0.050, 0.052, 0.0)};
       p.joint = JI(nm("hip").c_str());
       parts.push_back(p);
       if (cl.lower == LowerGarment::kShorts) {
         Part s = p;
-        s.knots = {k(-0.1, 0.090, 0.094, 0.0), k(0.1, 0.092, 0.095, 0.004), k(0.5, 0.083, 0.085, 0.006)};
+        s.knots = {k(-0.1, 0.090, 0.094, 0.0), k(0.1, 0.092, 0.095, 0.004),
+                   k(0.5, 0.083, 0.085, 0.006)};
         s.capScale = 0.15;
         s.blend = 0.006;
         parts.push_back(s);
@@ -375,9 +395,11 @@ std::vector<Part> makeParts(const Skeleton& sk, const BodyShape& sh, const Cloth
       Part f;
       const Vector3d heelF(heel.x(), 0, heel.z()), toeF(toe.x(), 0, toe.z());
       setFrame(&f, heelF, toeF, Vector3d::UnitY());
-      auto k = [&](double t, double w, double up, double down) { return Knot{t, w * g, up * g, down * g, 0, down * g}; };
-      f.knots = {k(0.10, 0.030, 0.040, 0.026), k(0.35, 0.034, 0.046, 0.025), k(0.72, 0.046, 0.024, 0.016),
-                 k(0.93, 0.037, 0.013, 0.012)};
+      auto k = [&](double t, double w, double up, double down) {
+        return Knot{t, w * g, up * g, down * g, 0, down * g};
+      };
+      f.knots = {k(0.10, 0.030, 0.040, 0.026), k(0.35, 0.034, 0.046, 0.025),
+                 k(0.72, 0.046, 0.024, 0.016), k(0.93, 0.037, 0.013, 0.012)};
       f.capScale = 1.0;
       f.power = 2.2;
       f.joint = a.joint;
@@ -395,8 +417,8 @@ std::vector<Part> makeParts(const Skeleton& sk, const BodyShape& sh, const Cloth
     auto k = [&](double t, double hw, double df, double db) { return Knot{t, hw, df, db}; };
     const double fl = cl.skirtFlare;
     p.knots = {k(0.0, 0.142 * sc * sh.torsoGirth + cloth, 0.098 * sc + sh.belly * 0.6, 0.090 * sc),
-               k(0.35, std::max(0.175 * sc * hipRatio * sh.hipGirth, legOut) + 0.012, 0.105 * sc + sh.belly * 0.3,
-                 0.125 * sc + sh.buttocks),
+               k(0.35, std::max(0.175 * sc * hipRatio * sh.hipGirth, legOut) + 0.012,
+                 0.105 * sc + sh.belly * 0.3, 0.125 * sc + sh.buttocks),
                k(1.0, legOut + 0.02 + fl, 0.115 * sc + fl * 0.8, 0.125 * sc + fl * 0.8)};
     p.capScale = 0.12;
     p.power = 2.0;
@@ -417,12 +439,14 @@ std::vector<Part> makeParts(const Skeleton& sk, const BodyShape& sh, const Cloth
     const double t1 = (yTop - (hipY + 0.68 * span)) / (yTop - yHem);  // chest
     const double t2 = (yTop - (hipY + 0.32 * span)) / (yTop - yHem);  // waist
     const double t3 = (yTop - (hipY - 0.06 * span)) / (yTop - yHem);  // hips
-    auto k = [&](double t, double hw, double df, double db) { return Knot{t, hw + c, df + c, db + c}; };
+    auto k = [&](double t, double hw, double df, double db) {
+      return Knot{t, hw + c, df + c, db + c};
+    };
     p.knots = {k(0.0, 0.165 * sc * shRatio * sh.chestGirth, 0.08 * sc, 0.082 * sc),
                k(t1, 0.160 * sc * shRatio * sh.chestGirth, 0.112 * sc * sh.chestGirth, 0.094 * sc),
                k(t2, 0.140 * sc * sh.torsoGirth + 0.01, 0.098 * sc + sh.belly, 0.088 * sc),
-               k(t3, std::max(0.168 * sc * hipRatio * sh.hipGirth, legOut) + 0.008, 0.09 * sc + sh.belly * 0.5,
-                 0.115 * sc + sh.buttocks),
+               k(t3, std::max(0.168 * sc * hipRatio * sh.hipGirth, legOut) + 0.008,
+                 0.09 * sc + sh.belly * 0.5, 0.115 * sc + sh.buttocks),
                k(1.0, legOut + 0.035, 0.10 * sc, 0.12 * sc)};
     p.capScale = 0.12;
     p.power = 2.3;
@@ -449,8 +473,8 @@ Eigen::Vector2d FrontBackAtlas::uv(const Eigen::Vector3d& p, bool front) const {
   return {u, 0.005 + 0.99 * fy};
 }
 
-ImplicitBody::ImplicitBody(const Skeleton& skeleton, const BodyShape& shape, const ClothingGeometry& clothing,
-                           double blend_m) {
+ImplicitBody::ImplicitBody(const Skeleton& skeleton, const BodyShape& shape,
+                           const ClothingGeometry& clothing, double blend_m) {
   auto impl = std::make_shared<Impl>();
   impl->parts = makeParts(skeleton, shape, clothing);
   impl->blend = blend_m;
@@ -464,13 +488,16 @@ ImplicitBody::ImplicitBody(const Skeleton& skeleton, const BodyShape& shape, con
   impl_ = impl;
 }
 
-int ImplicitBody::numParts() const { return static_cast<int>(impl_->parts.size()); }
+int ImplicitBody::numParts() const {
+  return static_cast<int>(impl_->parts.size());
+}
 
 double ImplicitBody::value(const Eigen::Vector3d& p) const {
   const double c = impl_->cutoff;
   double f = c;
   for (const Part& part : impl_->parts) {
-    if ((p.array() < part.lo.array() - c).any() || (p.array() > part.hi.array() + c).any()) continue;
+    if ((p.array() < part.lo.array() - c).any() || (p.array() > part.hi.array() + c).any())
+      continue;
     const double v = part.value(p);
     f = smin(f, v, part.blend >= 0 ? part.blend : impl_->blend);
   }
@@ -486,7 +513,8 @@ int ImplicitBody::partJoint(int i, const Eigen::Vector3d& p) const {
   return impl_->parts.at(static_cast<size_t>(i)).label(p);
 }
 
-void ImplicitBody::partJointShares(int i, const Eigen::Vector3d& p, std::vector<std::pair<int, double>>* out) const {
+void ImplicitBody::partJointShares(int i, const Eigen::Vector3d& p,
+                                   std::vector<std::pair<int, double>>* out) const {
   impl_->parts.at(static_cast<size_t>(i)).shares(p, out);
 }
 
@@ -529,10 +557,14 @@ TriMesh polygonize(const ImplicitBody& body, double h) {
           allIn = allIn && v < -farAway;
         }
         double v;
-        if (allOut) v = farAway;
-        else if (allIn) v = -farAway;
-        else v = body.value(pos(idx(i, j, k)));
-        if (i == 0 || j == 0 || k == 0 || i == nx - 1 || j == ny - 1 || k == nz - 1) v = std::max(v, h);
+        if (allOut)
+          v = farAway;
+        else if (allIn)
+          v = -farAway;
+        else
+          v = body.value(pos(idx(i, j, k)));
+        if (i == 0 || j == 0 || k == 0 || i == nx - 1 || j == ny - 1 || k == nz - 1)
+          v = std::max(v, h);
         if (v == 0.0) v = 1e-9;
         f[static_cast<size_t>(idx(i, j, k))] = static_cast<float>(v);
       }
@@ -555,9 +587,12 @@ TriMesh polygonize(const ImplicitBody& body, double h) {
   };
   auto emit = [&](int v0, int v1, int v2, const Vector3d& outDir) {
     const Vector3d& p0 = mesh.positions[static_cast<size_t>(v0)];
-    const Vector3d n = (mesh.positions[static_cast<size_t>(v1)] - p0).cross(mesh.positions[static_cast<size_t>(v2)] - p0);
-    if (n.dot(outDir) >= 0) mesh.triangles.emplace_back(v0, v1, v2);
-    else mesh.triangles.emplace_back(v0, v2, v1);
+    const Vector3d n = (mesh.positions[static_cast<size_t>(v1)] - p0)
+                           .cross(mesh.positions[static_cast<size_t>(v2)] - p0);
+    if (n.dot(outDir) >= 0)
+      mesh.triangles.emplace_back(v0, v1, v2);
+    else
+      mesh.triangles.emplace_back(v0, v2, v1);
   };
   static const int perms[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
   for (int k = 0; k + 1 < nz; ++k)
@@ -575,8 +610,10 @@ TriMesh polygonize(const ImplicitBody& body, double h) {
           const int64_t tv[4] = {g[0], g[c1], g[c2], g[7]};
           int in[4], out[4], ni = 0, no = 0;
           for (int q = 0; q < 4; ++q) {
-            if (f[static_cast<size_t>(tv[q])] < 0) in[ni++] = q;
-            else out[no++] = q;
+            if (f[static_cast<size_t>(tv[q])] < 0)
+              in[ni++] = q;
+            else
+              out[no++] = q;
           }
           if (ni == 0 || ni == 4) continue;
           Vector3d ci = Vector3d::Zero(), co = Vector3d::Zero();
@@ -621,13 +658,17 @@ void decimate(TriMesh* mesh, int target) {
   auto has = [](const Eigen::Vector3i& t, int v) { return t[0] == v || t[1] == v || t[2] == v; };
   std::vector<int> na, nb, nc, common;
   for (int pass = 0; pass < 40 && alive > target; ++pass) {
-    struct E { double len; int a, b; };
+    struct E {
+      double len;
+      int a, b;
+    };
     std::vector<E> edges;
     for (size_t f = 0; f < F.size(); ++f) {
       if (!faceAlive[f]) continue;
       for (int k = 0; k < 3; ++k) {
         const int a = F[f][k], b = F[f][(k + 1) % 3];
-        if (a < b) edges.push_back({(P[static_cast<size_t>(a)] - P[static_cast<size_t>(b)]).norm(), a, b});
+        if (a < b)
+          edges.push_back({(P[static_cast<size_t>(a)] - P[static_cast<size_t>(b)]).norm(), a, b});
       }
     }
     std::sort(edges.begin(), edges.end(), [](const E& x, const E& y) {
@@ -664,7 +705,8 @@ void decimate(TriMesh* mesh, int target) {
             q[k] = P[static_cast<size_t>(t[k])];
             r[k] = (t[k] == a || t[k] == b) ? m : q[k];
           }
-          const Vector3d n0 = (q[1] - q[0]).cross(q[2] - q[0]), n1 = (r[1] - r[0]).cross(r[2] - r[0]);
+          const Vector3d n0 = (q[1] - q[0]).cross(q[2] - q[0]),
+                         n1 = (r[1] - r[0]).cross(r[2] - r[0]);
           if (n1.norm() < 1e-14 || n0.normalized().dot(n1.normalized()) < 0.35) ok = false;
         }
         if (!ok) break;
@@ -722,9 +764,10 @@ void projectToSurface(TriMesh* mesh, const ImplicitBody& body, int iterations, d
   for (auto& p : mesh->positions)
     for (int it = 0; it < iterations; ++it) {
       const double f = body.value(p);
-      const Vector3d g((body.value(p + Vector3d(e, 0, 0)) - body.value(p - Vector3d(e, 0, 0))) / (2 * e),
-                       (body.value(p + Vector3d(0, e, 0)) - body.value(p - Vector3d(0, e, 0))) / (2 * e),
-                       (body.value(p + Vector3d(0, 0, e)) - body.value(p - Vector3d(0, 0, e))) / (2 * e));
+      const Vector3d g(
+          (body.value(p + Vector3d(e, 0, 0)) - body.value(p - Vector3d(e, 0, 0))) / (2 * e),
+          (body.value(p + Vector3d(0, e, 0)) - body.value(p - Vector3d(0, e, 0))) / (2 * e),
+          (body.value(p + Vector3d(0, 0, e)) - body.value(p - Vector3d(0, 0, e))) / (2 * e));
       const double g2 = g.squaredNorm();
       if (g2 < 1e-8) break;
       Vector3d step = -f * g / g2;
@@ -763,15 +806,16 @@ void taubinSmooth(TriMesh* mesh, int iterations) {
 
 }  // namespace
 
-BodyModel buildBodyModel(const Skeleton& skeleton, const BodyShape& shape, const ClothingGeometry& clothing,
-                         const BodyMeshOptions& options) {
+BodyModel buildBodyModel(const Skeleton& skeleton, const BodyShape& shape,
+                         const ClothingGeometry& clothing, const BodyMeshOptions& options) {
   BodyModel model;
   model.skeleton = skeleton;
   const ImplicitBody body(skeleton, shape, clothing, options.blend_m);
   TriMesh mesh = polygonize(body, options.voxel_m);
   decimate(&mesh, options.targetTriangles);
   taubinSmooth(&mesh, options.smoothIterations);
-  if (options.projectIterations > 0) projectToSurface(&mesh, body, options.projectIterations, 0.5 * options.voxel_m);
+  if (options.projectIterations > 0)
+    projectToSurface(&mesh, body, options.projectIterations, 0.5 * options.voxel_m);
   computeNormals(&mesh);
 
   // Labels and skin weights from the part fields.
@@ -793,7 +837,8 @@ BodyModel buildBodyModel(const Skeleton& skeleton, const BodyShape& shape, const
   for (size_t v = 0; v < n; ++v) {
     const Vector3d& p = mesh.positions[v];
     body.partValues(p, &values);
-    const size_t best = static_cast<size_t>(std::min_element(values.begin(), values.end()) - values.begin());
+    const size_t best =
+        static_cast<size_t>(std::min_element(values.begin(), values.end()) - values.begin());
     const int label = body.partJoint(static_cast<int>(best), p);
     mesh.segment[v] = label;
     std::fill(acc.begin(), acc.end(), 0.0);
@@ -835,14 +880,17 @@ BodyModel buildBodyModel(const Skeleton& skeleton, const BodyShape& shape, const
   const double m = 0.01;
   model.atlas = FrontBackAtlas{box.min.x() - m, box.max.x() + m, box.min.y() - m, box.max.y() + m};
   mesh.uvs.resize(n);
-  for (size_t v = 0; v < n; ++v) mesh.uvs[v] = model.atlas.uv(mesh.positions[v], mesh.normals[v].z() >= 0);
+  for (size_t v = 0; v < n; ++v)
+    mesh.uvs[v] = model.atlas.uv(mesh.positions[v], mesh.normals[v].z() >= 0);
   mesh.cornerUvs.resize(mesh.triangles.size());
   for (size_t t = 0; t < mesh.triangles.size(); ++t) {
     const auto& tr = mesh.triangles[t];
     const Vector3d& a = mesh.positions[static_cast<size_t>(tr[0])];
-    const Vector3d fn = (mesh.positions[static_cast<size_t>(tr[1])] - a).cross(mesh.positions[static_cast<size_t>(tr[2])] - a);
+    const Vector3d fn = (mesh.positions[static_cast<size_t>(tr[1])] - a)
+                            .cross(mesh.positions[static_cast<size_t>(tr[2])] - a);
     for (int k = 0; k < 3; ++k)
-      mesh.cornerUvs[t][static_cast<size_t>(k)] = model.atlas.uv(mesh.positions[static_cast<size_t>(tr[k])], fn.z() >= 0);
+      mesh.cornerUvs[t][static_cast<size_t>(k)] =
+          model.atlas.uv(mesh.positions[static_cast<size_t>(tr[k])], fn.z() >= 0);
   }
   model.mesh = std::move(mesh);
   return model;

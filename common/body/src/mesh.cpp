@@ -44,7 +44,8 @@ MeshTopology analyzeTopology(const TriMesh& mesh) {
     return x;
   };
   for (const auto& t : mesh.triangles) {
-    if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) ++r.degenerateTriangles;
+    if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2])
+      ++r.degenerateTriangles;
     else {
       const auto& a = mesh.positions[static_cast<size_t>(t[0])];
       const auto& b = mesh.positions[static_cast<size_t>(t[1])];
@@ -63,9 +64,12 @@ MeshTopology analyzeTopology(const TriMesh& mesh) {
   r.edges = static_cast<int>(edges.size());
   for (const auto& [key, e] : edges) {
     (void)key;
-    if (e.first == 1) ++r.boundaryEdges;
-    else if (e.first > 2) ++r.nonManifoldEdges;
-    else if (e.second != 1) ++r.inconsistentEdges;
+    if (e.first == 1)
+      ++r.boundaryEdges;
+    else if (e.first > 2)
+      ++r.nonManifoldEdges;
+    else if (e.second != 1)
+      ++r.inconsistentEdges;
   }
   std::vector<char> used(mesh.positions.size(), 0);
   for (const auto& t : mesh.triangles)
@@ -110,9 +114,12 @@ double windingNumber(const TriMesh& mesh, const Eigen::Vector3d& p) {
   return total / (4.0 * M_PI);
 }
 
-bool isInside(const TriMesh& mesh, const Eigen::Vector3d& p) { return windingNumber(mesh, p) > 0.5; }
+bool isInside(const TriMesh& mesh, const Eigen::Vector3d& p) {
+  return windingNumber(mesh, p) > 0.5;
+}
 
-std::optional<double> raycast(const TriMesh& mesh, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir) {
+std::optional<double> raycast(const TriMesh& mesh, const Eigen::Vector3d& origin,
+                              const Eigen::Vector3d& dir) {
   std::optional<double> best;
   for (const auto& t : mesh.triangles) {
     const Eigen::Vector3d& a = mesh.positions[static_cast<size_t>(t[0])];
@@ -156,7 +163,8 @@ Status writeObj(const std::string& path, const TriMesh& mesh, const std::string&
     if (!m) return invalidArgument(str("cannot write ", mtl));
     m << "newmtl body\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nmap_Kd " << texturePng << "\n";
     const auto slash = mtl.find_last_of('/');
-    out << "mtllib " << (slash == std::string::npos ? mtl : mtl.substr(slash + 1)) << "\nusemtl body\n";
+    out << "mtllib " << (slash == std::string::npos ? mtl : mtl.substr(slash + 1))
+        << "\nusemtl body\n";
   }
   for (const auto& p : mesh.positions) out << "v " << p.x() << ' ' << p.y() << ' ' << p.z() << '\n';
   for (const auto& n : mesh.normals) out << "vn " << n.x() << ' ' << n.y() << ' ' << n.z() << '\n';
@@ -197,15 +205,18 @@ Status writePly(const std::string& path, const TriMesh& mesh) {
   const bool hasUv = mesh.uvs.size() == mesh.positions.size();
   const bool hasSeg = mesh.segment.size() == mesh.positions.size();
   out << "ply\nformat ascii 1.0\ncomment modelcap body mesh: metres, +Y up, facing +Z\n"
-      << "element vertex " << mesh.positions.size() << "\nproperty float x\nproperty float y\nproperty float z\n";
+      << "element vertex " << mesh.positions.size()
+      << "\nproperty float x\nproperty float y\nproperty float z\n";
   if (hasN) out << "property float nx\nproperty float ny\nproperty float nz\n";
   if (hasUv) out << "property float s\nproperty float t\n";
   if (hasSeg) out << "property int segment\n";
-  out << "element face " << mesh.triangles.size() << "\nproperty list uchar int vertex_indices\nend_header\n";
+  out << "element face " << mesh.triangles.size()
+      << "\nproperty list uchar int vertex_indices\nend_header\n";
   for (size_t i = 0; i < mesh.positions.size(); ++i) {
     const auto& p = mesh.positions[i];
     out << p.x() << ' ' << p.y() << ' ' << p.z();
-    if (hasN) out << ' ' << mesh.normals[i].x() << ' ' << mesh.normals[i].y() << ' ' << mesh.normals[i].z();
+    if (hasN)
+      out << ' ' << mesh.normals[i].x() << ' ' << mesh.normals[i].y() << ' ' << mesh.normals[i].z();
     if (hasUv) out << ' ' << mesh.uvs[i].x() << ' ' << 1.0 - mesh.uvs[i].y();
     if (hasSeg) out << ' ' << mesh.segment[i];
     out << '\n';
@@ -277,21 +288,26 @@ TriMesh skin(const TriMesh& rest, const KinematicModel& model, const Pose& pose)
 
 Status validateAttributes(const TriMesh& mesh, const Skeleton& skeleton) {
   const size_t n = mesh.positions.size();
-  if (mesh.normals.size() != n || mesh.uvs.size() != n || mesh.segment.size() != n || mesh.skin.size() != n)
+  if (mesh.normals.size() != n || mesh.uvs.size() != n || mesh.segment.size() != n ||
+      mesh.skin.size() != n)
     return invalidArgument("per-vertex array sizes differ from the vertex count");
   if (!mesh.cornerUvs.empty() && mesh.cornerUvs.size() != mesh.triangles.size())
     return invalidArgument("corner UV count differs from the triangle count");
   for (const auto& t : mesh.triangles)
     for (int k = 0; k < 3; ++k)
-      if (t[k] < 0 || static_cast<size_t>(t[k]) >= n) return invalidArgument("triangle index out of range");
+      if (t[k] < 0 || static_cast<size_t>(t[k]) >= n)
+        return invalidArgument("triangle index out of range");
   auto uvOk = [](const Eigen::Vector2d& uv) {
-    return std::isfinite(uv.x()) && std::isfinite(uv.y()) && uv.x() >= 0 && uv.x() <= 1 && uv.y() >= 0 && uv.y() <= 1;
+    return std::isfinite(uv.x()) && std::isfinite(uv.y()) && uv.x() >= 0 && uv.x() <= 1 &&
+           uv.y() >= 0 && uv.y() <= 1;
   };
   for (size_t i = 0; i < n; ++i) {
-    if (!mesh.positions[i].allFinite()) return invalidArgument(str("vertex ", i, ": position not finite"));
+    if (!mesh.positions[i].allFinite())
+      return invalidArgument(str("vertex ", i, ": position not finite"));
     if (!uvOk(mesh.uvs[i])) return invalidArgument(str("vertex ", i, ": uv outside [0,1]"));
     if (mesh.segment[i] < 1 || mesh.segment[i] >= skeleton.size())
-      return invalidArgument(str("vertex ", i, ": segment label ", mesh.segment[i], " out of range"));
+      return invalidArgument(
+          str("vertex ", i, ": segment label ", mesh.segment[i], " out of range"));
     double sum = 0;
     for (int k = 0; k < 4; ++k) {
       const int j = mesh.skin[i].joint[static_cast<size_t>(k)];
@@ -301,7 +317,8 @@ Status validateAttributes(const TriMesh& mesh, const Skeleton& skeleton) {
       if (j >= skeleton.size()) return invalidArgument(str("vertex ", i, ": joint out of range"));
       sum += w;
     }
-    if (std::abs(sum - 1.0) > 1e-4) return invalidArgument(str("vertex ", i, ": weights sum to ", sum));
+    if (std::abs(sum - 1.0) > 1e-4)
+      return invalidArgument(str("vertex ", i, ": weights sum to ", sum));
   }
   for (const auto& c : mesh.cornerUvs)
     for (const auto& uv : c)

@@ -24,7 +24,9 @@ class Rng {
     z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
     return z ^ (z >> 31);
   }
-  double uniform(double a, double b) { return a + (b - a) * static_cast<double>(next() >> 11) * 0x1.0p-53; }
+  double uniform(double a, double b) {
+    return a + (b - a) * static_cast<double>(next() >> 11) * 0x1.0p-53;
+  }
   bool chance(double p) { return uniform(0, 1) < p; }
   int pick(int n) { return static_cast<int>(next() % static_cast<uint64_t>(n)); }
 
@@ -33,7 +35,9 @@ class Rng {
 };
 
 cv::Vec3b hsvColour(Rng& r, double sMin, double sMax, double vMin, double vMax) {
-  cv::Mat hsv(1, 1, CV_8UC3, cv::Scalar(r.uniform(0, 180), r.uniform(sMin, sMax) * 255, r.uniform(vMin, vMax) * 255));
+  cv::Mat hsv(
+      1, 1, CV_8UC3,
+      cv::Scalar(r.uniform(0, 180), r.uniform(sMin, sMax) * 255, r.uniform(vMin, vMax) * 255));
   cv::Mat bgr;
   cv::cvtColor(hsv, bgr, cv::COLOR_HSV2BGR);
   return bgr.at<cv::Vec3b>(0, 0);
@@ -75,7 +79,8 @@ SubjectParams subjectParams(uint64_t seed) {
   s.buttocks = r.uniform(0.0, 0.02);
   ClothingGeometry& c = p.clothing;
   const double lower = r.uniform(0, 1);
-  c.lower = lower < 0.5 ? LowerGarment::kTrousers : (lower < 0.75 ? LowerGarment::kShorts : LowerGarment::kSkirt);
+  c.lower = lower < 0.5 ? LowerGarment::kTrousers
+                        : (lower < 0.75 ? LowerGarment::kShorts : LowerGarment::kSkirt);
   c.skirtHem = r.uniform(0.3, 0.62);
   c.skirtFlare = r.uniform(0.03, 0.14);
   c.longCoat = r.chance(0.2);
@@ -83,10 +88,12 @@ SubjectParams subjectParams(uint64_t seed) {
   c.longSleeves = r.chance(0.6);
   c.looseSleeves = c.longSleeves && r.chance(0.4);
   Appearance& a = p.appearance;
-  static const cv::Vec3b skins[] = {{150, 180, 235}, {120, 160, 220}, {100, 140, 200}, {80, 115, 170},
-                                    {60, 90, 140},   {40, 60, 100},   {130, 175, 225}};
+  static const cv::Vec3b skins[] = {{150, 180, 235}, {120, 160, 220}, {100, 140, 200},
+                                    {80, 115, 170},  {60, 90, 140},   {40, 60, 100},
+                                    {130, 175, 225}};
   a.skin = mix(skins[r.pick(7)], skins[r.pick(7)], r.uniform(0, 1));
-  static const cv::Vec3b hairs[] = {{20, 25, 30}, {30, 50, 80}, {40, 90, 150}, {120, 170, 210}, {150, 150, 150}, {20, 40, 110}};
+  static const cv::Vec3b hairs[] = {{20, 25, 30},    {30, 50, 80},    {40, 90, 150},
+                                    {120, 170, 210}, {150, 150, 150}, {20, 40, 110}};
   a.hair = hairs[r.pick(6)];
   a.eyes = r.chance(0.5) ? cv::Vec3b(40, 60, 90) : cv::Vec3b(140, 100, 60);
   a.lips = mix(a.skin, cv::Vec3b(80, 70, 170), 0.45);
@@ -97,8 +104,13 @@ SubjectParams subjectParams(uint64_t seed) {
   a.shoes = hsvColour(r, 0.0, 0.5, 0.08, 0.45);
   a.coat = hsvColour(r, 0.2, 0.7, 0.2, 0.6);
   a.print = hsvColour(r, 0.6, 1.0, 0.7, 1.0);
+  if (cv::norm(cv::Vec3d(a.print) - cv::Vec3d(a.shirt)) < 120 ||
+      cv::norm(cv::Vec3d(a.print) - cv::Vec3d(a.shirt2)) < 120)
+    a.print = cv::Vec3b(static_cast<uchar>(255 - a.shirt[0]), static_cast<uchar>(255 - a.shirt[1]),
+                        static_cast<uchar>(255 - a.shirt[2]));
   const double pat = r.uniform(0, 1);
-  a.shirtPattern = pat < 0.4 ? Pattern::kPlain : (pat < 0.75 ? Pattern::kStripes : Pattern::kChecks);
+  a.shirtPattern =
+      pat < 0.4 ? Pattern::kPlain : (pat < 0.75 ? Pattern::kStripes : Pattern::kChecks);
   a.lowerPattern = r.chance(0.25) ? Pattern::kChecks : Pattern::kPlain;
   a.patternPeriod_m = r.uniform(0.03, 0.07);
   a.longHair = r.chance(0.4);
@@ -110,12 +122,16 @@ Skeleton subjectSkeleton(const SubjectParams& p) {
   const Skeleton base = Skeleton::capture(1.75);
   std::map<std::string, Vector3d> c, s;
   auto J = [&](const char* n) { return base.joint(*base.indexOf(n)).center; };
-  auto S = [&](const char* n) { return base.sites()[static_cast<size_t>(*base.siteIndexOf(n))].position; };
+  auto S = [&](const char* n) {
+    return base.sites()[static_cast<size_t>(*base.siteIndexOf(n))].position;
+  };
   c["HumanoidRoot"] = J("HumanoidRoot");
   c["sacroiliac"] = J("sacroiliac");
   const Vector3d vl5 = J("vl5");
   c["vl5"] = vl5;
-  auto up = [&](const Vector3d& x) { return Vector3d(x.x(), vl5.y() + (x.y() - vl5.y()) * p.torsoLength, x.z()); };
+  auto up = [&](const Vector3d& x) {
+    return Vector3d(x.x(), vl5.y() + (x.y() - vl5.y()) * p.torsoLength, x.z());
+  };
   c["vc4"] = up(J("vc4"));
   c["skullbase"] = up(J("skullbase"));
   s["skull_tip"] = c["skullbase"] + (S("skull_tip") - J("skullbase"));
@@ -176,7 +192,8 @@ Region regionAt(const PaintContext& c, const Vector3d& p, int label, bool front)
     const double hairline = c.tipY - 0.062 * c.hs;
     if (p.y() > hairline) return kHair;
     if (!front && p.y() > c.skbY - (c.look.longHair ? 0.04 : 0.0) * c.sc) return kHair;
-    if (std::abs(p.x()) > 0.066 * c.hs && p.y() > c.tipY - 0.13 * c.hs && p.z() < 0.03 * c.hs) return kHair;
+    if (std::abs(p.x()) > 0.066 * c.hs && p.y() > c.tipY - 0.13 * c.hs && p.z() < 0.03 * c.hs)
+      return kHair;
     return kSkin;
   }
   if (n == "vc4") {
@@ -188,7 +205,9 @@ Region regionAt(const PaintContext& c, const Vector3d& p, int label, bool front)
     if (coat && p.y() > c.coatHemY) return kCoat;
     if (p.y() >= c.waistY) {
       if (p.y() > c.neckY - 0.035 * c.sc && front && std::abs(p.x()) < 0.055 * c.sc) return kSkin;
-      if (c.look.longHair && !front && p.y() > c.neckY - 0.03 * c.sc && std::abs(p.x()) < 0.08 * c.sc) return kHair;
+      if (c.look.longHair && !front && p.y() > c.neckY - 0.03 * c.sc &&
+          std::abs(p.x()) < 0.08 * c.sc)
+        return kHair;
       return kShirt;
     }
     return kLower;
@@ -205,9 +224,12 @@ Region regionAt(const PaintContext& c, const Vector3d& p, int label, bool front)
   if (n == "l_hip" || n == "r_hip") {
     if (coat && p.y() > c.coatHemY) return kCoat;
     switch (c.cl.lower) {
-      case LowerGarment::kTrousers: return kLower;
-      case LowerGarment::kShorts: return along(label) < 0.5 ? kLower : kSkin;
-      case LowerGarment::kSkirt: return p.y() > c.skirtHemY ? kLower : kSkin;
+      case LowerGarment::kTrousers:
+        return kLower;
+      case LowerGarment::kShorts:
+        return along(label) < 0.5 ? kLower : kSkin;
+      case LowerGarment::kSkirt:
+        return p.y() > c.skirtHemY ? kLower : kSkin;
     }
   }
   if (n == "l_knee" || n == "r_knee") {
@@ -223,21 +245,26 @@ Region regionAt(const PaintContext& c, const Vector3d& p, int label, bool front)
   return kSkin;
 }
 
-cv::Vec3b patterned(Pattern pat, const cv::Vec3b& a, const cv::Vec3b& b, const Vector3d& p, double period) {
+cv::Vec3b patterned(Pattern pat, const cv::Vec3b& a, const cv::Vec3b& b, const Vector3d& p,
+                    double period) {
   const int iy = static_cast<int>(std::floor(p.y() / period));
   const int ix = static_cast<int>(std::floor((p.x() + 2.0) / period));
   const int iz = static_cast<int>(std::floor((p.z() + 2.0) / period));
   switch (pat) {
-    case Pattern::kPlain: return a;
-    case Pattern::kStripes: return (iy & 1) ? b : a;
-    case Pattern::kChecks: return ((iy + ix + iz) & 1) ? mix(a, b, 0.6) : a;
+    case Pattern::kPlain:
+      return a;
+    case Pattern::kStripes:
+      return (iy & 1) ? b : a;
+    case Pattern::kChecks:
+      return ((iy + ix + iz) & 1) ? mix(a, b, 0.6) : a;
   }
   return a;
 }
 
 }  // namespace
 
-cv::Mat paintTexture(const BodyModel& body, const ClothingGeometry& clothing, const Appearance& look, int size) {
+cv::Mat paintTexture(const BodyModel& body, const ClothingGeometry& clothing,
+                     const Appearance& look, int size) {
   const Skeleton& sk = body.skeleton;
   const TriMesh& m = body.mesh;
   auto J = [&](const char* n) { return sk.joint(*sk.indexOf(n)).center; };
@@ -260,11 +287,16 @@ cv::Mat paintTexture(const BodyModel& body, const ClothingGeometry& clothing, co
   for (size_t t = 0; t < m.triangles.size(); ++t) {
     Eigen::Vector2d q[3];
     for (int k = 0; k < 3; ++k) q[k] = m.cornerUvs[t][static_cast<size_t>(k)] * size;
-    const int x0 = std::max(0, static_cast<int>(std::floor(std::min({q[0].x(), q[1].x(), q[2].x()}))));
-    const int x1 = std::min(size - 1, static_cast<int>(std::ceil(std::max({q[0].x(), q[1].x(), q[2].x()}))));
-    const int y0 = std::max(0, static_cast<int>(std::floor(std::min({q[0].y(), q[1].y(), q[2].y()}))));
-    const int y1 = std::min(size - 1, static_cast<int>(std::ceil(std::max({q[0].y(), q[1].y(), q[2].y()}))));
-    const double area = (q[1] - q[0]).x() * (q[2] - q[0]).y() - (q[1] - q[0]).y() * (q[2] - q[0]).x();
+    const int x0 =
+        std::max(0, static_cast<int>(std::floor(std::min({q[0].x(), q[1].x(), q[2].x()}))));
+    const int x1 =
+        std::min(size - 1, static_cast<int>(std::ceil(std::max({q[0].x(), q[1].x(), q[2].x()}))));
+    const int y0 =
+        std::max(0, static_cast<int>(std::floor(std::min({q[0].y(), q[1].y(), q[2].y()}))));
+    const int y1 =
+        std::min(size - 1, static_cast<int>(std::ceil(std::max({q[0].y(), q[1].y(), q[2].y()}))));
+    const double area =
+        (q[1] - q[0]).x() * (q[2] - q[0]).y() - (q[1] - q[0]).y() * (q[2] - q[0]).x();
     if (std::abs(area) < 1e-12) continue;
     const auto& tr = m.triangles[t];
     const bool front = m.cornerUvs[t][0].x() < 0.5;
@@ -277,9 +309,11 @@ cv::Mat paintTexture(const BodyModel& body, const ClothingGeometry& clothing, co
         const double w0 = edge(q[1], q[2]), w1 = edge(q[2], q[0]), w2 = edge(q[0], q[1]);
         const double eps = -0.02;
         if (w0 < eps || w1 < eps || w2 < eps) continue;
-        const Vector3d p = w0 * m.positions[static_cast<size_t>(tr[0])] + w1 * m.positions[static_cast<size_t>(tr[1])] +
+        const Vector3d p = w0 * m.positions[static_cast<size_t>(tr[0])] +
+                           w1 * m.positions[static_cast<size_t>(tr[1])] +
                            w2 * m.positions[static_cast<size_t>(tr[2])];
-        posImg.at<cv::Vec3f>(y, x) = cv::Vec3f(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
+        posImg.at<cv::Vec3f>(y, x) = cv::Vec3f(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                                               static_cast<float>(p.z()));
         const int best = w0 >= w1 && w0 >= w2 ? 0 : (w1 >= w2 ? 1 : 2);
         labelImg.at<int>(y, x) = m.segment[static_cast<size_t>(tr[best])];
         frontImg.at<uchar>(y, x) = front ? 1 : 0;
@@ -297,15 +331,30 @@ cv::Mat paintTexture(const BodyModel& body, const ClothingGeometry& clothing, co
       region.at<uchar>(y, x) = r;
       cv::Vec3b col = look.skin;
       switch (r) {
-        case kSkin: case kNone: col = look.skin; break;
-        case kHair: col = look.hair; break;
-        case kShirt: col = patterned(look.shirtPattern, look.shirt, look.shirt2, p, look.patternPeriod_m); break;
-        case kLower: col = patterned(look.lowerPattern, look.lower, look.lower2, p, look.patternPeriod_m * 1.4); break;
-        case kShoes: col = look.shoes; break;
-        case kCoat: col = look.coat; break;
+        case kSkin:
+        case kNone:
+          col = look.skin;
+          break;
+        case kHair:
+          col = look.hair;
+          break;
+        case kShirt:
+          col = patterned(look.shirtPattern, look.shirt, look.shirt2, p, look.patternPeriod_m);
+          break;
+        case kLower:
+          col =
+              patterned(look.lowerPattern, look.lower, look.lower2, p, look.patternPeriod_m * 1.4);
+          break;
+        case kShoes:
+          col = look.shoes;
+          break;
+        case kCoat:
+          col = look.coat;
+          break;
       }
       // fine deterministic grain so the surface is not a flat colour (helps tracking)
-      const uint32_t hsh = static_cast<uint32_t>(x * 73856093u) ^ static_cast<uint32_t>(y * 19349663u);
+      const uint32_t hsh =
+          static_cast<uint32_t>(x * 73856093u) ^ static_cast<uint32_t>(y * 19349663u);
       const int grain = static_cast<int>(hsh % 13u) - 6;
       for (int k = 0; k < 3; ++k) col[k] = cv::saturate_cast<uchar>(col[k] + grain);
       tex.at<cv::Vec3b>(y, x) = col;
@@ -331,24 +380,33 @@ cv::Mat paintTexture(const BodyModel& body, const ClothingGeometry& clothing, co
   };
   const double sxPerM = 0.49 * size / (body.atlas.xmax - body.atlas.xmin);
   const double syPerM = 0.99 * size / (body.atlas.ymax - body.atlas.ymin);
-  auto axes = [&](double rx, double ry) { return cv::Size(std::max(1, static_cast<int>(std::lround(rx * sxPerM))), std::max(1, static_cast<int>(std::lround(ry * syPerM)))); };
-  auto ipt = [](cv::Point2d p) { return cv::Point(static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y))); };
+  auto axes = [&](double rx, double ry) {
+    return cv::Size(std::max(1, static_cast<int>(std::lround(rx * sxPerM))),
+                    std::max(1, static_cast<int>(std::lround(ry * syPerM))));
+  };
+  auto ipt = [](cv::Point2d p) {
+    return cv::Point(static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y)));
+  };
   const double hs = c.hs;
   const double eyeY = c.tipY - 0.112 * hs;
   for (double sx : {-1.0, 1.0}) {
     const cv::Point e = ipt(px(Vector3d(sx * 0.031 * hs, eyeY, 0)));
-    cv::ellipse(tex, e, axes(0.011 * hs, 0.0055 * hs), 0, 0, 360, cv::Scalar(245, 245, 245), cv::FILLED, cv::LINE_AA);
-    cv::ellipse(tex, e, axes(0.0048 * hs, 0.0048 * hs), 0, 0, 360, cv::Scalar(look.eyes[0], look.eyes[1], look.eyes[2]), cv::FILLED, cv::LINE_AA);
-    cv::ellipse(tex, e, axes(0.002 * hs, 0.002 * hs), 0, 0, 360, cv::Scalar(10, 10, 10), cv::FILLED, cv::LINE_AA);
+    cv::ellipse(tex, e, axes(0.011 * hs, 0.0055 * hs), 0, 0, 360, cv::Scalar(245, 245, 245),
+                cv::FILLED, cv::LINE_AA);
+    cv::ellipse(tex, e, axes(0.0048 * hs, 0.0048 * hs), 0, 0, 360,
+                cv::Scalar(look.eyes[0], look.eyes[1], look.eyes[2]), cv::FILLED, cv::LINE_AA);
+    cv::ellipse(tex, e, axes(0.002 * hs, 0.002 * hs), 0, 0, 360, cv::Scalar(10, 10, 10), cv::FILLED,
+                cv::LINE_AA);
     const cv::Point b0 = ipt(px(Vector3d(sx * 0.018 * hs, eyeY + 0.016 * hs, 0)));
     const cv::Point b1 = ipt(px(Vector3d(sx * 0.045 * hs, eyeY + 0.013 * hs, 0)));
-    cv::line(tex, b0, b1, cv::Scalar(look.hair[0], look.hair[1], look.hair[2]) * 0.8, 3, cv::LINE_AA);
+    cv::line(tex, b0, b1, cv::Scalar(look.hair[0], look.hair[1], look.hair[2]) * 0.8, 3,
+             cv::LINE_AA);
   }
   const cv::Vec3b shadow = mix(look.skin, cv::Vec3b(30, 40, 60), 0.35);
-  cv::ellipse(tex, ipt(px(Vector3d(0, c.tipY - 0.152 * hs, 0))), axes(0.009 * hs, 0.004 * hs), 0, 0, 360,
-              cv::Scalar(shadow[0], shadow[1], shadow[2]), cv::FILLED, cv::LINE_AA);
-  cv::ellipse(tex, ipt(px(Vector3d(0, c.tipY - 0.178 * hs, 0))), axes(0.021 * hs, 0.006 * hs), 0, 0, 360,
-              cv::Scalar(look.lips[0], look.lips[1], look.lips[2]), cv::FILLED, cv::LINE_AA);
+  cv::ellipse(tex, ipt(px(Vector3d(0, c.tipY - 0.152 * hs, 0))), axes(0.009 * hs, 0.004 * hs), 0, 0,
+              360, cv::Scalar(shadow[0], shadow[1], shadow[2]), cv::FILLED, cv::LINE_AA);
+  cv::ellipse(tex, ipt(px(Vector3d(0, c.tipY - 0.178 * hs, 0))), axes(0.021 * hs, 0.006 * hs), 0, 0,
+              360, cv::Scalar(look.lips[0], look.lips[1], look.lips[2]), cv::FILLED, cv::LINE_AA);
   // shirt / coat print on the chest front only
   {
     cv::Mat layer = tex.clone();
@@ -356,8 +414,10 @@ cv::Mat paintTexture(const BodyModel& body, const ClothingGeometry& clothing, co
     const cv::Point ctr = ipt(px(centre));
     const cv::Scalar pc(look.print[0], look.print[1], look.print[2]);
     if (look.printShape == 0) {
-      cv::ellipse(layer, ctr, axes(0.055 * c.sc, 0.055 * c.sc), 0, 0, 360, pc, cv::FILLED, cv::LINE_AA);
-      cv::ellipse(layer, ctr, axes(0.03 * c.sc, 0.03 * c.sc), 0, 0, 360, cv::Scalar(255, 255, 255) - pc, cv::FILLED, cv::LINE_AA);
+      cv::ellipse(layer, ctr, axes(0.055 * c.sc, 0.055 * c.sc), 0, 0, 360, pc, cv::FILLED,
+                  cv::LINE_AA);
+      cv::ellipse(layer, ctr, axes(0.03 * c.sc, 0.03 * c.sc), 0, 0, 360,
+                  cv::Scalar(255, 255, 255) - pc, cv::FILLED, cv::LINE_AA);
     } else if (look.printShape == 1) {
       std::vector<cv::Point> star;
       for (int k = 0; k < 10; ++k) {
@@ -369,7 +429,8 @@ cv::Mat paintTexture(const BodyModel& body, const ClothingGeometry& clothing, co
       const cv::Point a = ipt(px(centre + Vector3d(-0.09 * c.sc, 0.035 * c.sc, 0)));
       const cv::Point b = ipt(px(centre + Vector3d(0.09 * c.sc, -0.035 * c.sc, 0)));
       cv::rectangle(layer, a, b, pc, cv::FILLED);
-      cv::putText(layer, "MC", cv::Point(a.x + 6, b.y - 6), cv::FONT_HERSHEY_SIMPLEX, 0.9, cv::Scalar(20, 20, 20), 2, cv::LINE_AA);
+      cv::putText(layer, "MC", cv::Point(a.x + 6, b.y - 6), cv::FONT_HERSHEY_SIMPLEX, 0.9,
+                  cv::Scalar(20, 20, 20), 2, cv::LINE_AA);
     }
     const cv::Mat mask = (region == kShirt) | (region == kCoat);
     layer.copyTo(tex, mask);
@@ -432,24 +493,42 @@ Subject makeSubject(const SubjectParams& params, const BodyMeshOptions& options,
   return s;
 }
 
-Subject makeSubject(uint64_t seed) { return makeSubject(subjectParams(seed)); }
+Subject makeSubject(uint64_t seed) {
+  return makeSubject(subjectParams(seed));
+}
 
 std::string Subject::describe() const {
   const char* lower[] = {"trousers", "shorts", "skirt"};
   const char* pat[] = {"plain", "stripes", "checks"};
-  return str("seed ", params.seed, ": ", static_cast<int>(std::lround(params.height_m * 100)), " cm, ",
-             lower[static_cast<int>(params.clothing.lower)], params.clothing.longCoat ? ", long coat" : "",
-             params.clothing.looseSleeves ? ", loose sleeves" : (params.clothing.longSleeves ? ", long sleeves" : ", short sleeves"),
-             ", shirt ", pat[static_cast<int>(params.appearance.shirtPattern)], ", ", body.mesh.numTriangles(), " triangles");
+  return str("seed ", params.seed, ": ", static_cast<int>(std::lround(params.height_m * 100)),
+             " cm, ", lower[static_cast<int>(params.clothing.lower)],
+             params.clothing.longCoat ? ", long coat" : "",
+             params.clothing.looseSleeves
+                 ? ", loose sleeves"
+                 : (params.clothing.longSleeves ? ", long sleeves" : ", short sleeves"),
+             ", shirt ", pat[static_cast<int>(params.appearance.shirtPattern)], ", ",
+             body.mesh.numTriangles(), " triangles");
 }
 
 cv::Mat previewImage(const TriMesh& mesh, const cv::Mat& texture, PreviewView view, int height) {
   Vector3d right, toCam;
   switch (view) {
-    case PreviewView::kFront: right = {1, 0, 0}; toCam = {0, 0, 1}; break;
-    case PreviewView::kLeft: right = {0, 0, -1}; toCam = {1, 0, 0}; break;
-    case PreviewView::kBack: right = {-1, 0, 0}; toCam = {0, 0, -1}; break;
-    case PreviewView::kRight: right = {0, 0, 1}; toCam = {-1, 0, 0}; break;
+    case PreviewView::kFront:
+      right = {1, 0, 0};
+      toCam = {0, 0, 1};
+      break;
+    case PreviewView::kLeft:
+      right = {0, 0, -1};
+      toCam = {1, 0, 0};
+      break;
+    case PreviewView::kBack:
+      right = {-1, 0, 0};
+      toCam = {0, 0, -1};
+      break;
+    case PreviewView::kRight:
+      right = {0, 0, 1};
+      toCam = {-1, 0, 0};
+      break;
   }
   const Aabb box = boundingBox(mesh);
   const double s = 0.92 * height / std::max(box.size().y(), 1e-6);
@@ -473,15 +552,22 @@ cv::Mat previewImage(const TriMesh& mesh, const cv::Mat& texture, PreviewView vi
       q[k] = {ox + p.dot(right) * s, oy - p.y() * s};
       z[k] = p.dot(toCam);
     }
-    const double area = (q[1] - q[0]).x() * (q[2] - q[0]).y() - (q[1] - q[0]).y() * (q[2] - q[0]).x();
+    const double area =
+        (q[1] - q[0]).x() * (q[2] - q[0]).y() - (q[1] - q[0]).y() * (q[2] - q[0]).x();
     if (std::abs(area) < 1e-12) continue;
-    const Vector3d fn = (mesh.positions[static_cast<size_t>(tr[1])] - mesh.positions[static_cast<size_t>(tr[0])])
-                            .cross(mesh.positions[static_cast<size_t>(tr[2])] - mesh.positions[static_cast<size_t>(tr[0])])
-                            .normalized();
-    const int x0 = std::max(0, static_cast<int>(std::floor(std::min({q[0].x(), q[1].x(), q[2].x()}))));
-    const int x1 = std::min(width - 1, static_cast<int>(std::ceil(std::max({q[0].x(), q[1].x(), q[2].x()}))));
-    const int y0 = std::max(0, static_cast<int>(std::floor(std::min({q[0].y(), q[1].y(), q[2].y()}))));
-    const int y1 = std::min(height - 1, static_cast<int>(std::ceil(std::max({q[0].y(), q[1].y(), q[2].y()}))));
+    const Vector3d fn =
+        (mesh.positions[static_cast<size_t>(tr[1])] - mesh.positions[static_cast<size_t>(tr[0])])
+            .cross(mesh.positions[static_cast<size_t>(tr[2])] -
+                   mesh.positions[static_cast<size_t>(tr[0])])
+            .normalized();
+    const int x0 =
+        std::max(0, static_cast<int>(std::floor(std::min({q[0].x(), q[1].x(), q[2].x()}))));
+    const int x1 =
+        std::min(width - 1, static_cast<int>(std::ceil(std::max({q[0].x(), q[1].x(), q[2].x()}))));
+    const int y0 =
+        std::max(0, static_cast<int>(std::floor(std::min({q[0].y(), q[1].y(), q[2].y()}))));
+    const int y1 =
+        std::min(height - 1, static_cast<int>(std::ceil(std::max({q[0].y(), q[1].y(), q[2].y()}))));
     for (int y = y0; y <= y1; ++y)
       for (int x = x0; x <= x1; ++x) {
         const Eigen::Vector2d sp(x + 0.5, y + 0.5);
@@ -495,15 +581,19 @@ cv::Mat previewImage(const TriMesh& mesh, const cv::Mat& texture, PreviewView vi
         depth.at<double>(y, x) = zz;
         Vector3d n = fn;
         if (hasN)
-          n = (w0 * mesh.normals[static_cast<size_t>(tr[0])] + w1 * mesh.normals[static_cast<size_t>(tr[1])] +
-               w2 * mesh.normals[static_cast<size_t>(tr[2])]).normalized();
-        const double shade = 0.3 + 0.7 * std::max(0.0, n.dot((toCam + Vector3d(0.3, 0.5, 0)).normalized()));
+          n = (w0 * mesh.normals[static_cast<size_t>(tr[0])] +
+               w1 * mesh.normals[static_cast<size_t>(tr[1])] +
+               w2 * mesh.normals[static_cast<size_t>(tr[2])])
+                  .normalized();
+        const double shade =
+            0.3 + 0.7 * std::max(0.0, n.dot((toCam + Vector3d(0.3, 0.5, 0)).normalized()));
         cv::Vec3d col(170, 170, 170);
         if (hasTex) {
           Eigen::Vector2d uv = Eigen::Vector2d::Zero();
           for (int k = 0; k < 3; ++k) {
-            const Eigen::Vector2d c = mesh.cornerUvs.empty() ? mesh.uvs[static_cast<size_t>(tr[k])]
-                                                             : mesh.cornerUvs[t][static_cast<size_t>(k)];
+            const Eigen::Vector2d c = mesh.cornerUvs.empty()
+                                          ? mesh.uvs[static_cast<size_t>(tr[k])]
+                                          : mesh.cornerUvs[t][static_cast<size_t>(k)];
             uv += (k == 0 ? w0 : (k == 1 ? w1 : w2)) * c;
           }
           const int tx = std::clamp(static_cast<int>(uv.x() * texture.cols), 0, texture.cols - 1);
@@ -511,7 +601,8 @@ cv::Mat previewImage(const TriMesh& mesh, const cv::Mat& texture, PreviewView vi
           const cv::Vec3b tc = texture.at<cv::Vec3b>(ty, tx);
           col = cv::Vec3d(tc[0], tc[1], tc[2]);
         }
-        img.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uchar>(col[0] * shade), cv::saturate_cast<uchar>(col[1] * shade),
+        img.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uchar>(col[0] * shade),
+                                            cv::saturate_cast<uchar>(col[1] * shade),
                                             cv::saturate_cast<uchar>(col[2] * shade));
       }
   }
@@ -520,7 +611,8 @@ cv::Mat previewImage(const TriMesh& mesh, const cv::Mat& texture, PreviewView vi
 
 cv::Mat previewSheet(const TriMesh& mesh, const cv::Mat& texture, int height) {
   std::vector<cv::Mat> v;
-  for (PreviewView pv : {PreviewView::kFront, PreviewView::kLeft, PreviewView::kBack, PreviewView::kRight})
+  for (PreviewView pv :
+       {PreviewView::kFront, PreviewView::kLeft, PreviewView::kBack, PreviewView::kRight})
     v.push_back(previewImage(mesh, texture, pv, height));
   cv::Mat out;
   cv::hconcat(v, out);

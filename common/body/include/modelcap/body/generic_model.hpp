@@ -40,8 +40,8 @@ namespace modelcap {
 // generic model), widths in metres added to the generic ones.
 struct BodyShape {
   double torsoGirth = 1.0, chestGirth = 1.0, hipGirth = 1.0;
-  double belly = 0.0;         // metres added to the front of the abdomen
-  double buttocks = 0.0;      // metres added to the back of the pelvis
+  double belly = 0.0;     // metres added to the front of the abdomen
+  double buttocks = 0.0;  // metres added to the back of the pelvis
   double armGirth = 1.0, forearmGirth = 1.0, thighGirth = 1.0, calfGirth = 1.0;
   double neckGirth = 1.0, headSize = 1.0, handSize = 1.0, footSize = 1.0;
 };
@@ -51,12 +51,12 @@ enum class LowerGarment { kTrousers, kShorts, kSkirt };
 // Clothing as geometry changes of the implicit body (colours are in subject.hpp).
 struct ClothingGeometry {
   LowerGarment lower = LowerGarment::kTrousers;
-  double skirtHem = 0.45;      // skirt: hem height as a fraction of hip height (0.45 ~ below knee)
-  double skirtFlare = 0.10;    // skirt: extra hem radius, metres
-  bool longCoat = false;       // a coat from the shoulders to below the hips
-  double coatHem = 0.62;       // coat: hem height as a fraction of hip height
-  bool looseSleeves = false;   // forearms widened towards the wrist
-  bool longSleeves = true;     // (appearance) sleeves down to the wrist
+  double skirtHem = 0.45;     // skirt: hem height as a fraction of hip height (0.45 ~ below knee)
+  double skirtFlare = 0.10;   // skirt: extra hem radius, metres
+  bool longCoat = false;      // a coat from the shoulders to below the hips
+  double coatHem = 0.62;      // coat: hem height as a fraction of hip height
+  bool looseSleeves = false;  // forearms widened towards the wrist
+  bool longSleeves = true;    // (appearance) sleeves down to the wrist
   double clothThickness = 0.006;  // trousers/shirt offset, metres
 };
 
@@ -68,12 +68,12 @@ struct FrontBackAtlas {
 };
 
 struct BodyMeshOptions {
-  double voxel_m = 0.0125;     // marching-tetrahedra grid step
-  int targetTriangles = 20000; // edge-collapse decimation target
-  int smoothIterations = 4;    // Taubin passes
-  int projectIterations = 2;   // Newton steps back onto the implicit surface after smoothing
-  double blend_m = 0.022;      // smooth-union radius between parts
-  double skinSigma_m = 0.02;   // LBS falloff
+  double voxel_m = 0.0125;      // marching-tetrahedra grid step
+  int targetTriangles = 20000;  // edge-collapse decimation target
+  int smoothIterations = 4;     // Taubin passes
+  int projectIterations = 2;    // Newton steps back onto the implicit surface after smoothing
+  double blend_m = 0.022;       // smooth-union radius between parts
+  double skinSigma_m = 0.02;    // LBS falloff
 };
 
 struct BodyModel {
@@ -94,7 +94,8 @@ class ImplicitBody {
   // Label joint of part `i` at point p (the torso parts split at the waist).
   int partJoint(int i, const Eigen::Vector3d& p) const;
   // Skin weights of part i at p over joints: (joint, share) pairs summing to 1.
-  void partJointShares(int i, const Eigen::Vector3d& p, std::vector<std::pair<int, double>>* out) const;
+  void partJointShares(int i, const Eigen::Vector3d& p,
+                       std::vector<std::pair<int, double>>* out) const;
   Eigen::Vector3d boundsMin() const { return lo_; }
   Eigen::Vector3d boundsMax() const { return hi_; }
 
@@ -108,7 +109,8 @@ class ImplicitBody {
 
 // Polygonizes `body` and fills labels, weights, normals and UVs for `skeleton`.
 BodyModel buildBodyModel(const Skeleton& skeleton, const BodyShape& shape = {},
-                         const ClothingGeometry& clothing = {}, const BodyMeshOptions& options = {});
+                         const ClothingGeometry& clothing = {},
+                         const BodyMeshOptions& options = {});
 
 // The generic model: Skeleton::capture(1.75) with the generic shape and trousers (cached).
 const BodyModel& genericModel();

@@ -28,17 +28,17 @@ struct SkinInfluence {
 };
 
 struct TriMesh {
-  std::vector<Eigen::Vector3d> positions;   // metres, world, rest pose
-  std::vector<Eigen::Vector3i> triangles;   // vertex indices, counter-clockwise from outside
-  std::vector<Eigen::Vector3d> normals;     // unit, per vertex (computeNormals)
-  std::vector<Eigen::Vector2d> uvs;         // per vertex, one texture atlas in [0,1]^2, v down
+  std::vector<Eigen::Vector3d> positions;  // metres, world, rest pose
+  std::vector<Eigen::Vector3i> triangles;  // vertex indices, counter-clockwise from outside
+  std::vector<Eigen::Vector3d> normals;    // unit, per vertex (computeNormals)
+  std::vector<Eigen::Vector2d> uvs;        // per vertex, one texture atlas in [0,1]^2, v down
   // Per triangle corner UVs (3 per triangle, same atlas): equal to `uvs` except on triangles
   // crossing an atlas seam, where all three corners use the triangle's own chart. Optional.
   std::vector<std::array<Eigen::Vector2d, 3>> cornerUvs;
   // Per vertex: index of the Skeleton joint that moves the vertex's H-Anim segment
   // (e.g. the l_elbow joint index for l_forearm vertices); never HumanoidRoot.
   std::vector<int> segment;
-  std::vector<SkinInfluence> skin;          // per vertex LBS influences
+  std::vector<SkinInfluence> skin;  // per vertex LBS influences
 
   int numVertices() const { return static_cast<int>(positions.size()); }
   int numTriangles() const { return static_cast<int>(triangles.size()); }
@@ -49,11 +49,11 @@ void computeNormals(TriMesh* mesh);
 
 struct MeshTopology {
   int vertices = 0, triangles = 0, edges = 0;
-  int boundaryEdges = 0;      // edges used by one triangle
-  int nonManifoldEdges = 0;   // edges used by three or more triangles
-  int inconsistentEdges = 0;  // edges traversed twice in the same direction (flipped faces)
+  int boundaryEdges = 0;        // edges used by one triangle
+  int nonManifoldEdges = 0;     // edges used by three or more triangles
+  int inconsistentEdges = 0;    // edges traversed twice in the same direction (flipped faces)
   int degenerateTriangles = 0;  // repeated vertex index or zero area
-  int components = 0;         // connected components (by shared vertices)
+  int components = 0;           // connected components (by shared vertices)
   int eulerCharacteristic = 0;  // V - E + F (2 for one closed sphere-like surface)
   // Closed and manifold: every edge shared by exactly two triangles, consistently oriented.
   bool closedManifold() const {
@@ -75,7 +75,8 @@ double volume(const TriMesh& mesh);
 double windingNumber(const TriMesh& mesh, const Eigen::Vector3d& p);
 bool isInside(const TriMesh& mesh, const Eigen::Vector3d& p);
 // Nearest ray-triangle hit at distance > 0 along unit `dir` from `origin`; returns the distance.
-std::optional<double> raycast(const TriMesh& mesh, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir);
+std::optional<double> raycast(const TriMesh& mesh, const Eigen::Vector3d& origin,
+                              const Eigen::Vector3d& dir);
 
 // Wavefront OBJ with v/vt/vn (corner UVs if present, else vertex UVs). When `texturePng` is
 // given, also writes `<path without .obj>.mtl` referring to it (a file name next to the OBJ).

@@ -39,7 +39,12 @@ struct SubjectParams {
   Appearance appearance;
 };
 
-// Points on the subject's surface in the rest (capture) pose, world metres.
+// Points on the subject's surface in the rest (capture) pose, world metres, from the mesh:
+//   headTop: highest skull vertex; hand tips: hand vertex farthest along wrist->hand_tip;
+//   toes / heels: foot vertices farthest forward / back near the sole;
+//   armpits: first exit of the ray from the shoulder centre along the bisector of "down" and the
+//            upper-arm direction (the crease between arm and torso seen from the front);
+//   crotch: first exit of the ray straight down from the midpoint of the hip centres.
 struct Landmarks {
   Eigen::Vector3d headTop, leftHandTip, rightHandTip;
   Eigen::Vector3d leftToe, rightToe, leftHeel, rightHeel;  // on the sole, front / back
@@ -49,28 +54,31 @@ struct Landmarks {
 
 struct Subject {
   SubjectParams params;
-  BodyModel body;      // skeleton (ground-truth joint centres), mesh, atlas
-  cv::Mat texture;     // CV_8UC3 BGR, textureSize^2, in body.atlas
+  BodyModel body;   // skeleton (ground-truth joint centres), mesh, atlas
+  cv::Mat texture;  // CV_8UC3 BGR, textureSize^2, in body.atlas
   Landmarks landmarks;
   std::string describe() const;  // one line: height, clothing, patterns
 };
 
 // Random but deterministic parameters for a seed (heights 1.50-1.95 m).
 SubjectParams subjectParams(uint64_t seed);
-Subject makeSubject(const SubjectParams& params, const BodyMeshOptions& options = {}, int textureSize = 1024);
+Subject makeSubject(const SubjectParams& params, const BodyMeshOptions& options = {},
+                    int textureSize = 1024);
 Subject makeSubject(uint64_t seed);
 
 // The subject's skeleton: Skeleton::capture with bones scaled, shoulders/hips widened, then
 // scaled to the height.
 Skeleton subjectSkeleton(const SubjectParams& params);
 // Paints the appearance into the atlas of `body` (baked from the mesh's 3D positions).
-cv::Mat paintTexture(const BodyModel& body, const ClothingGeometry& clothing, const Appearance& look, int size = 1024);
+cv::Mat paintTexture(const BodyModel& body, const ClothingGeometry& clothing,
+                     const Appearance& look, int size = 1024);
 Landmarks findLandmarks(const BodyModel& body);
 
 enum class PreviewView { kFront, kLeft, kBack, kRight };
 // Orthographic flat/lambert-shaded picture of a textured mesh (z-buffered), `height` pixels tall,
 // for people to look at; a texture may be empty (grey).
-cv::Mat previewImage(const TriMesh& mesh, const cv::Mat& texture, PreviewView view, int height = 600);
+cv::Mat previewImage(const TriMesh& mesh, const cv::Mat& texture, PreviewView view,
+                     int height = 600);
 // Front, left, back and right previews side by side.
 cv::Mat previewSheet(const TriMesh& mesh, const cv::Mat& texture, int height = 600);
 
