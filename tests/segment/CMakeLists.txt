@@ -4,3 +4,5 @@ if(TARGET modelcap_segmenter)
   modelcap_test(NAME test_segmenter_node SOURCES test_segmenter_node.cpp
     DEPS modelcap_segmenter modelcap_render opencv_imgcodecs)
 endif()
+modelcap_bench(NAME bench_segment SOURCES bench_segment.cpp
+  DEPS modelcap_segment modelcap_render opencv_imgproc)

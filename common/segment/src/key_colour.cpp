@@ -11,24 +11,25 @@ namespace {
 
 constexpr int kBins = 64;  // chromaticity histogram bins per axis (b and g chromaticity)
 
-// Visits the pixels of a border strip `b` wide (each pixel once), or every pixel when b <= 0.
+// Visits every `s`-th pixel (in x and y) of a border strip `b` wide (each pixel once), or of
+// the whole image when b <= 0.
 template <typename F>
-void forBorder(const cv::Mat& img, int b, F&& f) {
+void forBorder(const cv::Mat& img, int b, int s, F&& f) {
   const int w = img.cols, h = img.rows;
   if (b <= 0 || 2 * b >= w || 2 * b >= h) {
-    for (int y = 0; y < h; ++y) {
+    for (int y = 0; y < h; y += s) {
       const cv::Vec3b* row = img.ptr<cv::Vec3b>(y);
-      for (int x = 0; x < w; ++x) f(row[x]);
+      for (int x = 0; x < w; x += s) f(row[x]);
     }
     return;
   }
-  for (int y = 0; y < h; ++y) {
+  for (int y = 0; y < h; y += s) {
     const cv::Vec3b* row = img.ptr<cv::Vec3b>(y);
     if (y < b || y >= h - b) {
-      for (int x = 0; x < w; ++x) f(row[x]);
+      for (int x = 0; x < w; x += s) f(row[x]);
     } else {
-      for (int x = 0; x < b; ++x) f(row[x]);
-      for (int x = w - b; x < w; ++x) f(row[x]);
+      for (int x = 0; x < b; x += s) f(row[x]);
+      for (int x = w - b + (w - b) % s; x < w; x += s) f(row[x]);
     }
   }
 }
@@ -60,17 +61,28 @@ Result<cv::Vec3b> estimateKeyColour(const cv::Mat& bgr, int borderPx, double min
   auto binOf = [&](const cv::Vec3b& p, int* bi, int* gi) {
     const int s = p[0] + p[1] + p[2];
     if (s < 45) return false;  // too dark for a trustworthy chromaticity
-    const double cb = double(p[0]) / s, cg = double(p[1]) / s, cr = double(p[2]) / s;
+    const double inv = 1.0 / s;
+    const double cb = p[0] * inv, cg = p[1] * inv, cr = p[2] * inv;
     const double t = 1.0 / 3.0;
     if ((cb - t) * (cb - t) + (cg - t) * (cg - t) + (cr - t) * (cr - t) < minSat2) return false;
     *bi = std::min(kBins - 1, static_cast<int>(cb * kBins));
     *gi = std::min(kBins - 1, static_cast<int>(cg * kBins));
     return true;
   };
-  forBorder(bgr, borderPx, [&](const cv::Vec3b& p) {
+  // Every other pixel of the strip is plenty for a mode; keep them for the second step.
+  const int step = bgr.total() >= 4096 ? 2 : 1;
+  struct Sample {
+    int16_t bi, gi;
+    cv::Vec3b c;
+  };
+  std::vector<Sample> samples;
+  samples.reserve(4096);
+  forBorder(bgr, borderPx, step, [&](const cv::Vec3b& p) {
     ++total;
     int bi, gi;
-    if (binOf(p, &bi, &gi)) ++hist[bi * kBins + gi];
+    if (!binOf(p, &bi, &gi)) return;
+    ++hist[bi * kBins + gi];
+    samples.push_back({static_cast<int16_t>(bi), static_cast<int16_t>(gi), p});
   });
   // Mode of the 3x3-smoothed histogram.
   int best = -1, bestCount = 0;
@@ -97,12 +109,11 @@ Result<cv::Vec3b> estimateKeyColour(const cv::Mat& bgr, int borderPx, double min
   const int mb = best / kBins, mg = best % kBins;
   std::array<double, 3> sum{0, 0, 0};
   int64_t n = 0;
-  forBorder(bgr, borderPx, [&](const cv::Vec3b& p) {
-    int bi, gi;
-    if (!binOf(p, &bi, &gi) || std::abs(bi - mb) > 1 || std::abs(gi - mg) > 1) return;
-    for (int c = 0; c < 3; ++c) sum[c] += p[c];
+  for (const Sample& s : samples) {
+    if (std::abs(s.bi - mb) > 1 || std::abs(s.gi - mg) > 1) continue;
+    for (int c = 0; c < 3; ++c) sum[c] += s.c[c];
     ++n;
-  });
+  }
   cv::Vec3b key;
   for (int c = 0; c < 3; ++c) key[c] = cv::saturate_cast<uint8_t>(sum[c] / double(n));
   return key;

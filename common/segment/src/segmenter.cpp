@@ -11,13 +11,13 @@
 namespace modelcap {
 namespace {
 
-constexpr int kLutBits = 6;  // per channel
+constexpr int kLutBits = 5;  // per channel: 32 KiB tables stay in the L1 cache
 constexpr int kLutSize = 1 << (3 * kLutBits);
 constexpr uint8_t kClassWeak = 128;
 constexpr uint8_t kClassStrong = 255;
 
 inline int lutIndex(const uint8_t* p) {
-  return ((p[0] >> 2) << 12) | ((p[1] >> 2) << 6) | (p[2] >> 2);
+  return ((p[0] >> 3) << 10) | ((p[1] >> 3) << 5) | (p[2] >> 3);
 }
 
 std::array<double, 3> chromaticity(cv::Vec3b c, double e) {
@@ -187,9 +187,10 @@ struct Segmenter::Impl {
   }
 
   // Re-decides the pixels within 1 px of the mask's rim by a local two-colour model: the
-  // subject colour S (mean of mask pixels >= 2 px inside, in a 7x7 window), the backdrop K
-  // (mean of pixels >= 2 px outside; the plate pixel in plate mode) and the pixel's mixing
-  // fraction a = (P - K).(S - K) / |S - K|^2, which is linear in coverage (unlike chroma).
+  // subject colour S (mean of mask pixels >= 2 px inside, sampled every other pixel of a 7x7
+  // window), the backdrop K (mean of pixels >= 2 px outside; the plate pixel in plate mode) and the
+  // pixel's mixing fraction a = (P - K).(S - K) / |S - K|^2, which is linear in coverage (unlike
+  // chroma).
   void refineEdges(const cv::Mat& bgr, const cv::Rect& roi) {
     const cv::Mat cross = cv::getStructuringElement(cv::MORPH_CROSS, {3, 3});
     const cv::Mat box5 = cv::getStructuringElement(cv::MORPH_RECT, {5, 5});
@@ -207,13 +208,13 @@ struct Segmenter::Impl {
       for (int x = 0; x < w; ++x) {
         if (hi[x] == lo[x]) continue;  // not within 1 px of the rim
         int sS[3] = {0, 0, 0}, sK[3] = {0, 0, 0}, nS = 0, nK = 0;
-        const int y0 = std::max(0, y - 3), y1 = std::min(h - 1, y + 3);
-        const int x0 = std::max(0, x - 3), x1 = std::min(w - 1, x + 3);
-        for (int yy = y0; yy <= y1; ++yy) {
+        const int y0 = y - 3 >= 0 ? y - 3 : y - 1, y1 = std::min(h - 1, y + 3);
+        const int x0 = x - 3 >= 0 ? x - 3 : x - 1, x1 = std::min(w - 1, x + 3);
+        for (int yy = std::max(0, y0); yy <= y1; yy += 2) {
           const uint8_t* in = inner.ptr<uint8_t>(yy);
           const uint8_t* ou = outer.ptr<uint8_t>(yy);
           const uint8_t* c = bgr.ptr<uint8_t>(roi.y + yy) + 3 * roi.x;
-          for (int xx = x0; xx <= x1; ++xx) {
+          for (int xx = std::max(0, x0); xx <= x1; xx += 2) {
             if (in[xx]) {
               sS[0] += c[3 * xx];
               sS[1] += c[3 * xx + 1];
@@ -271,7 +272,16 @@ struct Segmenter::Impl {
     for (int y = 0; y < rows; ++y) {
       const uint8_t* p = bgr.ptr<uint8_t>(y);
       uint8_t* out = cls.ptr<uint8_t>(y);
-      for (int x = 0; x < cols; ++x, p += 3) out[x] = lut[lutIndex(p)];
+      int x = 0;
+      for (; x + 4 <= cols; x += 4, p += 12) {
+        const uint8_t a = lut[lutIndex(p)], b = lut[lutIndex(p + 3)];
+        const uint8_t c = lut[lutIndex(p + 6)], d = lut[lutIndex(p + 9)];
+        out[x] = a;
+        out[x + 1] = b;
+        out[x + 2] = c;
+        out[x + 3] = d;
+      }
+      for (; x < cols; ++x, p += 3) out[x] = lut[lutIndex(p)];
     }
   }
 };

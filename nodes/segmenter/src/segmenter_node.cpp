@@ -1,6 +1,8 @@
 #include "modelcap/segmenter/segmenter_node.hpp"
 
 #include <algorithm>
+#include <cstring>
+#include <set>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
