@@ -732,8 +732,6 @@ void decimate(TriMesh* mesh, int target) {
       }
       VF[static_cast<size_t>(b)].clear();
       touched[static_cast<size_t>(a)] = touched[static_cast<size_t>(b)] = 1;
-      for (int v : na) touched[static_cast<size_t>(v)] = 1;
-      for (int v : nb) touched[static_cast<size_t>(v)] = 1;
       ++collapsed;
     }
     if (collapsed == 0) break;
