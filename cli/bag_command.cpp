@@ -40,6 +40,7 @@ struct RecordArgs {
   std::string compression = "zstd";
   uint64_t chunkSize = 1ull << 20;
   uint64_t splitSize = 0;
+  double flushInterval = 1.0;
 };
 
 int bagRecord(const Globals& g, const RecordArgs& a) {
@@ -110,6 +111,16 @@ int bagRecord(const Globals& g, const RecordArgs& a) {
   if (a.all) {
     discover();
     node.createTimer(std::chrono::milliseconds(500), discover);
+  }
+  if (a.flushInterval > 0) {
+    node.createTimer(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                         std::chrono::duration<double>(a.flushInterval)),
+                     [&] {
+                       Status s = (*rec)->flush();
+                       if (!s.isOk() && writeErrors++ == 0)
+                         std::fprintf(stderr, "modelcap: writing %s: %s\n", a.output.c_str(),
+                                      s.message().c_str());
+                     });
   }
   std::printf("recording to %s (Ctrl-C to stop)\n", a.output.c_str());
   std::fflush(stdout);
@@ -210,6 +221,10 @@ void addBagCommand(CLI::App& app, Globals& g, Runner& run) {
   r->add_option("--chunk-size", rec->chunkSize, "Uncompressed bytes per chunk")->capture_default_str();
   r->add_option("--split-size", rec->splitSize,
                 "Start a new file (x_0.mcap, x_1.mcap, ...) after this many bytes (0: one file)");
+  r->add_option("--flush-interval", rec->flushInterval,
+                "Seconds after which a partly filled chunk is written out anyway (0: only full "
+                "chunks); bounds what a killed recorder loses")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
   r->callback([&g, &run, rec] { run = [&g, rec] { return bagRecord(g, *rec); }; });
 
   auto infoFile = std::make_shared<std::string>();

@@ -240,6 +240,33 @@ TEST(BagTools, KilledRecorderLosesAtMostTheOpenChunk) {
   rec.reset();
 }
 
+TEST(BagTools, FlushWritesThePartialChunk) {
+  auto dir = tempDir("flush");
+  auto path = dir / "f.mcap";
+  auto rec = recordHeaders(path, 10, 1 << 20, /*close=*/false);
+  auto count = [&] {
+    auto src = bag::FileSource::open(path.string());
+    EXPECT_TRUE(src.isOk());
+    bag::StreamReader sr(**src);
+    bag::StreamRecord r;
+    uint64_t n = 0;
+    for (;;) {
+      auto got = sr.next(r);
+      if (!got || !*got) break;
+      if (std::holds_alternative<bag::Message>(r.record)) ++n;
+    }
+    return n;
+  };
+  EXPECT_EQ(count(), 0u);  // all in the open chunk
+  ASSERT_TRUE(rec->flush().isOk());
+  EXPECT_EQ(count(), 10u);
+  ASSERT_TRUE(rec->flush().isOk());  // nothing new: no empty chunk
+  ASSERT_TRUE(rec->close().isOk());
+  auto reader = bag::McapReader::open(path.string());
+  ASSERT_TRUE(reader.isOk());
+  EXPECT_EQ((*reader)->info().chunkCount, 1u);
+}
+
 TEST(BagTools, DamagedFilesFailWithAnOffset) {
   auto dir = tempDir("damaged");
   auto path = dir / "good.mcap";

@@ -126,8 +126,17 @@ Status BagRecorder::write(const IncomingMessage& m) {
   ++st.messages;
   st.bytes += m.size;
   ++total_;
+  dirty_ = true;
   paths_ = *pathsShared_;
   return Status::ok();
+}
+
+Status BagRecorder::flush() {
+  if (closed_ || !dirty_) return Status::ok();
+  dirty_ = false;
+  Status s = writer_->flush();
+  paths_ = *pathsShared_;
+  return s;
 }
 
 Status BagRecorder::close() {

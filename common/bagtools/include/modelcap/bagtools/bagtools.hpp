@@ -85,6 +85,9 @@ class BagRecorder {
   ~BagRecorder();
 
   Status write(const IncomingMessage& message);
+  // Closes the open chunk and writes it to the file, if messages arrived since the last
+  // flush: a recorder that flushes every second loses at most a second of a slow topic.
+  Status flush();
   // Finishes the file(s) (summary, footer).
   Status close();
 
@@ -108,6 +111,7 @@ class BagRecorder {
   std::map<std::pair<std::string, std::string>, uint16_t> channels_;  // (topic, type) -> id
   std::map<std::string, TopicStats> topics_;
   uint64_t total_ = 0;
+  bool dirty_ = false;
   bool closed_ = false;
 };
 
