@@ -322,6 +322,36 @@ TEST(BagTools, FileWithoutSummaryIsStreamed) {
   EXPECT_NE(info->find("/chatter  1 msgs  [modelcap.msgs.Header]"), std::string::npos) << *info;
 }
 
+TEST(BagTools, SplitFilesAreEachComplete) {
+  auto dir = tempDir("split");
+  RecordOptions o;
+  o.path = (dir / "s.mcap").string();
+  o.chunkSize = 512;
+  o.splitBytes = 2048;
+  auto rec = BagRecorder::open(o);
+  ASSERT_TRUE(rec.isOk()) << rec.status().message();
+  msgs::Header h;
+  for (int i = 1; i <= 300; ++i) {
+    h.set_seq(static_cast<uint64_t>(i));
+    std::string bytes = h.SerializeAsString();
+    ASSERT_TRUE((*rec)->write(headerMessage(bytes, static_cast<uint64_t>(i))).isOk());
+  }
+  ASSERT_TRUE((*rec)->close().isOk());
+  const auto files = (*rec)->files();
+  ASSERT_GT(files.size(), 1u);
+  EXPECT_EQ(files[0], (dir / "s_0.mcap").string());
+  uint64_t total = 0;
+  for (const auto& f : files) {
+    auto info = describeBag(f);
+    ASSERT_TRUE(info.isOk()) << f << ": " << info.status().message();
+    auto reader = bag::McapReader::open(f);
+    ASSERT_TRUE(reader.isOk());
+    EXPECT_TRUE((*reader)->indexed());
+    total += (*reader)->info().messageCount;
+  }
+  EXPECT_EQ(total, 300u);
+}
+
 TEST(BagTools, RemapParsing) {
   auto r = parseRemap("/a:=/b");
   ASSERT_TRUE(r.isOk());
