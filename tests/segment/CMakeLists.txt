@@ -6,3 +6,7 @@ if(TARGET modelcap_segmenter)
 endif()
 modelcap_bench(NAME bench_segment SOURCES bench_segment.cpp
   DEPS modelcap_segment modelcap_render opencv_imgproc)
+if(TARGET modelcap_body)
+  modelcap_test(NAME test_segment_human SOURCES test_segment_human.cpp
+    DEPS modelcap_segment modelcap_render modelcap_body opencv_imgcodecs)
+endif()
