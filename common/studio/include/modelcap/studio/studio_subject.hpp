@@ -1,0 +1,65 @@
+// The person the synthetic studio films: a rest mesh on an H-Anim skeleton (capture pose),
+// its texture, linear-blend skinning weights and named 3D landmarks (paper §2.3's extremities
+// and key points), all deterministic functions of a seed.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "modelcap/body/kinematics.hpp"
+#include "modelcap/body/skeleton.hpp"
+#include "modelcap/core/status.hpp"
+#include "modelcap/render/render.hpp"
+
+namespace modelcap {
+
+// A point fixed to a skeleton segment: rest world position (metres) and the joint whose
+// segment carries it.
+struct StudioLandmark {
+  std::string name;  // head_top, l_hand_tip, r_hand_tip, l_foot, r_foot, l_heel, r_heel,
+                     // l_armpit, r_armpit, crotch
+  int joint = -1;
+  Eigen::Vector3d rest = Eigen::Vector3d::Zero();
+};
+
+struct StudioSubject {
+  uint64_t seed = 0;
+  std::string source;  // how it was made (e.g. "studio-ellipsoids")
+  Skeleton skeleton;   // rest skeleton, capture pose
+  // Rest mesh, world metres, +Y up, facing +Z; triangles counter-clockwise from outside.
+  std::vector<Eigen::Vector3d> positions;
+  std::vector<Eigen::Vector3i> triangles;
+  std::vector<Eigen::Vector2d> uvs;  // per vertex, (0,0) top-left of `texture`
+  cv::Mat texture;                   // CV_8UC3 BGR albedo atlas
+  // Per vertex: the joint whose segment the vertex belongs to (the part label, 1..16) and up
+  // to 4 LBS influences (joint -1 = unused, weights sum to 1).
+  std::vector<int> segment;
+  std::vector<std::array<int, 4>> skinJoints;
+  std::vector<std::array<float, 4>> skinWeights;
+  std::vector<StudioLandmark> landmarks;
+
+  Status validate() const;
+};
+
+// The subject for `seed`: stature, girths and clothing colours vary with the seed.
+Result<StudioSubject> makeStudioSubject(uint64_t seed);
+
+// LBS-posed vertex positions: x = sum_i w_i world_T_segment[j_i] x_rest.
+std::vector<Eigen::Vector3d> poseVertices(const StudioSubject& subject, const FkResult& fk);
+// Landmarks in the pose (rigidly attached to their segment), same order as subject.landmarks.
+std::vector<Eigen::Vector3d> poseLandmarks(const StudioSubject& subject, const FkResult& fk);
+
+// A render mesh of the subject with the given vertex positions (labels = segment joint index).
+void toRenderMesh(const StudioSubject& subject, const std::vector<Eigen::Vector3d>& positions,
+                  RenderMesh* out);
+
+// Wavefront OBJ (v, vt, f v/vt) + MTL referring to `textureFile` (a name beside the OBJ).
+Status writeSubjectObj(const std::string& objPath, const std::string& mtlName,
+                       const std::string& textureFile, const StudioSubject& subject);
+
+}  // namespace modelcap
