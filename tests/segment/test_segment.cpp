@@ -372,6 +372,85 @@ TEST(Segment, DespillRemovesBlueFromTheRim) {
   cv::imwrite(outDir() + "/alpha.png", seg.alpha);
 }
 
+// Random images of random sizes (noise, key with random blobs and rings): every call returns
+// a status and, with a person, a consistent mask and chain.
+TEST(Segment, RandomImagesNeverBreakIt) {
+  std::mt19937 rng(1234);
+  Segmenter s;
+  SegmenterOptions o2;
+  o2.minBlobAreaPx = 1;
+  o2.minPersonAreaPx = 1;
+  o2.maxFilledHoleAreaPx = 0;
+  o2.despill = true;
+  o2.computeAlpha = true;
+  Segmenter tiny(o2);
+  int withPerson = 0;
+  for (int i = 0; i < 300; ++i) {
+    const int w = 1 + static_cast<int>(rng() % 96), h = 1 + static_cast<int>(rng() % 96);
+    cv::Mat img(h, w, CV_8UC3);
+    if (i % 3 == 0) {
+      cv::randu(img, cv::Scalar::all(0), cv::Scalar::all(256));
+    } else {
+      img.setTo(cv::Scalar(190, 80, 30));
+      const int n = static_cast<int>(rng() % 6);
+      for (int k = 0; k < n; ++k) {
+        const cv::Point c(static_cast<int>(rng() % w), static_cast<int>(rng() % h));
+        const int r = 1 + static_cast<int>(rng() % 30);
+        const cv::Scalar col(rng() % 256, rng() % 256, rng() % 256);
+        cv::circle(img, c, r, col, rng() % 2 ? cv::FILLED : 1 + static_cast<int>(rng() % 3));
+      }
+    }
+    for (Segmenter* seg : {&s, &tiny}) {
+      Segmentation out;
+      seg->segment(img, &out);
+      ASSERT_FALSE(out.reason.empty());
+      if (out.status != SegmentStatus::kOk) continue;
+      ++withPerson;
+      ASSERT_EQ(out.mask.size(), img.size());
+      EXPECT_TRUE(isClosed8Connected(out.chain)) << i;
+      auto back = decodeChain(out.chain.front(), out.chainCode);
+      ASSERT_TRUE(back.has_value()) << i;
+      EXPECT_EQ(*back, out.chain);
+      EXPECT_EQ(out.area, cv::countNonZero(out.mask));
+      for (const cv::Point& p : out.chain) ASSERT_EQ(out.mask.at<uint8_t>(p), 255);
+    }
+  }
+  EXPECT_GT(withPerson, 50);
+}
+
+TEST(Segment, GreenScreenAfterBlueRetunesTheKey) {
+  RenderMesh sphere = makeUvSphere({0, 0.95f, 0}, 0.45f, 24, 32);
+  const Camera cam = frontCamera();
+  RenderOptions ro;
+  ro.realism = RealismOptions::studio(6);
+  auto blue = renderView(sphere, cam, ro);
+  ro.background = {70, 180, 60};
+  auto green = renderView(sphere, cam, ro);
+  ASSERT_TRUE(blue.isOk() && green.isOk());
+  Segmenter s;
+  Segmentation a, b;
+  s.segment(blue->colour, &a);
+  s.segment(green->colour, &b);
+  EXPECT_GE(iou(a.mask, blue->mask), 0.99);
+  EXPECT_GE(iou(b.mask, green->mask), 0.99);
+  EXPECT_NEAR(b.keyColour[1], 180, 6);
+  EXPECT_EQ(s.currentKey(), b.keyColour);
+}
+
+TEST(Segment, ImplausibleAreaIsFlagged) {
+  const Camera cam = frontCamera();
+  auto r = renderView(makeUvSphere({0, 0.95f, 0}, 0.08f, 16, 24), cam, {});
+  ASSERT_TRUE(r.isOk());
+  SegmenterOptions o;
+  o.minAreaFraction = 0.01;  // a person is larger than this ball
+  Segmenter s(o);
+  Segmentation seg;
+  s.segment(r->colour, &seg);
+  EXPECT_EQ(seg.status, SegmentStatus::kOk);
+  EXPECT_TRUE(seg.flags & kFlagImplausibleArea) << seg.reason;
+  EXPECT_NE(seg.reason.find("implausible area"), std::string::npos);
+}
+
 TEST(Segment, Deterministic) {
   const RenderOutput r = renderScene(blockPerson(), RealismOptions::harsh(5));
   Segmenter s;

@@ -58,6 +58,10 @@ TEST_P(HumanViews, MatchesTruth) {
   auto back = decodeChain(seg.chain.front(), seg.chainCode);
   ASSERT_TRUE(back.has_value());
   EXPECT_EQ(*back, seg.chain);
+  // Every chain point is a mask pixel on the rim.
+  const cv::Mat rim = boundaryOf(seg.mask);
+  for (const cv::Point& p : seg.chain) ASSERT_EQ(rim.at<uint8_t>(p), 255);
+  EXPECT_EQ(seg.area, cv::countNonZero(seg.mask));
   const std::string name = "human_" + cam.name + "_" + preset;
   const cv::Mat ov = overlay(r->colour, seg.mask, r->mask, seg.chain);
   cv::imwrite(outDir() + "/" + name + ".png", ov);

@@ -512,9 +512,13 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   // 6. Chain, box, area, flags.
   out->chain = std::move(m.contours[outer]);
   for (cv::Point& p : out->chain) p += roi.tl();
-  auto code = encodeChain(out->chain);
-  MC_CHECK(code.has_value(), "segmenter: OpenCV's outer border is not a closed 8-connected chain");
-  out->chainCode = std::move(*code);
+  // OpenCV's border following always gives a closed 8-connected chain; should it ever not,
+  // the frame still gets its mask and says why the code is missing.
+  if (auto code = encodeChain(out->chain)) {
+    out->chainCode = std::move(*code);
+  } else {
+    reasons.push_back("the border chain is not 8-connected: no chain code");
+  }
   out->bbox = cv::boundingRect(out->chain);
   out->area = cv::countNonZero(dst);
   out->status = SegmentStatus::kOk;
