@@ -3,6 +3,8 @@ modelcap_test(NAME test_segment SOURCES test_segment.cpp
 if(TARGET modelcap_segmenter)
   modelcap_test(NAME test_segmenter_node SOURCES test_segmenter_node.cpp
     DEPS modelcap_segmenter modelcap_render opencv_imgcodecs)
+  modelcap_test(NAME test_segmenter_graph SOURCES test_segmenter_graph.cpp
+    DEPS modelcap_segmenter modelcap_render)
 endif()
 modelcap_bench(NAME bench_segment SOURCES bench_segment.cpp
   DEPS modelcap_segment modelcap_render opencv_imgproc)
