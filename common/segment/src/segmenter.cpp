@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "modelcap/core/strings.hpp"
@@ -207,6 +208,11 @@ struct Segmenter::Impl {
       uint8_t* dst = refined.ptr<uint8_t>(y);
       for (int x = 0; x < w; ++x) {
         if (hi[x] == lo[x]) continue;  // not within 1 px of the rim
+        // A subject pixel of certain chroma stays (its coverage is above the threshold).
+        if (lo[x] == 0 && dst[x] && cls.at<uint8_t>(roi.y + y, roi.x + x) == kClassStrong &&
+            !plateMode()) {
+          continue;
+        }
         int sS[3] = {0, 0, 0}, sK[3] = {0, 0, 0}, nS = 0, nK = 0;
         const int y0 = y - 3 >= 0 ? y - 3 : y - 1, y1 = std::min(h - 1, y + 3);
         const int x0 = x - 3 >= 0 ? x - 3 : x - 1, x1 = std::min(w - 1, x + 3);
@@ -273,14 +279,23 @@ struct Segmenter::Impl {
       const uint8_t* p = bgr.ptr<uint8_t>(y);
       uint8_t* out = cls.ptr<uint8_t>(y);
       int x = 0;
-      for (; x + 4 <= cols; x += 4, p += 12) {
-        const uint8_t a = lut[lutIndex(p)], b = lut[lutIndex(p + 3)];
-        const uint8_t c = lut[lutIndex(p + 6)], d = lut[lutIndex(p + 9)];
-        out[x] = a;
-        out[x + 1] = b;
-        out[x + 2] = c;
-        out[x + 3] = d;
+#if CV_SIMD128
+      // Table indices of 16 pixels at a time with 128-bit SIMD, then 16 table reads.
+      alignas(16) uint16_t idx[16];
+      for (; x + 16 <= cols; x += 16, p += 48) {
+        cv::v_uint8x16 vb, vg, vr;
+        cv::v_load_deinterleave(p, vb, vg, vr);
+        cv::v_uint16x8 b0, b1, g0, g1, r0, r1;
+        cv::v_expand(vb, b0, b1);
+        cv::v_expand(vg, g0, g1);
+        cv::v_expand(vr, r0, r1);
+        cv::v_store_aligned(idx, cv::v_shl<10>(cv::v_shr<3>(b0)) | cv::v_shl<5>(cv::v_shr<3>(g0)) |
+                                     cv::v_shr<3>(r0));
+        cv::v_store_aligned(idx + 8, cv::v_shl<10>(cv::v_shr<3>(b1)) |
+                                         cv::v_shl<5>(cv::v_shr<3>(g1)) | cv::v_shr<3>(r1));
+        for (int i = 0; i < 16; ++i) out[x + i] = lut[idx[i]];
       }
+#endif
       for (; x < cols; ++x, p += 3) out[x] = lut[lutIndex(p)];
     }
   }
@@ -479,8 +494,14 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
     return;
   }
   cv::Mat dst = out->mask(roi);
-  cv::drawContours(dst, m.contours, outer, cv::Scalar(255), cv::FILLED, cv::LINE_8);
-  cv::bitwise_and(dst, m.roiMask, dst);  // the person's pixels (and islands in its holes)
+  int outers = 0;
+  for (const cv::Vec4i& hh : m.hierarchy) outers += hh[3] < 0 ? 1 : 0;
+  if (outers == 1) {
+    m.roiMask.copyTo(dst);  // one piece: the mask is the person (and islands in its holes)
+  } else {
+    cv::drawContours(dst, m.contours, outer, cv::Scalar(255), cv::FILLED, cv::LINE_8);
+    cv::bitwise_and(dst, m.roiMask, dst);
+  }
   int filledHoles = 0, keptHoles = 0;
   for (int h = m.hierarchy[outer][2]; h >= 0; h = m.hierarchy[h][0]) {
     const cv::Rect hr = cv::boundingRect(m.contours[h]);
