@@ -111,14 +111,14 @@ inline std::string outDir() {
 }
 
 // Colour image with the truth boundary in yellow-ish, the estimate's mask errors tinted
-// (missed: red, extra: magenta) and the chain in green.
+// (missed: yellow, extra: magenta) and the chain in green.
 inline cv::Mat overlay(const cv::Mat& colour, const cv::Mat& est, const cv::Mat& truth,
                        const std::vector<cv::Point>& chain) {
   cv::Mat out = colour.clone();
   for (int y = 0; y < out.rows; ++y) {
     for (int x = 0; x < out.cols; ++x) {
       const bool e = est.at<uint8_t>(y, x), t = truth.empty() ? e : truth.at<uint8_t>(y, x);
-      if (t && !e) out.at<cv::Vec3b>(y, x) = {0, 0, 255};
+      if (t && !e) out.at<cv::Vec3b>(y, x) = {0, 255, 255};
       if (e && !t) out.at<cv::Vec3b>(y, x) = {255, 0, 255};
     }
   }

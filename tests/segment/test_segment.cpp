@@ -200,7 +200,7 @@ TEST(Segment, CutByTheBorderIsFlagged) {
   EXPECT_TRUE(seg.flags & kFlagTouchesBorder) << seg.reason;
   EXPECT_NE(seg.reason.find("right"), std::string::npos) << seg.reason;
   checkChain(seg);
-  EXPECT_GE(iou(seg.mask, r.mask), 0.98);
+  EXPECT_GE(iou(seg.mask, r.mask), 0.99);  // the 2-3 px gap between the legs stays open
   cv::imwrite(outDir() + "/cut_by_border.png", overlay(r.colour, seg.mask, r.mask, seg.chain));
 }
 

@@ -470,7 +470,7 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
     const int k = 2 * o.morphRadiusPx + 1;
     const cv::Mat se = cv::getStructuringElement(cv::MORPH_ELLIPSE, {k, k});
     cv::morphologyEx(m.roiMask, m.roiMask, cv::MORPH_OPEN, se);
-    cv::morphologyEx(m.roiMask, m.roiMask, cv::MORPH_CLOSE, se);
+    if (o.morphClose) cv::morphologyEx(m.roiMask, m.roiMask, cv::MORPH_CLOSE, se);
   }
   if (o.refineEdges) m.refineEdges(bgr, roi);
 

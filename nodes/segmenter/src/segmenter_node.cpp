@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <cstring>
-#include <set>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <set>
 
 #include "modelcap/core/strings.hpp"
 #include "modelcap/segment/chain.hpp"
@@ -92,7 +92,8 @@ Result<SegmenterNodeOptions> declareSegmenterParams(ParamSet& p) {
   s.keyLikeThreshold = p.declare("key_like_threshold", s.keyLikeThreshold,
                                  "below: looks like the key (hole test, alpha 0)");
   s.darkBias = p.declare("dark_bias", s.darkBias, "grey levels added before chromaticity");
-  s.morphRadiusPx = p.declare("morph_radius_px", s.morphRadiusPx, "open+close radius, 0 = none");
+  s.morphRadiusPx = p.declare("morph_radius_px", s.morphRadiusPx, "opening radius, 0 = none");
+  s.morphClose = p.declare("morph_close", s.morphClose, "also close (fills gaps <= 2r px)");
   s.minPersonAreaPx =
       p.declare("min_person_area_px", s.minPersonAreaPx, "smaller: status no person");
   s.maxFilledHoleAreaPx = p.declare("max_filled_hole_area_px", s.maxFilledHoleAreaPx,

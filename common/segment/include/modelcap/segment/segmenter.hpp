@@ -8,7 +8,8 @@
 // it do not depend on luminance. Mixed rim pixels (spill, blur) fall in between.
 // Hysteresis: pixels above strongThreshold seed the foreground; pixels above weakThreshold
 // belong to it when 8-connected to a seed. The person is the largest seeded blob; small noise
-// blobs are dropped; a morphological open + close cleans the rim.
+// blobs are dropped; a morphological opening removes specks, and the pixels within 1 px of
+// the rim are re-decided by a local two-colour (subject / backdrop) mixing model.
 // Holes: background regions that reach the outside of the person (between an arm and the
 // body, between the legs) are never filled. Enclosed holes (a hand on the hip) stay
 // background when they are large and show the key; small ones, or ones whose pixels mostly do
@@ -71,7 +72,12 @@ struct SegmenterOptions {
   double edgeAlphaThreshold = 0.33;
   double edgeMinContrast = 30.0;
 
-  int morphRadiusPx = 1;      // open + close with a (2r+1)^2 ellipse; 0 = none
+  // Opening (removes specks and 1 px spurs) with a (2r+1)^2 ellipse; 0 = none.
+  int morphRadiusPx = 1;
+  // Also a closing with the same element. Off by default: it would also close real gaps
+  // of up to 2r px (legs seen from the side); rim notches are left to the rim refinement
+  // and pinholes to the hole filling.
+  bool morphClose = false;
   int minBlobAreaPx = 150;    // blobs smaller than this are noise
   int minPersonAreaPx = 400;  // no blob this large: status kNoPerson
   // Another seeded blob larger than this fraction of the person raises kFlagSeveralBlobs.
