@@ -35,3 +35,13 @@ format:
 
 clean:
 	@rm -rf $(BUILD_DIR)
+
+# Sample bags in bags/ (docs/capture-folder.md): what modelcap-camera publishes for a still
+# 4-view capture (PNG) and for 100 frames of the arm raise (JPEG), with ground truth.
+.PHONY: sample-bags
+sample-bags: build
+	@$(BUILD_DIR)/bin/modelcap studio bag --out bags/studio_still.mcap --param source=studio \
+	  --param subject=1 --param size=640x480 --param encoding=png
+	@$(BUILD_DIR)/bin/modelcap studio bag --out bags/studio_arm_raise.mcap --param source=studio \
+	  --param subject=1 --param motion=arm-raise --param frames=100 --param size=640x480 \
+	  --param encoding=jpeg --param jpeg_quality=85

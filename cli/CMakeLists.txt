@@ -2,3 +2,6 @@
 modelcap_executable(NAME modelcap
   SOURCES main.cpp graph_commands.cpp launch_command.cpp bag_command.cpp
   DEPS modelcap_graph modelcap_launch modelcap_bagtools CLI11::CLI11)
+# modelcap studio render|sheet|bag
+target_sources(modelcap PRIVATE studio_command.cpp)
+target_link_libraries(modelcap PRIVATE modelcap_studio modelcap_camera_node modelcap_bag)

@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
   addMasterCommand(app, g, run);
   addGraphCommands(app, g, run);
   addLaunchCommand(app, g, run);
+  addStudioCommand(app, g, run);
   addBagCommand(app, g, run);
   try {
     app.parse(argc, argv);

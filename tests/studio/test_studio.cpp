@@ -73,9 +73,25 @@ TEST(Studio, RenderTwiceGivesIdenticalFiles) {
 }
 
 TEST(Studio, DifferentSeedsGiveDifferentSubjects) {
-  auto a = makeStudioSubject(1), b = makeStudioSubject(2);
-  ASSERT_TRUE(a.isOk() && b.isOk());
-  EXPECT_NE(a->skeleton.height(), b->skeleton.height());
+  for (const char* model : {"body", "ellipsoids"}) {
+    auto a = makeStudioSubject(1, model), b = makeStudioSubject(2, model);
+    ASSERT_TRUE(a.isOk() && b.isOk()) << model;
+    EXPECT_NE(a->skeleton.height(), b->skeleton.height()) << model;
+    EXPECT_EQ(a->landmarks.size(), 10u);
+    EXPECT_TRUE(a->validate().isOk());
+  }
+  EXPECT_FALSE(makeStudioSubject(1, "blob").isOk());
+}
+
+TEST(Studio, EllipsoidStandInHasTheSameGroundTruth) {
+  auto o = small("arm-raise", 2);
+  o.subjectModel = "ellipsoids";
+  auto studio = Studio::create(o);
+  ASSERT_TRUE(studio.isOk());
+  StudioFrame f;
+  ASSERT_TRUE((*studio)->frame(1, &f).isOk());
+  for (const auto& v : f.views)
+    for (const auto& j : v.joints) EXPECT_TRUE(j.inImage && j.onMask);
 }
 
 TEST(Studio, ProjectedJointsFallInsideTheMask) {

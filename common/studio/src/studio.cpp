@@ -53,7 +53,7 @@ Result<std::unique_ptr<Studio>> Studio::create(const StudioOptions& options) {
   auto cams = makeRig(options.rig, options.width, options.height);
   if (!cams) return cams.status();
   st->cameras_ = std::move(*cams);
-  auto subject = makeStudioSubject(options.subjectSeed);
+  auto subject = makeStudioSubject(options.subjectSeed, options.subjectModel);
   if (!subject) return subject.status();
   st->subject_ = std::move(*subject);
   st->model_ = std::make_unique<KinematicModel>(st->subject_.skeleton, DofSet::kFull);

@@ -101,7 +101,7 @@ Status StudioSubject::validate() const {
   return Status::ok();
 }
 
-Result<StudioSubject> makeStudioSubject(uint64_t seed) {
+Result<StudioSubject> makeEllipsoidSubject(uint64_t seed) {
   Rng rng{seed * 0x2545F4914F6CDD1DULL + 17};
   StudioSubject s;
   s.seed = seed;
@@ -181,6 +181,12 @@ Result<StudioSubject> makeStudioSubject(uint64_t seed) {
   }
   MC_RETURN_IF_ERROR(s.validate());
   return s;
+}
+
+Result<StudioSubject> makeStudioSubject(uint64_t seed, const std::string& model) {
+  if (model == "body") return makeBodySubject(seed);
+  if (model == "ellipsoids") return makeEllipsoidSubject(seed);
+  return invalidArgument(str("subject model '", model, "': expected body or ellipsoids"));
 }
 
 std::vector<Eigen::Vector3d> poseVertices(const StudioSubject& subject, const FkResult& fk) {

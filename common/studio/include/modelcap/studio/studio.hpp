@@ -21,6 +21,7 @@ namespace modelcap {
 
 struct StudioOptions {
   uint64_t subjectSeed = 1;
+  std::string subjectModel = "body";  // body (common/body makeSubject) | ellipsoids (quick stand-in)
   std::string rig = "orthogonal4";  // "orthogonal4" (front, left, back, right) or "ringN"
   int width = 640, height = 480;
   // "" or "still": the capture pose (arms out, feet apart); "arm-raise", "walk", "run",

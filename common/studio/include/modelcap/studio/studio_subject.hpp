@@ -46,8 +46,15 @@ struct StudioSubject {
   Status validate() const;
 };
 
-// The subject for `seed`: stature, girths and clothing colours vary with the seed.
-Result<StudioSubject> makeStudioSubject(uint64_t seed);
+// The subject for `seed` from common/body's parametric subjects (makeSubject: the generic
+// model's closed surface fitted to the seed's skeleton, LBS weights, painted texture, surface
+// landmarks). Stature, shape, clothing and colours vary with the seed.
+Result<StudioSubject> makeBodySubject(uint64_t seed);
+// A cheap stand-in: one textured ellipsoid per H-Anim segment, rigidly skinned (for quick
+// tests; stature, girth and colours vary with the seed).
+Result<StudioSubject> makeEllipsoidSubject(uint64_t seed);
+// model "body" (default) or "ellipsoids".
+Result<StudioSubject> makeStudioSubject(uint64_t seed, const std::string& model = "body");
 
 // LBS-posed vertex positions: x = sum_i w_i world_T_segment[j_i] x_rest.
 std::vector<Eigen::Vector3d> poseVertices(const StudioSubject& subject, const FkResult& fk);
