@@ -1,7 +1,7 @@
 # The `modelcap` command: one verb group per source file, registered in main.cpp.
 modelcap_executable(NAME modelcap
-  SOURCES main.cpp graph_commands.cpp launch_command.cpp bag_command.cpp
-  DEPS modelcap_graph modelcap_launch modelcap_bagtools CLI11::CLI11)
+  SOURCES main.cpp graph_commands.cpp launch_command.cpp bag_command.cpp replay_command.cpp
+  DEPS modelcap_graph modelcap_launch modelcap_bagtools modelcap_replay CLI11::CLI11)
 # modelcap studio render|sheet|bag
 target_sources(modelcap PRIVATE studio_command.cpp)
 target_link_libraries(modelcap PRIVATE modelcap_studio modelcap_camera_node modelcap_bag)

@@ -11,6 +11,7 @@
 
 #include "commands.hpp"
 #include "modelcap/bagtools/bagtools.hpp"
+#include "modelcap/graph/lockstep.hpp"
 #include "modelcap/core/strings.hpp"
 #include "modelcap/graph/master.hpp"
 #include "modelcap/graph/node.hpp"
@@ -155,6 +156,9 @@ struct PlayArgs {
   bool loop = false, clock = false;
   std::vector<std::string> remaps;
   double waitSubscribers = 2.0;
+  bool lockstep = false;
+  std::vector<std::string> waitNodes;
+  double stepTimeout = 30.0;
 };
 
 int bagPlay(const Globals& g, const PlayArgs& a) {
@@ -192,8 +196,22 @@ int bagPlay(const Globals& g, const PlayArgs& a) {
     };
   }
   Node node(bagNode(g, "play"));
-  // Pacing strategies: log time / rate here; others (lock-step) plug in as PacingStrategy.
-  std::unique_ptr<bagtools::PacingStrategy> pacing = std::make_unique<bagtools::RatePacing>(a.rate);
+  // Pacing: log time / rate, or lock-step (the graph finishes each message first).
+  std::unique_ptr<LockstepCoordinator> coordinator;
+  std::unique_ptr<bagtools::PacingStrategy> pacing;
+  if (a.lockstep) {
+    o.clock = true;          // lock-step replays drive sim time
+    o.waitSubscribersMs = 0;  // the coordinator waits for the whole graph instead
+    coordinator = std::make_unique<LockstepCoordinator>(node);
+    auto lp = std::make_unique<bagtools::LockstepPacing>(*coordinator,
+                                                         static_cast<int>(a.stepTimeout * 1000));
+    std::vector<std::string> nodes;
+    for (const auto& n : a.waitNodes) nodes.push_back(normalise(n));
+    lp->expectNodes(nodes, static_cast<int>(std::max(1.0, a.waitSubscribers) * 1000));
+    pacing = std::move(lp);
+  } else {
+    pacing = std::make_unique<bagtools::RatePacing>(a.rate);
+  }
   auto r = bagtools::playBag(node, o, *pacing);
   if (tty) std::fprintf(stderr, "\n");
   if (!r) return fail(r.status().message());
@@ -313,6 +331,13 @@ void addBagCommand(CLI::App& app, Globals& g, Runner& run) {
   p->add_option("--wait-subscribers", pl->waitSubscribers,
                 "Seconds to wait for a subscriber on each topic before playing")
       ->check(CLI::NonNegativeNumber)->capture_default_str();
+  p->add_flag("--lockstep", pl->lockstep,
+              "Deterministic: wait for every subscriber, publish /clock, and hand out the next "
+              "message only when the graph has finished with the previous one");
+  p->add_option("--wait-nodes", pl->waitNodes,
+                "With --lockstep: nodes that must be up and spinning before the first message");
+  p->add_option("--step-timeout", pl->stepTimeout,
+                "With --lockstep: seconds the graph may take for one message")->capture_default_str();
   p->callback([&g, &run, pl] { run = [&g, pl] { return bagPlay(g, *pl); }; });
 }
 

@@ -21,6 +21,7 @@ void addMasterCommand(CLI::App& app, Globals& g, Runner& run);
 void addGraphCommands(CLI::App& app, Globals& g, Runner& run);  // node, topic, graph
 void addLaunchCommand(CLI::App& app, Globals& g, Runner& run);
 void addStudioCommand(CLI::App& app, Globals& g, Runner& run);  // studio render/sheet/bag
+void addReplayCommands(CLI::App& app, Globals& g, Runner& run);  // bag replay/diff (after bag)
 void addBagCommand(CLI::App& app, Globals& g, Runner& run);  // bag record/info/cat/export/recover/play
 
 // Prints "modelcap: <message>" on stderr and returns exit code 1.

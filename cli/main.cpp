@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   addLaunchCommand(app, g, run);
   addStudioCommand(app, g, run);
   addBagCommand(app, g, run);
+  addReplayCommands(app, g, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -81,3 +81,37 @@ function(modelcap_add_subdirectories)
     endif()
   endforeach()
 endfunction()
+
+# add_bag_replay_test(NAME n LAUNCH file.yaml BAG in.mcap EXPECT golden.mcap
+#                     RECORD /topic ... [PLAY /topic ...] [IGNORE_FIELDS f ...]
+#                     [REPEAT n] [LOAD] [DEPENDS target ...])
+# Runs the launch file under lock-step play of BAG, records the RECORD topics and compares
+# them with EXPECT message by message (`modelcap bag replay`). To regenerate a golden file
+# on purpose: MODELCAP_REGENERATE_GOLDEN=1 ctest -R <name> (see docs/replay.md).
+function(add_bag_replay_test)
+  if(NOT MODELCAP_BUILD_TESTS)
+    return()
+  endif()
+  cmake_parse_arguments(A "LOAD" "NAME;LAUNCH;BAG;EXPECT;REPEAT;TIMEOUT" "RECORD;PLAY;IGNORE_FIELDS;DEPENDS" ${ARGN})
+  if(NOT A_REPEAT)
+    set(A_REPEAT 1)
+  endif()
+  if(NOT A_TIMEOUT)
+    set(A_TIMEOUT 300)
+  endif()
+  set(cmd $<TARGET_FILE:modelcap> bag replay ${A_LAUNCH} ${A_BAG} --expect ${A_EXPECT}
+      --out ${CMAKE_BINARY_DIR}/replay/${A_NAME}.mcap --repeat ${A_REPEAT} --record ${A_RECORD})
+  if(A_PLAY)
+    list(APPEND cmd --play ${A_PLAY})
+  endif()
+  foreach(f ${A_IGNORE_FIELDS})
+    list(APPEND cmd --ignore-field ${f})
+  endforeach()
+  if(A_LOAD)
+    list(APPEND cmd --load)
+  endif()
+  file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/replay)
+  add_test(NAME ${A_NAME} COMMAND ${cmd})
+  set_tests_properties(${A_NAME} PROPERTIES TIMEOUT ${A_TIMEOUT}
+    ENVIRONMENT "MODELCAP_BIN_DIR=${CMAKE_BINARY_DIR}/bin" RUN_SERIAL TRUE)
+endfunction()

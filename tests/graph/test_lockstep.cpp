@@ -102,7 +102,7 @@ TEST(Lockstep, EveryStepCompletesTheWholeCausalTree) {
   auto pub = player.advertiseRaw("/in", typeInfoOf<msgs::Header>());
   ASSERT_TRUE(pub.isOk());
   LockstepCoordinator lockstep(player);
-  Status ready2 = lockstep.waitForGraph({"/in"}, 20000);
+  Status ready2 = lockstep.waitForGraph({"/in"}, {"/relay", "/combiner", "/sink"}, 20000);
   ASSERT_TRUE(ready2.isOk()) << ready2.toString();
   for (uint64_t i = 1; i <= 200; ++i) {
     msgs::Header h;

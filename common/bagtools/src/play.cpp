@@ -108,6 +108,15 @@ Result<PlayResult> playBag(Node& node, const PlayOptions& o, PacingStrategy& pac
   for (auto& [k, p] : byTopicType)
     if (p.connectedSubscribers() == 0) result.warnings.push_back(str(k.first, ": no subscriber"));
 
+  {
+    std::vector<std::string> topics;
+    for (auto& [k, p] : byTopicType) topics.push_back(k.first);
+    Status prepared = pacing.prepare(node, topics);
+    if (!prepared.isOk()) return prepared;
+  }
+  bool clockSent = false;
+  uint64_t lastClock = 0;
+
   const bag::BagInfo info = reader.info();
   bag::ReadFilter filter;
   filter.topics = o.topics;
@@ -137,13 +146,15 @@ Result<PlayResult> playBag(Node& node, const PlayOptions& o, PacingStrategy& pac
         stopped = true;
         break;
       }
-      if (clockPub) {
+      if (clockPub && (pacing.clockEveryMessage() || !clockSent || v.message.logTime != lastClock)) {
         msgs::Clock c;
         c.set_stamp_ns(static_cast<int64_t>(v.message.logTime));
-        Status cs = clockPub.publish(c);
+        Status cs = pacing.sendClock(clockPub, c, node);
         if (!cs.isOk()) return Status(cs.code(), str("/clock: ", cs.message()));
+        clockSent = true;
+        lastClock = v.message.logTime;
       }
-      Status s = pit->second->publishSerialized(v.message.data);
+      Status s = pacing.send(*pit->second, v.message.data, node);
       if (!s.isOk()) return Status(s.code(), str(pit->second->topic(), ": ", s.message()));
       pacing.published(v.message.logTime, node);
       ++result.published;
@@ -155,6 +166,26 @@ Result<PlayResult> playBag(Node& node, const PlayOptions& o, PacingStrategy& pac
     if (stopped || !o.loop || first) break;
   }
   return result;
+}
+
+}  // namespace modelcap::bagtools
+
+namespace modelcap::bagtools {
+
+Status LockstepPacing::prepare(Node& node, const std::vector<std::string>& topics) {
+  (void)node;
+  return coordinator_.waitForGraph(topics, nodes_, startTimeoutMs_);
+}
+
+bool LockstepPacing::wait(uint64_t, Node& node) { return node.ok(); }
+
+Status LockstepPacing::send(RawPublisher& publisher, const std::string& bytes, Node&) {
+  return coordinator_.stepSerialized(publisher, bytes, stepTimeoutMs_);
+}
+
+Status LockstepPacing::sendClock(RawPublisher& publisher, const google::protobuf::Message& clock,
+                                 Node&) {
+  return coordinator_.step(publisher, clock, stepTimeoutMs_);
 }
 
 }  // namespace modelcap::bagtools

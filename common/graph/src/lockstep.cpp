@@ -30,13 +30,19 @@ size_t LockstepCoordinator::subscriptionsOf(const std::string& topic) {
   return subscribers_[topic];
 }
 
-Status LockstepCoordinator::waitForGraph(const std::vector<std::string>& topics, int timeoutMs) {
+Status LockstepCoordinator::waitForGraph(const std::vector<std::string>& topics,
+                                         const std::vector<std::string>& nodes, int timeoutMs) {
   const int64_t deadline = internal::steadyNowMs() + timeoutMs;
   std::string why;
   while (true) {
     auto g = node_.queryGraph();
     if (!g) return g.status();
     why.clear();
+    for (const auto& want : nodes) {
+      bool found = false;
+      for (const auto& n : g->nodes()) found |= n.name() == want;
+      if (!found) why = str("node ", want, " has not registered yet");
+    }
     for (const auto& n : g->nodes()) {
       if (n.name() != node_.name() && !n.spinning()) why = str("node ", n.name(), " is not spinning yet");
     }

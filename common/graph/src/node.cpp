@@ -56,8 +56,10 @@ using LogFn = std::function<void(LogLevel, const std::string&)>;
 class PublisherCore {
  public:
   PublisherCore(zmq::context_t& ctx, const NodeOptions& opts, std::string topic, TypeInfo type,
-                QoS qos, std::string node, LogFn log, LockstepContext* lockstep)
-      : lockstep_(LockstepContext::excluded(topic) ? nullptr : lockstep),
+                QoS qos, std::string node, LogFn log, LockstepContext* lockstep,
+                std::function<int64_t()> clock)
+      : clock_(std::move(clock)),
+        lockstep_(LockstepContext::excluded(topic) ? nullptr : lockstep),
         topic_(std::move(topic)),
         type_(std::move(type)),
         qos_(qos),
@@ -121,6 +123,7 @@ class PublisherCore {
   const TypeInfo& type() const { return type_; }
   uint64_t id() const { return id_; }
   void* handle() { return xpub_.handle(); }
+  int64_t now() const { return clock_(); }
 
   // Builds one frame: header, envelope, payload written in place by `write`.
   template <typename WriteFn>
@@ -306,6 +309,7 @@ class PublisherCore {
     }
   }
 
+  std::function<int64_t()> clock_;  // the node's clock (sim time on replay)
   LockstepContext* lockstep_;
   std::string topic_;
   TypeInfo type_;
@@ -734,7 +738,8 @@ class NodeImpl {
     if (!resolved) return resolved.status();
     auto core = std::make_shared<PublisherCore>(
         ctx_, opts_, *resolved, type, qos, name_,
-        [this](LogLevel l, const std::string& t) { log(l, t); }, &lockstep_);
+        [this](LogLevel l, const std::string& t) { log(l, t); }, &lockstep_,
+        [this] { return now(); });
     MC_RETURN_IF_ERROR(core->bind(opts_.host));
     {
       std::lock_guard<std::mutex> lock(registryMutex_);
@@ -999,7 +1004,7 @@ Status RawPublisher::publishSerialized(const std::string& bytes) {
   MC_CHECK(core_ != nullptr, "publish on an empty publisher");
   return core_->publishWith(
       bytes.size(), [&](uint8_t* p) { std::memcpy(p, bytes.data(), bytes.size()); },
-      internal::wallNowNs());
+      core_->now());
 }
 
 Status RawPublisher::publish(const google::protobuf::Message& message) {
@@ -1010,7 +1015,7 @@ Status RawPublisher::publish(const google::protobuf::Message& message) {
   }
   const size_t n = message.ByteSizeLong();
   return core_->publishWith(
-      n, [&](uint8_t* p) { message.SerializeWithCachedSizesToArray(p); }, internal::wallNowNs());
+      n, [&](uint8_t* p) { message.SerializeWithCachedSizesToArray(p); }, core_->now());
 }
 
 const std::string& RawPublisher::topic() const { return core_->topic(); }

@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
+#include <cstdlib>
 
 #include "modelcap/core/strings.hpp"
 
@@ -48,7 +49,9 @@ NodeArgs::NodeArgs(std::string defaultName, std::string description, int argc,
   else if (level == "warn") options_.logLevel = LogLevel::kWarn;
   else if (level == "error") options_.logLevel = LogLevel::kError;
   else error_ = str("--log-level '", level, "' is not one of debug, info, warn, error");
-  options_.useSimTime = simTime;
+  // MODELCAP_USE_SIM_TIME=1 puts every node of a process tree on sim time (replay tests).
+  const char* envSim = std::getenv("MODELCAP_USE_SIM_TIME");
+  options_.useSimTime = simTime || (envSim && parseBool(envSim).value_or(false));
 }
 
 std::optional<int> NodeArgs::finish() {

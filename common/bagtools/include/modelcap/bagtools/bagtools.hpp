@@ -25,6 +25,9 @@
 #include "modelcap/core/status.hpp"
 #include "modelcap/graph/dynamic.hpp"
 
+#include "modelcap/graph/lockstep.hpp"
+#include "modelcap/graph/node.hpp"
+
 namespace modelcap {
 class Node;
 }
@@ -161,14 +164,59 @@ Result<std::string> recoverBag(const std::string& in, const std::string& out,
 class PacingStrategy {
  public:
   virtual ~PacingStrategy() = default;
+  // Once, after every topic is advertised and before the first message.
+  virtual Status prepare(Node& node, const std::vector<std::string>& topics) {
+    (void)node;
+    (void)topics;
+    return Status::ok();
+  }
   virtual void begin(uint64_t firstLogTimeNs) = 0;
   // Blocks until the message logged at `logTimeNs` is due, spinning `node` meanwhile.
   // Returns false when playing should stop (node shut down, signal).
   virtual bool wait(uint64_t logTimeNs, Node& node) = 0;
+  // Sends one message (the default publishes it; lock-step waits for the graph after it).
+  virtual Status send(RawPublisher& publisher, const std::string& bytes, Node& node) {
+    (void)node;
+    return publisher.publishSerialized(bytes);
+  }
+  // Sends a /clock update; false from wantsClock() skips unchanged times.
+  virtual Status sendClock(RawPublisher& publisher, const google::protobuf::Message& clock,
+                           Node& node) {
+    (void)node;
+    return publisher.publish(clock);
+  }
+  virtual bool clockEveryMessage() const { return true; }
   virtual void published(uint64_t logTimeNs, Node& node) {
     (void)logTimeNs;
     (void)node;
   }
+};
+
+// Lock-step: waits until the graph is wired (every expected node registered and spinning,
+// every subscriber connected), then hands out each message (and each /clock change) only
+// when the graph has finished with the previous one (see modelcap/graph/lockstep.hpp).
+class LockstepPacing : public PacingStrategy {
+ public:
+  LockstepPacing(LockstepCoordinator& coordinator, int stepTimeoutMs)
+      : coordinator_(coordinator), stepTimeoutMs_(stepTimeoutMs) {}
+  // Nodes that must be up before the first message, and how long to wait for them.
+  void expectNodes(std::vector<std::string> nodes, int timeoutMs) {
+    nodes_ = std::move(nodes);
+    startTimeoutMs_ = timeoutMs;
+  }
+  Status prepare(Node& node, const std::vector<std::string>& topics) override;
+  void begin(uint64_t) override {}
+  bool wait(uint64_t, Node& node) override;
+  Status send(RawPublisher& publisher, const std::string& bytes, Node& node) override;
+  Status sendClock(RawPublisher& publisher, const google::protobuf::Message& clock,
+                   Node& node) override;
+  bool clockEveryMessage() const override { return false; }
+
+ private:
+  LockstepCoordinator& coordinator_;
+  int stepTimeoutMs_;
+  std::vector<std::string> nodes_;
+  int startTimeoutMs_ = 30000;
 };
 
 // Paces by log time: a message logged t after the first goes out t / rate after begin()

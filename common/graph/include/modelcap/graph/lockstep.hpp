@@ -34,9 +34,11 @@ class LockstepCoordinator {
  public:
   explicit LockstepCoordinator(Node& node);
 
-  // Waits until the graph is wired: every other node spins, every topic in `topics` has at
-  // least one subscriber, and every publisher has all its topic's subscribers connected.
-  Status waitForGraph(const std::vector<std::string>& topics, int timeoutMs);
+  // Waits until the graph is wired: every node in `nodes` is registered, every other node
+  // spins, every topic in `topics` has at least one subscriber, and every publisher has all
+  // its topic's subscribers connected.
+  Status waitForGraph(const std::vector<std::string>& topics, const std::vector<std::string>& nodes,
+                      int timeoutMs);
 
   // Publishes one message tagged with a fresh token and waits until the graph is done with
   // it (or `timeoutMs` passes: an error naming what is outstanding).

@@ -1,0 +1,187 @@
+#include <atomic>
+#include <cstdlib>
+#include <future>
+#include <sstream>
+#include <thread>
+
+#include "modelcap/bagtools/bagtools.hpp"
+#include "modelcap/core/strings.hpp"
+#include "modelcap/graph/lockstep.hpp"
+#include "modelcap/graph/master.hpp"
+#include "modelcap/graph/node.hpp"
+#include "modelcap/launch/launch_file.hpp"
+#include "modelcap/launch/supervisor.hpp"
+#include "modelcap/replay/replay.hpp"
+
+namespace modelcap::replay {
+namespace {
+
+// A master for this replay only, on an ephemeral port.
+class PrivateMaster {
+ public:
+  Status start() {
+    std::promise<std::string> bound;
+    auto f = bound.get_future();
+    thread_ = std::thread([this, &bound] {
+      MasterOptions o;
+      o.address = "tcp://127.0.0.1:*";
+      Status s = runMaster(o, stop_, [&](const std::string& ep) { bound.set_value(ep); });
+      if (!s.isOk()) bound.set_value("");
+    });
+    address_ = f.get();
+    if (address_.empty()) return unavailable("could not start a private master");
+    return Status::ok();
+  }
+  ~PrivateMaster() {
+    stop_ = true;
+    if (thread_.joinable()) thread_.join();
+  }
+  const std::string& address() const { return address_; }
+
+ private:
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+  std::string address_;
+};
+
+}  // namespace
+
+Result<ReplayResult> runReplay(const ReplayOptions& o) {
+  ReplayResult result;
+  // Every node this process starts runs on sim time.
+  setenv("MODELCAP_USE_SIM_TIME", "1", 1);
+  PrivateMaster master;
+  MC_RETURN_IF_ERROR(master.start());
+  const std::string address = master.address();
+
+  LoadOptions load;
+  load.getEnv = [&](const std::string& name) -> std::optional<std::string> {
+    if (name == "MODELCAP_MASTER") return address;
+    const char* v = std::getenv(name.c_str());
+    return v ? std::optional<std::string>(v) : std::nullopt;
+  };
+  auto plan = loadLaunchFile(o.launchFile, o.launchArgs, load);
+  if (!plan) return plan.status();
+  plan->master.address = address;
+  std::vector<std::string> nodes;
+  for (const auto& n : plan->nodes) nodes.push_back(n.name.empty() || n.name[0] == '/' ? n.name : "/" + n.name);
+
+  // The recorder: its own node on its own thread, on sim time.
+  std::atomic<bool> stopRecorder{false};
+  std::promise<Status> recorderReady;
+  auto recorderReadyF = recorderReady.get_future();
+  Status recorderStatus;
+  uint64_t recorded = 0;
+  const std::string recorderName = "/_replay/recorder";
+  std::thread recorderThread([&] {
+    NodeOptions no;
+    no.name = recorderName;
+    no.masterAddress = address;
+    no.useSimTime = true;
+    no.handleSignals = false;
+    no.quiet = true;
+    no.publishLog = false;
+    Node node(no);
+    bagtools::RecordOptions ro;
+    ro.path = o.out;
+    ro.compression = bag::Compression::kNone;
+    auto rec = bagtools::BagRecorder::open(ro);
+    if (!rec) {
+      recorderReady.set_value(rec.status());
+      return;
+    }
+    std::vector<Subscription> subs;
+    for (const auto& topic : o.recordTopics) {
+      auto sub = node.subscribeRaw(topic, [&](const RawMessage& m) {
+        bagtools::IncomingMessage in;
+        in.topic = m.info.topic;
+        in.type = m.info.type;
+        if (m.info.publisher) in.descriptorSet = m.info.publisher->descriptor_set();
+        in.seq = m.info.seq;
+        in.publishTimeNs = m.info.publishTimeNs;
+        in.receiveTimeNs = node.now();
+        in.data = m.data;
+        in.size = m.size;
+        Status s = (*rec)->write(in);
+        if (!s.isOk() && recorderStatus.isOk()) recorderStatus = s;
+      });
+      if (!sub) {
+        recorderReady.set_value(sub.status());
+        return;
+      }
+      subs.push_back(*sub);
+    }
+    recorderReady.set_value(Status::ok());
+    node.spinUntil([&] { return stopRecorder.load(); }, 24 * 3600 * 1000);
+    recorded = (*rec)->totalMessages();
+    Status closed = (*rec)->close();
+    if (!closed.isOk() && recorderStatus.isOk()) recorderStatus = closed;
+  });
+  auto joinRecorder = [&] {
+    stopRecorder = true;
+    if (recorderThread.joinable()) recorderThread.join();
+  };
+  Status rs = recorderReadyF.get();
+  if (!rs.isOk()) {
+    joinRecorder();
+    return rs;
+  }
+  nodes.push_back(recorderName);
+
+  // The graph under test.
+  std::atomic<bool> stopLaunch{false};
+  std::ostringstream launchOut;
+  int launchCode = 0;
+  std::thread launchThread([&] {
+    RunOptions run;
+    run.handleSignals = false;
+    run.stopRequested = &stopLaunch;
+    run.masterReachable = [] { return true; };  // the private master is up
+    run.out = &launchOut;
+    run.err = &launchOut;
+    run.shutdownTimeoutSec = 3.0;
+    launchCode = runLaunch(*plan, run);
+  });
+  auto stopAll = [&] {
+    stopLaunch = true;
+    if (launchThread.joinable()) launchThread.join();
+    joinRecorder();
+    result.nodeOutput = launchOut.str();
+  };
+
+  Status played = [&]() -> Status {
+    NodeOptions po;
+    po.name = "/_replay/player";
+    po.masterAddress = address;
+    po.handleSignals = false;
+    po.quiet = true;
+    po.publishLog = false;
+    Node player(po);
+    LockstepCoordinator lockstep(player);
+    bagtools::LockstepPacing pacing(lockstep, o.stepTimeoutMs);
+    bagtools::PlayOptions play;
+    play.path = o.bag;
+    play.topics = o.playTopics;
+    play.clock = true;
+    play.waitSubscribersMs = 0;
+    pacing.expectNodes(nodes, o.startTimeoutMs);
+    auto r = bagtools::playBag(player, play, pacing);
+    if (!r) return r.status();
+    result.played = r->published;
+    result.acks = lockstep.stats().acks;
+    return Status::ok();
+  }();
+  stopAll();
+  if (!played.isOk()) {
+    return Status(played.code(), str(played.message(), "\n--- node output ---\n", result.nodeOutput));
+  }
+  if (!recorderStatus.isOk()) return recorderStatus;
+  if (launchCode != 0) {
+    return internalError(str("the launch exited with ", launchCode, "\n--- node output ---\n",
+                             result.nodeOutput));
+  }
+  result.recorded = recorded;
+  return result;
+}
+
+}  // namespace modelcap::replay
