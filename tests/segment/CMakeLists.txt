@@ -12,3 +12,7 @@ if(TARGET modelcap_body)
   modelcap_test(NAME test_segment_human SOURCES test_segment_human.cpp
     DEPS modelcap_segment modelcap_render modelcap_body opencv_imgcodecs)
 endif()
+if(TARGET modelcap_body)
+  modelcap_test(NAME test_segment_subjects SOURCES test_segment_subjects.cpp
+    DEPS modelcap_segment modelcap_render modelcap_body opencv_imgcodecs TIMEOUT 300)
+endif()

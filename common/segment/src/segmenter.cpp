@@ -90,6 +90,7 @@ Status SegmenterOptions::validate() const {
   if (!in01(minAreaFraction) || !in01(maxAreaFraction) || minAreaFraction >= maxAreaFraction) {
     return invalidArgument("segmenter: need 0 <= minAreaFraction < maxAreaFraction <= 1");
   }
+  if (refinePasses < 0 || refinePasses > 8) return invalidArgument("segmenter: refinePasses 0..8");
   if (!(edgeAlphaThreshold > 0 && edgeAlphaThreshold < 1) || !(edgeMinContrast >= 0)) {
     return invalidArgument("segmenter: edgeAlphaThreshold in (0, 1), edgeMinContrast >= 0");
   }
@@ -117,7 +118,7 @@ struct Segmenter::Impl {
   bool plateKeyValid = false;
   cv::Vec3b plateKey{0, 0, 0};
   // Scratch.
-  cv::Mat cls, roiMask, tmp, tmp2, inner, outer, bandHi, bandLo, refined;
+  cv::Mat cls, roiMask, tmp, tmp2, inner, outer, bandHi, bandLo, refined, changed, focus;
   std::vector<std::vector<cv::Point>> contours;
   std::vector<cv::Vec4i> hierarchy;
 
@@ -192,7 +193,10 @@ struct Segmenter::Impl {
   // window), the backdrop K (mean of pixels >= 2 px outside; the plate pixel in plate mode) and the
   // pixel's mixing fraction a = (P - K).(S - K) / |S - K|^2, which is linear in coverage (unlike
   // chroma).
-  void refineEdges(const cv::Mat& bgr, const cv::Rect& roi) {
+  // With `focus` (CV_8U, roi size), only pixels where it is non-zero are re-decided. Returns
+  // the pixels that changed (non-zero) in `changed`.
+  void refineEdges(const cv::Mat& bgr, const cv::Rect& roi, const cv::Mat* focus,
+                   cv::Mat* changed) {
     const cv::Mat cross = cv::getStructuringElement(cv::MORPH_CROSS, {3, 3});
     const cv::Mat box5 = cv::getStructuringElement(cv::MORPH_RECT, {5, 5});
     cv::erode(roiMask, inner, box5, {-1, -1}, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
@@ -206,8 +210,10 @@ struct Segmenter::Impl {
       const uint8_t* hi = bandHi.ptr<uint8_t>(y);
       const uint8_t* lo = bandLo.ptr<uint8_t>(y);
       uint8_t* dst = refined.ptr<uint8_t>(y);
+      const uint8_t* f = focus ? focus->ptr<uint8_t>(y) : nullptr;
       for (int x = 0; x < w; ++x) {
         if (hi[x] == lo[x]) continue;  // not within 1 px of the rim
+        if (f && !f[x]) continue;
         // A subject pixel of certain chroma stays (its coverage is above the threshold).
         if (lo[x] == 0 && dst[x] && cls.at<uint8_t>(roi.y + y, roi.x + x) == kClassStrong &&
             !plateMode()) {
@@ -254,6 +260,7 @@ struct Segmenter::Impl {
         dst[x] = num * 1024 >= thr * den ? 255 : 0;
       }
     }
+    if (changed) cv::compare(refined, roiMask, *changed, cv::CMP_NE);
     std::swap(roiMask, refined);
   }
 
@@ -472,7 +479,16 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
     cv::morphologyEx(m.roiMask, m.roiMask, cv::MORPH_OPEN, se);
     if (o.morphClose) cv::morphologyEx(m.roiMask, m.roiMask, cv::MORPH_CLOSE, se);
   }
-  if (o.refineEdges) m.refineEdges(bgr, roi);
+  // Refinement passes; after the first, only around the pixels the previous one changed.
+  for (int i = 0; i < o.refinePasses; ++i) {
+    if (i == 0) {
+      m.refineEdges(bgr, roi, nullptr, &m.changed);
+    } else {
+      if (cv::countNonZero(m.changed) == 0) break;
+      cv::dilate(m.changed, m.focus, cv::Mat());
+      m.refineEdges(bgr, roi, &m.focus, &m.changed);
+    }
+  }
 
   // 5. Outer border and enclosed holes.
   m.contours.clear();

@@ -68,7 +68,7 @@ struct SegmenterOptions {
   // between the local subject colour and the local backdrop (see segmenter.cpp); subject
   // when a >= edgeAlphaThreshold. Skipped where the two differ by less than edgeMinContrast
   // (grey levels, Euclidean BGR).
-  bool refineEdges = true;
+  int refinePasses = 2;  // each pass can move the rim by 1 px; 0 = off
   double edgeAlphaThreshold = 0.33;
   double edgeMinContrast = 30.0;
 
