@@ -54,6 +54,7 @@ struct SheetArgs {
   int frame = 0;
   int tileWidth = 320;
   int columns = 2;
+  std::string layer = "colour";
 };
 
 int runSheet(const SheetArgs& a) {
@@ -61,6 +62,7 @@ int runSheet(const SheetArgs& a) {
   o.frame = a.frame;
   o.tileWidth = a.tileWidth;
   o.columns = a.columns;
+  o.layer = a.layer;
   auto sheet = makeContactSheet(a.dir, o);
   if (!sheet) return fail(sheet.status().message());
   if (auto s = writePng(a.out, *sheet); !s.isOk()) return fail(s.message());
@@ -158,6 +160,8 @@ void addStudioCommand(CLI::App& app, Globals& /*g*/, Runner& run) {
   sheet->add_option("--frame", sa->frame, "Frame index")->capture_default_str();
   sheet->add_option("--tile-width", sa->tileWidth, "Width of each view in pixels")->capture_default_str();
   sheet->add_option("--columns", sa->columns, "Views per row")->capture_default_str();
+  sheet->add_option("--layer", sa->layer, "colour (camera images), mask or labels (ground truth)")
+      ->capture_default_str();
   sheet->callback([sa, &run] { run = [sa] { return runSheet(*sa); }; });
 
   auto ba = std::make_shared<BagArgs>();

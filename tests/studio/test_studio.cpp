@@ -111,6 +111,26 @@ TEST(Studio, ProjectedJointsFallInsideTheMask) {
   }
 }
 
+TEST(Studio, LandmarksStayOnTheSilhouetteWhileMoving) {
+  auto studio = Studio::create(small("arm-raise", 5));
+  ASSERT_TRUE(studio.isOk());
+  StudioFrame f;
+  const auto& names = (*studio)->subject().landmarks;
+  for (int i = 0; i < (*studio)->frames(); ++i) {
+    ASSERT_TRUE((*studio)->frame(i, &f).isOk());
+    for (size_t v = 0; v < f.views.size(); ++v) {
+      cv::Mat dil;
+      cv::dilate(f.views[v].render.mask, dil, cv::Mat::ones(5, 5, CV_8U));
+      for (size_t k = 0; k < names.size(); ++k) {
+        const ViewPoint& p = f.views[v].landmarks[k];
+        ASSERT_TRUE(p.inImage) << names[k].name;
+        EXPECT_NE(dil.at<uchar>(int(std::lround(p.pixel.y())), int(std::lround(p.pixel.x()))), 0)
+            << names[k].name << " view " << (*studio)->cameras()[v].name << " frame " << i;
+      }
+    }
+  }
+}
+
 TEST(Studio, MaskEqualsRenderedNonBackground) {
   auto studio = Studio::create(small("still", 1));
   ASSERT_TRUE(studio.isOk());
@@ -198,6 +218,12 @@ TEST(Studio, ContactSheet) {
   EXPECT_EQ(sheet->cols, 640);
   EXPECT_EQ(sheet->rows, 480);
   SheetOptions so;
+  so.layer = "labels";
+  auto labels = makeContactSheet(dir.string(), so);
+  ASSERT_TRUE(labels.isOk()) << labels.status().message();
+  so.layer = "depth";
+  EXPECT_FALSE(makeContactSheet(dir.string(), so).isOk());
+  so.layer = "colour";
   so.frame = 5;
   EXPECT_FALSE(makeContactSheet(dir.string(), so).isOk());
 }

@@ -42,6 +42,20 @@ Result<StudioSubject> makeBodySubject(uint64_t seed) {
   add("l_armpit", "vl5", l.leftArmpit);
   add("r_armpit", "vl5", l.rightArmpit);
   add("crotch", "sacroiliac", l.crotch);
+  // Each landmark moves with the skin weights of its nearest vertex.
+  for (auto& lm : s.landmarks) {
+    size_t best = 0;
+    double bestD = 1e300;
+    for (size_t i = 0; i < s.positions.size(); ++i) {
+      const double d = (s.positions[i] - lm.rest).squaredNorm();
+      if (d < bestD) {
+        bestD = d;
+        best = i;
+      }
+    }
+    lm.skinJoints = s.skinJoints[best];
+    lm.skinWeights = s.skinWeights[best];
+  }
   MC_RETURN_IF_ERROR(s.validate());
   return s;
 }

@@ -167,6 +167,15 @@ Status writeStudioCapture(Studio& studio, const std::string& dir, const std::fun
   return writeFileAtomic((gt / "joints.jsonl").string(), jointsLines);
 }
 
+cv::Vec3b labelColour(int id) {
+  if (id <= 0) return {0, 0, 0};
+  static const cv::Vec3b kPalette[] = {{75, 25, 230},  {75, 180, 60},  {25, 225, 255}, {200, 130, 0},
+                                       {48, 130, 245}, {180, 30, 145}, {240, 240, 70}, {230, 50, 240},
+                                       {60, 245, 210}, {212, 190, 250}, {128, 128, 0}, {255, 190, 220},
+                                       {40, 110, 170}, {200, 250, 255}, {0, 0, 128},   {195, 255, 170}};
+  return kPalette[(id - 1) % 16];
+}
+
 Result<cv::Mat> makeContactSheet(const std::string& dir, const SheetOptions& options) {
   CaptureOpenOptions oo;
   auto folder = openCaptureFolder(dir, oo);
@@ -194,6 +203,18 @@ Result<cv::Mat> makeContactSheet(const std::string& dir, const SheetOptions& opt
     const Camera& cam = folder->cameras[static_cast<size_t>(v)];
     auto img = readCaptureImage(*folder, v, options.frame);
     if (!img) return img.status();
+    if (options.layer == "mask" || options.layer == "labels") {
+      const std::string path = (gt / cam.name / options.layer / frameName(options.frame, ".png")).string();
+      cv::Mat layer = cv::imread(path, cv::IMREAD_GRAYSCALE);
+      if (layer.empty() || layer.size() != img->size()) return notFound(str(path, ": missing or unreadable"));
+      for (int r = 0; r < layer.rows; ++r)
+        for (int c = 0; c < layer.cols; ++c) {
+          const uchar x = layer.at<uchar>(r, c);
+          img->at<cv::Vec3b>(r, c) = options.layer == "mask" ? cv::Vec3b(x, x, x) : labelColour(x);
+        }
+    } else if (options.layer != "colour") {
+      return invalidArgument(str("layer '", options.layer, "': expected colour, mask or labels"));
+    }
     const double s = double(tw) / cam.width;
     cv::Mat tile;
     cv::resize(*img, tile, cv::Size(tw, static_cast<int>(std::lround(cam.height * s))), 0, 0, cv::INTER_AREA);

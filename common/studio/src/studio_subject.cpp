@@ -206,7 +206,17 @@ std::vector<Eigen::Vector3d> poseVertices(const StudioSubject& subject, const Fk
 
 std::vector<Eigen::Vector3d> poseLandmarks(const StudioSubject& subject, const FkResult& fk) {
   std::vector<Eigen::Vector3d> out;
-  for (const auto& l : subject.landmarks) out.push_back(fk.world_T_segment[static_cast<size_t>(l.joint)] * l.rest);
+  for (const auto& l : subject.landmarks) {
+    if (l.skinJoints[0] < 0) {
+      out.push_back(fk.world_T_segment[static_cast<size_t>(l.joint)] * l.rest);
+      continue;
+    }
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+    for (size_t k = 0; k < 4; ++k)
+      if (l.skinJoints[k] >= 0)
+        p += double(l.skinWeights[k]) * (fk.world_T_segment[static_cast<size_t>(l.skinJoints[k])] * l.rest);
+    out.push_back(p);
+  }
   return out;
 }
 

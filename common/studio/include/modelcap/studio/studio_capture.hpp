@@ -28,7 +28,12 @@ struct SheetOptions {
   int tileWidth = 320;  // each view is scaled to this width
   int columns = 2;
   bool drawMaskOutline = true;
+  // What the tiles show: "colour" (the camera images), "mask" or "labels" (the ground-truth
+  // images; labels in a fixed palette, one colour per part id).
+  std::string layer = "colour";
 };
+// The fixed label palette of contact sheets (BGR; id 0 = black).
+cv::Vec3b labelColour(int id);
 // A contact sheet of the views of one frame of a capture folder, with the ground truth
 // (<dir>/groundtruth) drawn on: mask outline (yellow), skeleton (bones in green, joints red),
 // landmarks (magenta, named). Views without ground truth are shown plain.

@@ -20,11 +20,16 @@ namespace modelcap {
 
 // A point fixed to a skeleton segment: rest world position (metres) and the joint whose
 // segment carries it.
+// It moves by LBS with `skinJoints`/`skinWeights` (the weights of the nearest surface vertex
+// for the body subject, so a crease landmark such as the armpit follows the skin; rigidly
+// with `joint` when skinJoints[0] < 0).
 struct StudioLandmark {
   std::string name;  // head_top, l_hand_tip, r_hand_tip, l_foot, r_foot, l_heel, r_heel,
                      // l_armpit, r_armpit, crotch
   int joint = -1;
   Eigen::Vector3d rest = Eigen::Vector3d::Zero();
+  std::array<int, 4> skinJoints{{-1, -1, -1, -1}};
+  std::array<float, 4> skinWeights{{0.f, 0.f, 0.f, 0.f}};
 };
 
 struct StudioSubject {
