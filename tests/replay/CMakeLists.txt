@@ -13,3 +13,4 @@ add_bag_replay_test(NAME ReplayChain.TwentyRunsIdenticalUnderLoad
   BAG ${CMAKE_CURRENT_SOURCE_DIR}/data/chain_input.mcap
   EXPECT ${CMAKE_CURRENT_SOURCE_DIR}/data/chain_golden.mcap
   RECORD /mid /out REPEAT 20 LOAD TIMEOUT 900)
+modelcap_bench(NAME bench_replay SOURCES bench_replay.cpp DEPS modelcap_bagtools modelcap_bag modelcap_graph)
