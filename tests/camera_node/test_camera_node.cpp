@@ -7,8 +7,10 @@
 #include <future>
 #include <map>
 #include <regex>
+#include <opencv2/videoio.hpp>
 #include <thread>
 
+#include "modelcap/camera/calibration_io.hpp"
 #include "modelcap/camera/rigs.hpp"
 #include "modelcap/camera_node/camera_node.hpp"
 #include "modelcap/core/files.hpp"
@@ -250,6 +252,47 @@ TEST(CameraNode, ErrorsNameTheFileOrDevice) {
   EXPECT_FALSE(openFrameSource(c).isOk());
   c.source = "tape";
   EXPECT_FALSE(openFrameSource(c).isOk());
+}
+
+TEST(CameraNode, VideoSourceReadsOneFilePerView) {
+  fs::path dir = tempDir("video");
+  RigOptions ro;
+  ro.width = 64;
+  ro.height = 48;
+  auto cams = orthogonal4(ro);
+  ASSERT_TRUE(writeCalibration((dir / "calibration.yaml").string(), cams).isOk());
+  for (const auto& cam : cams) {
+    cv::VideoWriter w((dir / (cam.name + ".avi")).string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10.0,
+                      cv::Size(64, 48));
+    if (!w.isOpened()) GTEST_SKIP() << "no MJPG AVI writer in this OpenCV";
+    for (int f = 0; f < 3; ++f) w.write(cv::Mat(48, 64, CV_8UC3, cv::Scalar(f * 60, 100, 30)));
+  }
+  CameraNodeConfig c;
+  c.source = "video";
+  c.path = dir.string();
+  c.views = "front,back";
+  auto src = openFrameSource(c);
+  if (!src.isOk() && src.status().message().find("cannot open") != std::string::npos)
+    GTEST_SKIP() << "no AVI reader: " << src.status().message();
+  ASSERT_TRUE(src.isOk()) << src.status().message();
+  EXPECT_EQ((*src)->frames(), 3);
+  EXPECT_DOUBLE_EQ((*src)->fps(), 10.0);
+  FrameSet set;
+  for (int f = 0; f < 3; ++f) {
+    auto more = readFrameSet(**src, c, f, 0, &set);
+    ASSERT_TRUE(more.isOk() && *more) << (more.isOk() ? "" : more.status().message());
+    EXPECT_EQ(set.stampNs, f * 100000000LL);
+    ASSERT_EQ(set.images.size(), 2u);
+    EXPECT_EQ(set.images[1].cols, 64);
+  }
+  auto end = readFrameSet(**src, c, 3, 0, &set);
+  ASSERT_TRUE(end.isOk());
+  EXPECT_FALSE(*end);
+  // A view without a video is an error naming it.
+  fs::remove(dir / "back.avi");
+  auto bad = openFrameSource(c);
+  ASSERT_FALSE(bad.isOk());
+  EXPECT_NE(bad.status().message().find((dir / "back").string()), std::string::npos) << bad.status().message();
 }
 
 TEST(CameraNode, ImageMessagesRoundTrip) {
