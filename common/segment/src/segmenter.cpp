@@ -355,6 +355,7 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   out->bbox = cv::Rect();
   out->area = 0;
   out->blobs = 0;
+  out->keyColour = cv::Vec3b(0, 0, 0);
   out->alpha.release();
   out->despilled.release();
   if (bgr.empty() || bgr.type() != CV_8UC3) {

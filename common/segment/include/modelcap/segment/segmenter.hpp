@@ -133,6 +133,8 @@ struct Segmentation {
   bool hasPerson() const { return status == SegmentStatus::kOk; }
 };
 
+// Holds the key tables, the clean plate and scratch buffers, so repeated frames allocate
+// little. Not thread-safe: one Segmenter per thread (the node keeps one per view).
 class Segmenter {
  public:
   // Aborts on invalid options: check user-supplied ones with validate() first.
