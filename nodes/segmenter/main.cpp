@@ -1,5 +1,6 @@
 // modelcap-segmenter: chroma-keys camera/<view>/image into silhouette/<view>.
 #include <cstdio>
+#include <exception>
 
 #include "modelcap/graph/node_args.hpp"
 #include "modelcap/segmenter/segmenter_node.hpp"
@@ -19,6 +20,11 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "modelcap-segmenter: %s\n", s.message().c_str());
     return 2;
   }
-  modelcap::Node node(args.nodeOptions());
-  return modelcap::runSegmenterNode(node, *options);
+  try {
+    modelcap::Node node(args.nodeOptions());
+    return modelcap::runSegmenterNode(node, *options);
+  } catch (const std::exception& e) {  // start-up only: a bad node name, sockets
+    std::fprintf(stderr, "modelcap-segmenter: %s\n", e.what());
+    return 1;
+  }
 }
