@@ -174,6 +174,39 @@ TEST(InProcess, NamespaceAndRemapApplyToTopics) {
   EXPECT_TRUE(found);
 }
 
+TEST(InProcess, SlowBestEffortSubscriberSkipsToTheNewest) {
+  MasterThread master;
+  std::promise<void> connected;
+  std::vector<uint64_t> got;
+  std::thread subscriber([&] {
+    Node node(opts("viewer", master.address()));
+    auto sub = node.subscribe<msgs::Header>(
+        "/camera/front/image",
+        [&](const msgs::Header& h, const MessageInfo&) {
+          got.push_back(h.seq());
+          // Work that takes longer than a frame: a reliable topic would fall behind.
+          std::this_thread::sleep_for(std::chrono::milliseconds(15));
+        },
+        QoS::bestEffort(1));
+    node.spinUntil([&] { return sub->connectedPublishers() == 1; }, 10000);
+    connected.set_value();
+    node.spinUntil([&] { return !got.empty() && got.back() == 100; }, 20000);
+  });
+  Node node(opts("camera", master.address()));
+  auto pub = node.advertise<msgs::Header>("/camera/front/image", QoS::bestEffort(1));
+  connected.get_future().wait();
+  for (uint64_t i = 1; i <= 100; ++i) {
+    msgs::Header h;
+    h.set_seq(i);
+    ASSERT_TRUE(pub->publish(h).isOk());  // never blocks on the slow subscriber
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));  // a 1 kHz camera
+  }
+  subscriber.join();
+  ASSERT_FALSE(got.empty());
+  EXPECT_EQ(got.back(), 100u);  // the newest frame arrived
+  EXPECT_LT(got.size(), 50u);   // and the stale ones were skipped, not queued
+}
+
 TEST(NodeArgs, ParsesFlagsAndParameters) {
   const char* argv[] = {"modelcap-x", "--name", "seg", "--ns", "/a", "--param", "gain=2",
                         "-r", "in:=/b/in"};

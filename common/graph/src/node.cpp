@@ -1,6 +1,10 @@
 #include "modelcap/graph/node.hpp"
 
+#include <arpa/inet.h>
+#include <netdb.h>
+#include <netinet/in.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -32,6 +36,36 @@ void installSignalHandlers() {
     sigaction(SIGINT, &sa, nullptr);
     sigaction(SIGTERM, &sa, nullptr);
   });
+}
+
+// The address other machines reach this one at: the local end of a route to the master
+// (a UDP "connect" sends nothing). A loopback master, or no route, gives 127.0.0.1.
+std::string localAddressTowards(const std::string& master) {
+  const std::string prefix = "tcp://";
+  if (master.rfind(prefix, 0) != 0) return "127.0.0.1";
+  std::string hostPort = master.substr(prefix.size());
+  auto colon = hostPort.rfind(':');
+  std::string host = colon == std::string::npos ? hostPort : hostPort.substr(0, colon);
+  if (host.empty() || host == "localhost" || host.rfind("127.", 0) == 0 || host == "*") return "127.0.0.1";
+  addrinfo hints{};
+  hints.ai_family = AF_INET;
+  hints.ai_socktype = SOCK_DGRAM;
+  addrinfo* res = nullptr;
+  if (getaddrinfo(host.c_str(), "9", &hints, &res) != 0 || !res) return "127.0.0.1";
+  std::string out = "127.0.0.1";
+  int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (fd >= 0 && connect(fd, res->ai_addr, res->ai_addrlen) == 0) {
+    sockaddr_in local{};
+    socklen_t len = sizeof local;
+    char buf[INET_ADDRSTRLEN];
+    if (getsockname(fd, reinterpret_cast<sockaddr*>(&local), &len) == 0 &&
+        inet_ntop(AF_INET, &local.sin_addr, buf, sizeof buf)) {
+      out = buf;
+    }
+  }
+  if (fd >= 0) close(fd);
+  freeaddrinfo(res);
+  return out;
 }
 
 std::string hex(uint64_t v) {
@@ -176,7 +210,7 @@ class PublisherCore {
   }
   size_t connected() {
     std::lock_guard<std::mutex> lock(expectMutex_);
-    return present_.size();
+    return std::max(present_.size(), emptySubscriptions_);
   }
 
   // Reads subscription messages: presence tokens, and re-sends the latched history.
@@ -252,7 +286,13 @@ class PublisherCore {
       const char* d = static_cast<const char*>(m.data());
       bool subscribe = d[0] == 1;
       std::string topic(d + 1, m.size() - 1);
-      if (topic.empty() || topic[0] != kTokenPrefix) continue;
+      if (topic.empty()) {
+        // A data subscription: counts conflating (tokenless) subscribers.
+        std::lock_guard<std::mutex> lock(expectMutex_);
+        emptySubscriptions_ = subscribe ? emptySubscriptions_ + 1 : 0;
+        continue;
+      }
+      if (topic[0] != kTokenPrefix) continue;
       uint64_t sid = 0;
       const char* first = topic.data() + 5;
       const char* last = topic.data() + topic.size();
@@ -327,6 +367,7 @@ class PublisherCore {
   mutable std::mutex expectMutex_;
   std::map<uint64_t, int64_t> expected_;  // subscriber id -> wait deadline (steady ms)
   std::set<uint64_t> present_;
+  size_t emptySubscriptions_ = 0;
   std::atomic<bool> needWait_{false};
   std::atomic<uint64_t> sent_{0}, bytes_{0}, failures_{0};
 };
@@ -363,12 +404,18 @@ class SubscriptionCore {
                   ? opts.recvHwm
                   : static_cast<int>(std::max<uint32_t>(1, qos_.depth));
     sub_.set(zmq::sockopt::rcvhwm, hwm);
+    // Depth 1 is "the newest frame wins" at the transport itself: ZeroMQ keeps only the
+    // last message that arrived (frames are single-part, as CONFLATE requires).
+    const bool conflate = qos_.reliability == Reliability::kBestEffort && qos_.depth <= 1;
+    if (conflate) sub_.set(zmq::sockopt::conflate, 1);
     sub_.set(zmq::sockopt::reconnect_ivl, 100);
     sub_.set(zmq::sockopt::reconnect_ivl_max, 2000);
     // Data first, then the presence token: the publisher sees the token only after the
-    // data subscription is in place on that connection.
+    // data subscription is in place on that connection. A conflating socket also
+    // conflates its subscriptions, so it sends the data subscription alone (best effort
+    // never waits for presence).
     sub_.set(zmq::sockopt::subscribe, "");
-    sub_.set(zmq::sockopt::subscribe, subscriberToken(id_));
+    if (!conflate) sub_.set(zmq::sockopt::subscribe, subscriberToken(id_));
   }
 
   ~SubscriptionCore() { delete scratch_; }
@@ -608,11 +655,11 @@ class NodeImpl {
     auto name = resolveName(opts_.ns, opts_.name);
     if (!name) throw std::runtime_error(str("invalid node name: ", name.status().message()));
     name_ = *name;
+    opts_.masterAddress = masterAddress(opts_.masterAddress);
     if (opts_.host.empty()) {
       const char* h = std::getenv("MODELCAP_HOST");
-      opts_.host = h && *h ? h : "127.0.0.1";
+      opts_.host = h && *h ? h : localAddressTowards(opts_.masterAddress);
     }
-    opts_.masterAddress = masterAddress(opts_.masterAddress);
     if (opts_.handleSignals) installSignalHandlers();
 
     msgs::NodeInfo info;

@@ -29,13 +29,15 @@ enum class Reliability { kReliable, kBestEffort };
 // Delivery policy of a topic; publisher and subscriber should agree.
 struct QoS {
   Reliability reliability = Reliability::kReliable;
-  // Best effort: messages kept per subscriber (newest win) and per publisher queue.
+  // Best effort: messages queued per subscriber and per publisher. Depth 1 keeps only the
+  // newest message (a live camera stream); with a larger depth the subscriber keeps the
+  // newest `depth` of what is waiting, and full queues drop what comes next.
   uint32_t depth = 4;
   // > 0: the publisher keeps its last `latchDepth` messages for subscribers that join later.
   uint32_t latchDepth = 0;
 
   static QoS reliable() { return {}; }
-  static QoS bestEffort(uint32_t depth = 4) { return {Reliability::kBestEffort, depth, 0}; }
+  static QoS bestEffort(uint32_t depth = 1) { return {Reliability::kBestEffort, depth, 0}; }
   static QoS latched(uint32_t depth = 1) { return {Reliability::kReliable, 4, depth}; }
 };
 
