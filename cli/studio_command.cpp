@@ -39,12 +39,14 @@ int runRender(const RenderArgs& a) {
   auto studio = Studio::create(o);
   if (!studio) return fail(studio.status().message());
   auto s = writeStudioCapture(**studio, a.out, [&](int done, int total) {
-    if (!a.quiet && (done == total || done % 10 == 0)) std::fprintf(stderr, "\rframe %d/%d", done, total);
+    if (!a.quiet && (done == total || done % 10 == 0))
+      std::fprintf(stderr, "\rframe %d/%d", done, total);
     if (!a.quiet && done == total) std::fprintf(stderr, "\n");
   });
   if (!s.isOk()) return fail(s.message());
   std::printf("wrote %d frame(s) x %zu view(s) of subject %llu to %s\n", (*studio)->frames(),
-              (*studio)->cameras().size(), static_cast<unsigned long long>(a.subject), a.out.c_str());
+              (*studio)->cameras().size(), static_cast<unsigned long long>(a.subject),
+              a.out.c_str());
   return 0;
 }
 
@@ -69,7 +71,6 @@ int runSheet(const SheetArgs& a) {
   std::printf("wrote %s (%dx%d)\n", a.out.c_str(), sheet->cols, sheet->rows);
   return 0;
 }
-
 
 struct BagArgs {
   std::vector<std::string> params;  // camera-node parameters name=value
@@ -125,49 +126,64 @@ int runBag(const BagArgs& a) {
       if (auto s = write(m); !s.isOk()) return fail(s.message());
   }
   if (auto s = (*writer)->close(); !s.isOk()) return fail(s.message());
-  std::printf("wrote %s: %lld frame set(s), %zu topic(s)\n", a.out.c_str(), static_cast<long long>(n), channels.size());
+  std::printf("wrote %s: %lld frame set(s), %zu topic(s)\n", a.out.c_str(),
+              static_cast<long long>(n), channels.size());
   return 0;
 }
 
 }  // namespace
 
 void addStudioCommand(CLI::App& app, Globals& /*g*/, Runner& run) {
-  auto* studio = app.add_subcommand("studio", "Synthetic studio: render captures with ground truth, contact sheets");
+  auto* studio = app.add_subcommand(
+      "studio", "Synthetic studio: render captures with ground truth, contact sheets");
   studio->require_subcommand(1);
 
   auto ra = std::make_shared<RenderArgs>();
   auto* render = studio->add_subcommand(
-      "render", "Render a subject into a capture folder plus DIR/groundtruth (see docs/capture-folder.md)");
-  render->add_option("--subject", ra->subject, "Subject seed (shape, size, clothing)")->capture_default_str();
-  render->add_option("--subject-model", ra->subjectModel, "body (parametric person) or ellipsoids (quick stand-in)")
+      "render",
+      "Render a subject into a capture folder plus DIR/groundtruth (see docs/capture-folder.md)");
+  render->add_option("--subject", ra->subject, "Subject seed (shape, size, clothing)")
       ->capture_default_str();
-  render->add_option("--rig", ra->rig, "orthogonal4 (front, left, back, right) or ringN")->capture_default_str();
+  render
+      ->add_option("--subject-model", ra->subjectModel,
+                   "body (parametric person) or ellipsoids (quick stand-in)")
+      ->capture_default_str();
+  render->add_option("--rig", ra->rig, "orthogonal4 (front, left, back, right) or ringN")
+      ->capture_default_str();
   render->add_option("--size", ra->size, "Image size WIDTHxHEIGHT")->capture_default_str();
-  render->add_option("--motion", ra->motion, "still (capture pose), arm-raise, walk, run, jump or FILE.bvh")
+  render
+      ->add_option("--motion", ra->motion,
+                   "still (capture pose), arm-raise, walk, run, jump or FILE.bvh")
       ->capture_default_str();
-  render->add_option("--frames", ra->frames, "Frames (0: 1 for still, 100 for motions, all of a BVH)")
+  render
+      ->add_option("--frames", ra->frames, "Frames (0: 1 for still, 100 for motions, all of a BVH)")
       ->capture_default_str();
-  render->add_option("--fps", ra->fps, "Frame rate of still and procedural motions")->capture_default_str();
+  render->add_option("--fps", ra->fps, "Frame rate of still and procedural motions")
+      ->capture_default_str();
   render->add_option("--realism", ra->realism, "clean, studio or harsh")->capture_default_str();
   render->add_option("--out", ra->out, "Output folder")->required();
   render->add_flag("--quiet", ra->quiet, "No progress on stderr");
   render->callback([ra, &run] { run = [ra] { return runRender(*ra); }; });
 
   auto sa = std::make_shared<SheetArgs>();
-  auto* sheet = studio->add_subcommand("sheet", "Contact sheet PNG of a capture folder's views with its ground truth");
+  auto* sheet = studio->add_subcommand(
+      "sheet", "Contact sheet PNG of a capture folder's views with its ground truth");
   sheet->add_option("dir", sa->dir, "Capture folder")->required();
   sheet->add_option("--out", sa->out, "Output PNG")->required();
   sheet->add_option("--frame", sa->frame, "Frame index")->capture_default_str();
-  sheet->add_option("--tile-width", sa->tileWidth, "Width of each view in pixels")->capture_default_str();
+  sheet->add_option("--tile-width", sa->tileWidth, "Width of each view in pixels")
+      ->capture_default_str();
   sheet->add_option("--columns", sa->columns, "Views per row")->capture_default_str();
   sheet->add_option("--layer", sa->layer, "colour (camera images), mask or labels (ground truth)")
       ->capture_default_str();
   sheet->callback([sa, &run] { run = [sa] { return runSheet(*sa); }; });
 
   auto ba = std::make_shared<BagArgs>();
-  auto* bagCmd = studio->add_subcommand(
-      "bag", "Write what modelcap-camera would publish (same parameters) into an MCAP bag, without a graph");
-  bagCmd->add_option("--param", ba->params, "Camera-node parameter name=value (see modelcap-camera --help)");
+  auto* bagCmd = studio->add_subcommand("bag",
+                                        "Write what modelcap-camera would publish (same "
+                                        "parameters) into an MCAP bag, without a graph");
+  bagCmd->add_option("--param", ba->params,
+                     "Camera-node parameter name=value (see modelcap-camera --help)");
   bagCmd->add_option("--out", ba->out, "Output .mcap file")->required();
   bagCmd->add_option("--compression", ba->compression, "zstd, lz4 or none")->capture_default_str();
   bagCmd->callback([ba, &run] { run = [ba] { return runBag(*ba); }; });

@@ -6,8 +6,8 @@
 #include <filesystem>
 #include <future>
 #include <map>
-#include <regex>
 #include <opencv2/videoio.hpp>
+#include <regex>
 #include <thread>
 
 #include "modelcap/camera/calibration_io.hpp"
@@ -59,7 +59,8 @@ NodeOptions opts(const std::string& name, const std::string& master) {
 }
 
 fs::path tempDir(const std::string& name) {
-  fs::path p = fs::temp_directory_path() / ("modelcap-test-camnode-" + std::to_string(getpid())) / name;
+  fs::path p =
+      fs::temp_directory_path() / ("modelcap-test-camnode-" + std::to_string(getpid())) / name;
   fs::remove_all(p);
   fs::create_directories(p);
   return p;
@@ -88,28 +89,32 @@ struct Received {
 };
 
 // Runs a CameraPublisher on its own thread while `views` are received here.
-void runAndReceive(const std::string& master, const CameraNodeConfig& config, const std::vector<std::string>& views,
-                   size_t perView, Received* rx, bool groundtruth = false) {
+void runAndReceive(const std::string& master, const CameraNodeConfig& config,
+                   const std::vector<std::string>& views, size_t perView, Received* rx,
+                   bool groundtruth = false) {
   Node sub(opts("rx", master));
   std::vector<Subscription> subs;
   for (const auto& v : views) {
-    auto s = sub.subscribe<msgs::Image>(str("camera/", v, "/image"), [rx, v](const msgs::Image& m, const MessageInfo&) {
-      std::lock_guard<std::mutex> l(rx->mu);
-      rx->stamps[v].emplace_back(m.header().seq(), m.header().stamp_ns());
-      auto img = fromImageMsg(m);
-      if (img) rx->lastImage[v] = *img;
-    });
+    auto s = sub.subscribe<msgs::Image>(
+        str("camera/", v, "/image"), [rx, v](const msgs::Image& m, const MessageInfo&) {
+          std::lock_guard<std::mutex> l(rx->mu);
+          rx->stamps[v].emplace_back(m.header().seq(), m.header().stamp_ns());
+          auto img = fromImageMsg(m);
+          if (img) rx->lastImage[v] = *img;
+        });
     ASSERT_TRUE(s.isOk());
     subs.push_back(*s);
     auto c = sub.subscribe<msgs::CameraCalibration>(
         str("camera/", v, "/calibration"),
-        [rx, v](const msgs::CameraCalibration& m, const MessageInfo&) { rx->calibrations[v] = m; }, QoS::latched(1));
+        [rx, v](const msgs::CameraCalibration& m, const MessageInfo&) { rx->calibrations[v] = m; },
+        QoS::latched(1));
     ASSERT_TRUE(c.isOk());
     subs.push_back(*c);
   }
   if (groundtruth) {
-    auto p = sub.subscribe<msgs::GroundTruthPose>("groundtruth/pose",
-                                                  [rx](const msgs::GroundTruthPose&, const MessageInfo&) { rx->poses++; });
+    auto p = sub.subscribe<msgs::GroundTruthPose>(
+        "groundtruth/pose",
+        [rx](const msgs::GroundTruthPose&, const MessageInfo&) { rx->poses++; });
     ASSERT_TRUE(p.isOk());
     subs.push_back(*p);
     auto g = sub.subscribe<msgs::GroundTruthView>(
@@ -188,10 +193,11 @@ TEST(CameraNode, LoopKeepsCountingAndPngPassesThrough) {
   // The looping publisher runs until its node stops: receive 5 and stop it from here.
   Node sub(opts("rx", master.address()));
   std::vector<std::pair<uint64_t, int64_t>> got;
-  auto s = sub.subscribe<msgs::Image>("camera/back/image", [&](const msgs::Image& m, const MessageInfo&) {
-    got.emplace_back(m.header().seq(), m.header().stamp_ns());
-    EXPECT_EQ(m.encoding(), "png");
-  });
+  auto s = sub.subscribe<msgs::Image>("camera/back/image",
+                                      [&](const msgs::Image& m, const MessageInfo&) {
+                                        got.emplace_back(m.header().seq(), m.header().stamp_ns());
+                                        EXPECT_EQ(m.encoding(), "png");
+                                      });
   ASSERT_TRUE(s.isOk());
   std::atomic<bool> stop{false};
   std::thread t([&] {
@@ -209,7 +215,8 @@ TEST(CameraNode, LoopKeepsCountingAndPngPassesThrough) {
   stop = true;
   t.join();
   ASSERT_GE(got.size(), 5u);
-  for (size_t i = 0; i < 5; ++i) EXPECT_EQ(got[i].second, static_cast<int64_t>(i) * 40000000);  // 25 fps
+  for (size_t i = 0; i < 5; ++i)
+    EXPECT_EQ(got[i].second, static_cast<int64_t>(i) * 40000000);  // 25 fps
 }
 
 TEST(CameraNode, StudioPublishesImagesAndGroundTruth) {
@@ -236,7 +243,8 @@ TEST(CameraNode, ErrorsNameTheFileOrDevice) {
   fs::remove(dir / "left" / "000001.png");
   auto r = openFrameSource(c);
   ASSERT_FALSE(r.isOk());
-  EXPECT_NE(r.status().message().find("mismatched frame counts"), std::string::npos) << r.status().message();
+  EXPECT_NE(r.status().message().find("mismatched frame counts"), std::string::npos)
+      << r.status().message();
   fs::remove(dir / "calibration.yaml");
   r = openFrameSource(c);
   ASSERT_FALSE(r.isOk());
@@ -246,7 +254,8 @@ TEST(CameraNode, ErrorsNameTheFileOrDevice) {
   c.views = "front=/dev/modelcap-no-such-camera";
   r = openFrameSource(c);
   ASSERT_FALSE(r.isOk());
-  EXPECT_NE(r.status().message().find("/dev/modelcap-no-such-camera"), std::string::npos) << r.status().message();
+  EXPECT_NE(r.status().message().find("/dev/modelcap-no-such-camera"), std::string::npos)
+      << r.status().message();
   c.source = "video";
   c.path = dir.string();
   EXPECT_FALSE(openFrameSource(c).isOk());
@@ -262,8 +271,8 @@ TEST(CameraNode, VideoSourceReadsOneFilePerView) {
   auto cams = orthogonal4(ro);
   ASSERT_TRUE(writeCalibration((dir / "calibration.yaml").string(), cams).isOk());
   for (const auto& cam : cams) {
-    cv::VideoWriter w((dir / (cam.name + ".avi")).string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10.0,
-                      cv::Size(64, 48));
+    cv::VideoWriter w((dir / (cam.name + ".avi")).string(),
+                      cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10.0, cv::Size(64, 48));
     if (!w.isOpened()) GTEST_SKIP() << "no MJPG AVI writer in this OpenCV";
     for (int f = 0; f < 3; ++f) w.write(cv::Mat(48, 64, CV_8UC3, cv::Scalar(f * 60, 100, 30)));
   }
@@ -292,7 +301,8 @@ TEST(CameraNode, VideoSourceReadsOneFilePerView) {
   fs::remove(dir / "back.avi");
   auto bad = openFrameSource(c);
   ASSERT_FALSE(bad.isOk());
-  EXPECT_NE(bad.status().message().find((dir / "back").string()), std::string::npos) << bad.status().message();
+  EXPECT_NE(bad.status().message().find((dir / "back").string()), std::string::npos)
+      << bad.status().message();
 }
 
 TEST(CameraNode, ImageMessagesRoundTrip) {
@@ -316,21 +326,22 @@ TEST(CameraNode, ImageMessagesRoundTrip) {
 
 // Real processes: modelcap master, modelcap-camera publishing a folder, two `topic echo`s.
 TEST(CameraNodeProcess, EchoedStampsAreIdenticalAcrossViews) {
-  using modelcap::testing::Process;
   using modelcap::testing::binPath;
+  using modelcap::testing::Process;
   fs::path dir = makeFolder("multiproc", 4);
   Process master({binPath("modelcap"), "master", "--master", "tcp://127.0.0.1:*"});
   auto line = master.waitForPrefix("modelcap master: listening on ", 10000);
   ASSERT_TRUE(line) << master.rest();
   const std::string addr = line->substr(line->rfind(' ') + 1);
   auto echo = [&](const std::string& view) {
-    return std::make_unique<Process>(std::vector<std::string>{binPath("modelcap"), "--master", addr, "topic", "echo",
-                                                              "/camera/" + view + "/image", "--count", "4", "--json"});
+    return std::make_unique<Process>(
+        std::vector<std::string>{binPath("modelcap"), "--master", addr, "topic", "echo",
+                                 "/camera/" + view + "/image", "--count", "4", "--json"});
   };
   auto front = echo("front"), right = echo("right");
-  Process camera({binPath("modelcap-camera"), "--master", addr, "--param", "source=folder", "--param",
-                  "path=" + dir.string(), "--param", "rate_hz=50", "--param", "fps=5", "--param",
-                  "wait_for_subscribers=2", "--param", "encoding=png"});
+  Process camera({binPath("modelcap-camera"), "--master", addr, "--param", "source=folder",
+                  "--param", "path=" + dir.string(), "--param", "rate_hz=50", "--param", "fps=5",
+                  "--param", "wait_for_subscribers=2", "--param", "encoding=png"});
   auto stamps = [](Process& p) {
     std::vector<std::string> out;
     std::regex re("\"stamp_?[nN]s\":\\s*\"?([0-9]+)");
@@ -338,13 +349,16 @@ TEST(CameraNodeProcess, EchoedStampsAreIdenticalAcrossViews) {
       auto l = p.readLine(30000);
       if (!l) break;
       std::smatch m;
-      if (std::regex_search(*l, m, re)) out.push_back(m[1]);
-      else if (l->find("\"header\"") != std::string::npos) out.push_back("0");  // proto3 omits 0
+      if (std::regex_search(*l, m, re))
+        out.push_back(m[1]);
+      else if (l->find("\"header\"") != std::string::npos)
+        out.push_back("0");  // proto3 omits 0
     }
     return out;
   };
   auto fs_ = stamps(*front), rs = stamps(*right);
-  EXPECT_EQ(fs_, (std::vector<std::string>{"0", "200000000", "400000000", "600000000"})) << front->rest();
+  EXPECT_EQ(fs_, (std::vector<std::string>{"0", "200000000", "400000000", "600000000"}))
+      << front->rest();
   EXPECT_EQ(fs_, rs) << right->rest();
   EXPECT_EQ(camera.waitExit(20000), std::optional<int>(0)) << camera.rest();
   EXPECT_EQ(front->waitExit(10000), std::optional<int>(0));

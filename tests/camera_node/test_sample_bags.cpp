@@ -31,7 +31,8 @@ BagSummary readBag(const std::string& name) {
     EXPECT_TRUE(more.isOk());
     if (!more.isOk() || !*more) break;
     const std::string& topic = m.channel->topic;
-    if (topic.rfind("/camera/", 0) == 0 && topic.size() > 6 && topic.substr(topic.size() - 6) == "/image") {
+    if (topic.rfind("/camera/", 0) == 0 && topic.size() > 6 &&
+        topic.substr(topic.size() - 6) == "/image") {
       modelcap::msgs::Image img;
       EXPECT_TRUE(img.ParseFromString(m.message.data));
       EXPECT_EQ(m.message.logTime, static_cast<uint64_t>(img.header().stamp_ns()));
@@ -54,7 +55,8 @@ BagSummary readBag(const std::string& name) {
 void expectSynchronised(const BagSummary& s) {
   for (const auto& [seq, views] : s.stamps) {
     EXPECT_EQ(views.size(), 4u) << "frame set " << seq;
-    for (const auto& [view, stamp] : views) EXPECT_EQ(stamp, views.begin()->second) << view << " frame " << seq;
+    for (const auto& [view, stamp] : views)
+      EXPECT_EQ(stamp, views.begin()->second) << view << " frame " << seq;
   }
 }
 

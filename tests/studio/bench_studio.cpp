@@ -42,10 +42,15 @@ void BM_StudioFrame(benchmark::State& state, const std::string& realism) {
     if (!s.isOk()) state.SkipWithError(s.message().c_str());
     benchmark::DoNotOptimize(f.views[0].render.colour.data);
   }
-  state.counters["views_per_s"] = benchmark::Counter(double(state.iterations()) * views, benchmark::Counter::kIsRate);
+  state.counters["views_per_s"] =
+      benchmark::Counter(double(state.iterations()) * views, benchmark::Counter::kIsRate);
 }
-void BM_StudioFrameClean(benchmark::State& s) { BM_StudioFrame(s, "clean"); }
-void BM_StudioFrameStudio(benchmark::State& s) { BM_StudioFrame(s, "studio"); }
+void BM_StudioFrameClean(benchmark::State& s) {
+  BM_StudioFrame(s, "clean");
+}
+void BM_StudioFrameStudio(benchmark::State& s) {
+  BM_StudioFrame(s, "studio");
+}
 
 // The posed subject of frame 25 as a render mesh, and the front camera.
 struct Posed {
@@ -76,7 +81,8 @@ void BM_RenderSubject(benchmark::State& state) {
     if (!s.isOk()) state.SkipWithError(s.message().c_str());
     benchmark::DoNotOptimize(out.colour.data);
   }
-  state.counters["views_per_s"] = benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["views_per_s"] =
+      benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["triangles"] = double(p.mesh.triangles.size());
 }
 
@@ -96,7 +102,8 @@ void BM_FillConvexPoly(benchmark::State& state) {
     }
     benchmark::DoNotOptimize(img.data);
   }
-  state.counters["views_per_s"] = benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["views_per_s"] =
+      benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
 }
 
 BENCHMARK(BM_StudioFrameClean)->Unit(benchmark::kMillisecond);
@@ -112,12 +119,14 @@ int main(int argc, char** argv) {
   // Targets: the full studio frame keeps at least a third of the baseline's rate, the bare
   // render at least half (the baseline draws a few hundred views/s on the build machine, so
   // both stay above the 60 views/s goal).
-  addRatio({"studio frame, clean, per view (views/s)", "BM_StudioFrameClean", "BM_FillConvexPoly", "views_per_s",
-            true, 1.0 / 3});
-  addRatio({"studio frame, studio realism, per view", "BM_StudioFrameStudio", "BM_FillConvexPoly", "views_per_s",
-            true, 0.0});
-  addRatio({"render subject 640x480 (views/s)", "BM_RenderSubject", "BM_FillConvexPoly", "views_per_s", true, 0.5});
-  return modelcap::bench::runAndReport(argc, argv,
-                                       "bench_studio (candidate: modelcap::Studio / Renderer on a subject; "
-                                       "baseline: cv::fillConvexPoly flat, no z-buffer)");
+  addRatio({"studio frame, clean, per view (views/s)", "BM_StudioFrameClean", "BM_FillConvexPoly",
+            "views_per_s", true, 1.0 / 3});
+  addRatio({"studio frame, studio realism, per view", "BM_StudioFrameStudio", "BM_FillConvexPoly",
+            "views_per_s", true, 0.0});
+  addRatio({"render subject 640x480 (views/s)", "BM_RenderSubject", "BM_FillConvexPoly",
+            "views_per_s", true, 0.5});
+  return modelcap::bench::runAndReport(
+      argc, argv,
+      "bench_studio (candidate: modelcap::Studio / Renderer on a subject; "
+      "baseline: cv::fillConvexPoly flat, no z-buffer)");
 }

@@ -15,7 +15,8 @@ using namespace modelcap;
 namespace {
 
 fs::path tempDir(const std::string& name) {
-  fs::path p = fs::temp_directory_path() / ("modelcap-test-capture-" + std::to_string(getpid())) / name;
+  fs::path p =
+      fs::temp_directory_path() / ("modelcap-test-capture-" + std::to_string(getpid())) / name;
   fs::remove_all(p);
   fs::create_directories(p);
   return p;
@@ -31,7 +32,8 @@ std::vector<Camera> smallRig() {
 cv::Mat pattern(int w, int h, int seed) {
   cv::Mat m(h, w, CV_8UC3);
   for (int r = 0; r < h; ++r)
-    for (int c = 0; c < w; ++c) m.at<cv::Vec3b>(r, c) = cv::Vec3b(uchar(r * 7 + seed), uchar(c * 5), uchar(seed * 31));
+    for (int c = 0; c < w; ++c)
+      m.at<cv::Vec3b>(r, c) = cv::Vec3b(uchar(r * 7 + seed), uchar(c * 5), uchar(seed * 31));
   return m;
 }
 
@@ -41,7 +43,8 @@ fs::path makeFolder(const std::string& name, int frames) {
   auto w = CaptureWriter::create(dir.string(), smallRig());
   EXPECT_TRUE(w.isOk()) << w.status().message();
   for (int v = 0; v < 4; ++v)
-    for (int f = 0; f < frames; ++f) EXPECT_TRUE(w->write(v, f, pattern(32, 24, v * 10 + f)).isOk());
+    for (int f = 0; f < frames; ++f)
+      EXPECT_TRUE(w->write(v, f, pattern(32, 24, v * 10 + f)).isOk());
   return dir;
 }
 
@@ -89,7 +92,8 @@ TEST(CaptureFolder, MissingCalibrationNamesTheFile) {
   fs::remove(dir / "calibration.yaml");
   auto r = openCaptureFolder(dir.string());
   ASSERT_FALSE(r.isOk());
-  EXPECT_NE(r.status().message().find((dir / "calibration.yaml").string()), std::string::npos) << r.status().message();
+  EXPECT_NE(r.status().message().find((dir / "calibration.yaml").string()), std::string::npos)
+      << r.status().message();
 }
 
 TEST(CaptureFolder, MissingFolderOrEmptyView) {
@@ -97,7 +101,8 @@ TEST(CaptureFolder, MissingFolderOrEmptyView) {
   fs::remove_all(dir / "left");
   auto r = openCaptureFolder(dir.string());
   ASSERT_FALSE(r.isOk());
-  EXPECT_NE(r.status().message().find((dir / "left").string()), std::string::npos) << r.status().message();
+  EXPECT_NE(r.status().message().find((dir / "left").string()), std::string::npos)
+      << r.status().message();
   fs::create_directories(dir / "left");
   r = openCaptureFolder(dir.string());
   ASSERT_FALSE(r.isOk());
@@ -110,7 +115,8 @@ TEST(CaptureFolder, MismatchedFrameCounts) {
   fs::remove(dir / "back" / "000002.png");
   auto r = openCaptureFolder(dir.string());
   ASSERT_FALSE(r.isOk());
-  EXPECT_NE(r.status().message().find("mismatched frame counts"), std::string::npos) << r.status().message();
+  EXPECT_NE(r.status().message().find("mismatched frame counts"), std::string::npos)
+      << r.status().message();
   EXPECT_NE(r.status().message().find((dir / "back").string()), std::string::npos);
 }
 

@@ -18,7 +18,8 @@ using namespace modelcap;
 namespace {
 
 fs::path tempDir(const std::string& name) {
-  fs::path p = fs::temp_directory_path() / ("modelcap-test-studio-" + std::to_string(getpid())) / name;
+  fs::path p =
+      fs::temp_directory_path() / ("modelcap-test-studio-" + std::to_string(getpid())) / name;
   fs::remove_all(p);
   return p;
 }
@@ -59,11 +60,12 @@ TEST(Studio, RenderTwiceGivesIdenticalFiles) {
   }
   EXPECT_EQ(hashes[0], hashes[1]);
   // The layout of docs/capture-folder.md.
-  for (const char* f : {"calibration.yaml", "front/000000.png", "right/000001.png", "groundtruth/info.json",
-                        "groundtruth/skeleton.json", "groundtruth/labels.json", "groundtruth/joints.jsonl",
-                        "groundtruth/subject.obj", "groundtruth/subject.mtl", "groundtruth/subject_texture.png",
-                        "groundtruth/left/mask/000001.png", "groundtruth/left/labels/000001.png",
-                        "groundtruth/back/landmarks/000000.json"})
+  for (const char* f :
+       {"calibration.yaml", "front/000000.png", "right/000001.png", "groundtruth/info.json",
+        "groundtruth/skeleton.json", "groundtruth/labels.json", "groundtruth/joints.jsonl",
+        "groundtruth/subject.obj", "groundtruth/subject.mtl", "groundtruth/subject_texture.png",
+        "groundtruth/left/mask/000001.png", "groundtruth/left/labels/000001.png",
+        "groundtruth/back/landmarks/000000.json"})
     EXPECT_TRUE(hashes[0].count(f)) << f;
   // The written folder is a valid capture folder.
   auto folder = openCaptureFolder(dirs[0].string());
@@ -104,9 +106,10 @@ TEST(Studio, ProjectedJointsFallInsideTheMask) {
       for (size_t j = 0; j < f.views[v].joints.size(); ++j) {
         const ViewPoint& p = f.views[v].joints[j];
         EXPECT_TRUE(p.inImage) << "view " << v << " joint " << j;
-        EXPECT_TRUE(p.onMask) << "view " << (*studio)->cameras()[v].name << " frame " << i << " joint "
-                              << (*studio)->model().skeleton().joint(static_cast<int>(j)).name << " at "
-                              << p.pixel.transpose();
+        EXPECT_TRUE(p.onMask) << "view " << (*studio)->cameras()[v].name << " frame " << i
+                              << " joint "
+                              << (*studio)->model().skeleton().joint(static_cast<int>(j)).name
+                              << " at " << p.pixel.transpose();
       }
   }
 }
@@ -165,7 +168,8 @@ TEST(Studio, SurfaceLandmarksAreOnTheSilhouette) {
     // Extremities and key points lie on or within 3 px of the front silhouette.
     cv::Mat dil;
     cv::dilate(front.render.mask, dil, cv::Mat::ones(7, 7, CV_8U));
-    EXPECT_NE(dil.at<uchar>(int(std::lround(p.pixel.y())), int(std::lround(p.pixel.x()))), 0) << names[i].name;
+    EXPECT_NE(dil.at<uchar>(int(std::lround(p.pixel.y())), int(std::lround(p.pixel.x()))), 0)
+        << names[i].name;
   }
   // Capture pose: in the front view the subject's left hand (+X) is on the image right.
   const auto idx = [&](const char* n) {
@@ -173,7 +177,8 @@ TEST(Studio, SurfaceLandmarksAreOnTheSilhouette) {
       if (names[i].name == n) return i;
     return size_t(0);
   };
-  EXPECT_GT(front.landmarks[idx("l_hand_tip")].pixel.x(), front.landmarks[idx("r_hand_tip")].pixel.x());
+  EXPECT_GT(front.landmarks[idx("l_hand_tip")].pixel.x(),
+            front.landmarks[idx("r_hand_tip")].pixel.x());
   EXPECT_LT(front.landmarks[idx("head_top")].pixel.y(), front.landmarks[idx("crotch")].pixel.y());
 }
 
@@ -201,7 +206,8 @@ TEST(Studio, BadOptionsAreClearErrors) {
   o.motion = "/nonexistent/file.bvh";
   auto r = Studio::create(o);
   ASSERT_FALSE(r.isOk());
-  EXPECT_NE(r.status().message().find("/nonexistent/file.bvh"), std::string::npos) << r.status().message();
+  EXPECT_NE(r.status().message().find("/nonexistent/file.bvh"), std::string::npos)
+      << r.status().message();
   int w = 0, h = 0;
   EXPECT_FALSE(parseImageSize("640", &w, &h).isOk());
   EXPECT_TRUE(parseImageSize("320x240", &w, &h).isOk());

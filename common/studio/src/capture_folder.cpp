@@ -37,7 +37,8 @@ Status readPngSize(const std::string& path, int* width, int* height) {
   if (in.gcount() != 24 || std::memcmp(h, kSig, 8) != 0 || std::memcmp(h + 12, "IHDR", 4) != 0)
     return dataLoss(str(path, ": not a PNG file (bad signature or header)"));
   auto be32 = [&](int o) {
-    return (uint32_t(h[o]) << 24) | (uint32_t(h[o + 1]) << 16) | (uint32_t(h[o + 2]) << 8) | h[o + 3];
+    return (uint32_t(h[o]) << 24) | (uint32_t(h[o + 1]) << 16) | (uint32_t(h[o + 2]) << 8) |
+           h[o + 3];
   };
   *width = static_cast<int>(be32(16));
   *height = static_cast<int>(be32(20));
@@ -63,8 +64,8 @@ Result<std::set<int>> listFrames(const fs::path& viewDir) {
 
 Status checkSize(const std::string& path, int w, int h, const Camera& cam) {
   if (w != cam.width || h != cam.height)
-    return invalidArgument(str(path, ": image is ", w, "x", h, ", calibration says ", cam.width, "x",
-                               cam.height, " for view '", cam.name, "'"));
+    return invalidArgument(str(path, ": image is ", w, "x", h, ", calibration says ", cam.width,
+                               "x", cam.height, " for view '", cam.name, "'"));
   return Status::ok();
 }
 
@@ -77,7 +78,8 @@ Result<CaptureFolder> openCaptureFolder(const std::string& dir, const CaptureOpe
   if (!fs::is_directory(dir, ec)) return notFound(str(dir, ": capture folder does not exist"));
   const std::string calibPath = (fs::path(dir) / "calibration.yaml").string();
   if (!fs::exists(calibPath, ec))
-    return notFound(str(calibPath, ": missing calibration (a capture folder needs calibration.yaml)"));
+    return notFound(
+        str(calibPath, ": missing calibration (a capture folder needs calibration.yaml)"));
   auto cams = readCalibration(calibPath);
   if (!cams) return cams.status();
   if (cams->empty()) return invalidArgument(str(calibPath, ": no cameras"));
@@ -85,7 +87,8 @@ Result<CaptureFolder> openCaptureFolder(const std::string& dir, const CaptureOpe
     folder.cameras = *cams;
   } else {
     for (const auto& v : options.views) {
-      auto it = std::find_if(cams->begin(), cams->end(), [&](const Camera& c) { return c.name == v; });
+      auto it =
+          std::find_if(cams->begin(), cams->end(), [&](const Camera& c) { return c.name == v; });
       if (it == cams->end()) {
         std::vector<std::string> names;
         for (const auto& c : *cams) names.push_back(c.name);
@@ -158,9 +161,12 @@ Result<cv::Mat> readCaptureImage(const CaptureFolder& folder, int view, int fram
   }
   if (img.empty()) return dataLoss(str(path, ": unreadable image (cannot decode the PNG)"));
   if (img.depth() != CV_8U) return invalidArgument(str(path, ": expected 8-bit pixels"));
-  MC_RETURN_IF_ERROR(checkSize(path, img.cols, img.rows, folder.cameras[static_cast<size_t>(view)]));
-  if (img.channels() == 1) cv::cvtColor(img, img, cv::COLOR_GRAY2BGR);
-  else if (img.channels() == 4) cv::cvtColor(img, img, cv::COLOR_BGRA2BGR);
+  MC_RETURN_IF_ERROR(
+      checkSize(path, img.cols, img.rows, folder.cameras[static_cast<size_t>(view)]));
+  if (img.channels() == 1)
+    cv::cvtColor(img, img, cv::COLOR_GRAY2BGR);
+  else if (img.channels() == 4)
+    cv::cvtColor(img, img, cv::COLOR_BGRA2BGR);
   return img;
 }
 
@@ -191,12 +197,15 @@ Status writePng(const std::string& path, const cv::Mat& image) {
   return writeFileAtomic(path, *bytes);
 }
 
-Result<CaptureWriter> CaptureWriter::create(const std::string& dir, const std::vector<Camera>& cameras) {
+Result<CaptureWriter> CaptureWriter::create(const std::string& dir,
+                                            const std::vector<Camera>& cameras) {
   MC_RETURN_IF_ERROR(validateCameras(cameras));
   std::error_code ec;
   for (const auto& cam : cameras) {
     fs::create_directories(fs::path(dir) / cam.name, ec);
-    if (ec) return invalidArgument(str((fs::path(dir) / cam.name).string(), ": cannot create: ", ec.message()));
+    if (ec)
+      return invalidArgument(
+          str((fs::path(dir) / cam.name).string(), ": cannot create: ", ec.message()));
   }
   MC_RETURN_IF_ERROR(writeCalibration((fs::path(dir) / "calibration.yaml").string(), cameras));
   CaptureWriter w;
@@ -211,8 +220,8 @@ Status CaptureWriter::write(int view, int frame, const cv::Mat& image) const {
   const Camera& cam = cameras_[static_cast<size_t>(view)];
   const std::string path = captureImagePath(dir_, cam.name, frame);
   if (image.cols != cam.width || image.rows != cam.height)
-    return invalidArgument(str(path, ": image is ", image.cols, "x", image.rows, ", calibration says ",
-                               cam.width, "x", cam.height));
+    return invalidArgument(str(path, ": image is ", image.cols, "x", image.rows,
+                               ", calibration says ", cam.width, "x", cam.height));
   if (image.type() != CV_8UC3 && image.type() != CV_8UC1)
     return invalidArgument(str(path, ": expected an 8-bit BGR or grey image"));
   return writePng(path, image);

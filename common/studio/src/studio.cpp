@@ -1,6 +1,7 @@
 #include "modelcap/studio/studio.hpp"
 
 #include <cmath>
+#include <filesystem>
 
 #include "modelcap/body/bvh.hpp"
 #include "modelcap/camera/rigs.hpp"
@@ -10,10 +11,12 @@ namespace modelcap {
 
 Status parseImageSize(const std::string& text, int* width, int* height) {
   auto parts = split(text, 'x');
-  if (parts.size() != 2) return invalidArgument(str("size '", text, "': expected WIDTHxHEIGHT, e.g. 640x480"));
+  if (parts.size() != 2)
+    return invalidArgument(str("size '", text, "': expected WIDTHxHEIGHT, e.g. 640x480"));
   auto w = parseInt(parts[0]), h = parseInt(parts[1]);
   if (!w || !h || *w < 16 || *h < 16 || *w > 8192 || *h > 8192)
-    return invalidArgument(str("size '", text, "': expected WIDTHxHEIGHT with 16..8192 pixels each"));
+    return invalidArgument(
+        str("size '", text, "': expected WIDTHxHEIGHT with 16..8192 pixels each"));
   *width = static_cast<int>(*w);
   *height = static_cast<int>(*h);
   return Status::ok();
@@ -53,6 +56,15 @@ Result<std::unique_ptr<Studio>> Studio::create(const StudioOptions& options) {
   auto cams = makeRig(options.rig, options.width, options.height);
   if (!cams) return cams.status();
   st->cameras_ = std::move(*cams);
+  // Cheap checks before the subject is built.
+  const std::string& mo = options.motion;
+  const bool bvhMotion = endsWith(mo, ".bvh") || endsWith(mo, ".BVH");
+  if (!(mo.empty() || mo == "still" || mo == "arm-raise" || mo == "walk" || mo == "run" ||
+        mo == "jump" || bvhMotion))
+    return invalidArgument(
+        str("motion '", mo, "': expected still, arm-raise, walk, run, jump or a .bvh file"));
+  if (bvhMotion && !std::filesystem::exists(mo))
+    return notFound(str(mo, ": BVH file does not exist"));
   auto subject = makeStudioSubject(options.subjectSeed, options.subjectModel);
   if (!subject) return subject.status();
   st->subject_ = std::move(*subject);
@@ -64,7 +76,8 @@ Result<std::unique_ptr<Studio>> Studio::create(const StudioOptions& options) {
   const std::string& m = options.motion;
   if (m.empty() || m == "still") {
     st->clip_.fps = options.fps;
-    st->clip_.frames.assign(static_cast<size_t>(options.frames > 0 ? options.frames : 1), model.zeroPose());
+    st->clip_.frames.assign(static_cast<size_t>(options.frames > 0 ? options.frames : 1),
+                            model.zeroPose());
   } else if (m == "arm-raise") {
     st->clip_ = armRaiseMotion(model, po);
   } else if (m == "walk") {
@@ -82,7 +95,8 @@ Result<std::unique_ptr<Studio>> Studio::create(const StudioOptions& options) {
     if (options.frames > 0 && static_cast<int>(st->clip_.frames.size()) > options.frames)
       st->clip_.frames.resize(static_cast<size_t>(options.frames));
   } else {
-    return invalidArgument(str("motion '", m, "': expected still, arm-raise, walk, run, jump or a .bvh file"));
+    return invalidArgument(
+        str("motion '", m, "': expected still, arm-raise, walk, run, jump or a .bvh file"));
   }
   if (st->clip_.frames.empty()) return invalidArgument(str("motion '", m, "': no frames"));
   auto realism = RealismOptions::preset(options.realism, options.subjectSeed);
@@ -95,7 +109,8 @@ int64_t Studio::stampNs(int frame) const {
   return static_cast<int64_t>(std::llround(static_cast<double>(frame) * 1e9 / clip_.fps));
 }
 
-std::vector<ViewPoint> projectPoints(const Camera& camera, const std::vector<Eigen::Vector3d>& points,
+std::vector<ViewPoint> projectPoints(const Camera& camera,
+                                     const std::vector<Eigen::Vector3d>& points,
                                      const RenderOutput& render) {
   std::vector<ViewPoint> out;
   out.reserve(points.size());
@@ -106,7 +121,8 @@ std::vector<ViewPoint> projectPoints(const Camera& camera, const std::vector<Eig
     v.depth = pr.depth;
     v.inImage = pr.inFront && camera.inImage(pr.pixel);
     if (v.inImage && !render.depth.empty()) {
-      const int c = static_cast<int>(std::lround(pr.pixel.x())), r = static_cast<int>(std::lround(pr.pixel.y()));
+      const int c = static_cast<int>(std::lround(pr.pixel.x())),
+                r = static_cast<int>(std::lround(pr.pixel.y()));
       const int cc = std::clamp(c, 0, camera.width - 1), rr = std::clamp(r, 0, camera.height - 1);
       const float d = render.depth.at<float>(rr, cc);
       v.onMask = render.mask.at<uchar>(rr, cc) != 0;
@@ -118,7 +134,8 @@ std::vector<ViewPoint> projectPoints(const Camera& camera, const std::vector<Eig
 }
 
 Status Studio::frame(int index, StudioFrame* out, bool render) {
-  if (index < 0 || index >= frames()) return invalidArgument(str("studio: no frame ", index, " (", frames(), " frames)"));
+  if (index < 0 || index >= frames())
+    return invalidArgument(str("studio: no frame ", index, " (", frames(), " frames)"));
   out->index = index;
   out->stampNs = stampNs(index);
   out->pose = clip_.frames[static_cast<size_t>(index)];
@@ -148,7 +165,8 @@ Status Studio::frame(int index, StudioFrame* out, bool render) {
 
 std::vector<PartLabel> partLabelTable(const Skeleton& skeleton) {
   std::vector<PartLabel> rows{{0, "background", ""}};
-  for (int j = 1; j < skeleton.size(); ++j) rows.push_back({j, skeleton.joint(j).segment, skeleton.joint(j).name});
+  for (int j = 1; j < skeleton.size(); ++j)
+    rows.push_back({j, skeleton.joint(j).segment, skeleton.joint(j).name});
   return rows;
 }
 

@@ -16,7 +16,9 @@ using Json = nlohmann::ordered_json;
 
 namespace {
 
-Json vec(const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); }
+Json vec(const Eigen::Vector3d& v) {
+  return Json::array({v.x(), v.y(), v.z()});
+}
 Json mat(const Eigen::Matrix3d& m) {
   Json a = Json::array();
   for (int r = 0; r < 3; ++r)
@@ -28,7 +30,8 @@ std::string frameName(int frame, const char* ext) {
   std::snprintf(b, sizeof b, "%06d%s", frame, ext);
   return b;
 }
-Json viewPoint(const std::string& name, const Eigen::Vector3d& world, const ViewPoint& p, bool surface) {
+Json viewPoint(const std::string& name, const Eigen::Vector3d& world, const ViewPoint& p,
+               bool surface) {
   Json j;
   j["name"] = name;
   j["position"] = vec(world);
@@ -60,7 +63,8 @@ std::string skeletonJson(const Skeleton& sk) {
   j["joints"] = joints;
   Json sites = Json::array();
   for (const auto& s : sk.sites())
-    sites.push_back(Json{{"name", s.name}, {"joint", sk.joint(s.joint).name}, {"position", vec(s.position)}});
+    sites.push_back(
+        Json{{"name", s.name}, {"joint", sk.joint(s.joint).name}, {"position", vec(s.position)}});
   j["sites"] = sites;
   return j.dump(1) + "\n";
 }
@@ -70,7 +74,8 @@ std::string labelsJson(const Skeleton& sk) {
   j["format"] = "modelcap-part-labels";
   j["note"] = "label image value -> H-Anim segment; id = skeleton joint index, 0 = background";
   Json rows = Json::array();
-  for (const auto& l : partLabelTable(sk)) rows.push_back(Json{{"id", l.id}, {"segment", l.segment}, {"joint", l.joint}});
+  for (const auto& l : partLabelTable(sk))
+    rows.push_back(Json{{"id", l.id}, {"segment", l.segment}, {"joint", l.joint}});
   j["labels"] = rows;
   return j.dump(1) + "\n";
 }
@@ -89,7 +94,8 @@ std::string frameJointsJsonLine(const Studio& studio, const StudioFrame& f) {
   }
   j["joints"] = joints;
   Json lm;
-  for (size_t i = 0; i < f.landmarks.size(); ++i) lm[studio.subject().landmarks[i].name] = vec(f.landmarks[i]);
+  for (size_t i = 0; i < f.landmarks.size(); ++i)
+    lm[studio.subject().landmarks[i].name] = vec(f.landmarks[i]);
   j["landmarks"] = lm;
   return j.dump() + "\n";
 }
@@ -103,16 +109,19 @@ std::string viewLandmarksJson(const Studio& studio, const StudioFrame& f, int vi
   j["stamp_ns"] = f.stampNs;
   Json lms = Json::array();
   for (size_t i = 0; i < v.landmarks.size(); ++i)
-    lms.push_back(viewPoint(studio.subject().landmarks[i].name, f.landmarks[i], v.landmarks[i], true));
+    lms.push_back(
+        viewPoint(studio.subject().landmarks[i].name, f.landmarks[i], v.landmarks[i], true));
   j["landmarks"] = lms;
   Json joints = Json::array();
   for (size_t i = 0; i < v.joints.size(); ++i)
-    joints.push_back(viewPoint(sk.joint(static_cast<int>(i)).name, f.jointPositions[i], v.joints[i], false));
+    joints.push_back(
+        viewPoint(sk.joint(static_cast<int>(i)).name, f.jointPositions[i], v.joints[i], false));
   j["joints"] = joints;
   return j.dump(1) + "\n";
 }
 
-Status writeStudioCapture(Studio& studio, const std::string& dir, const std::function<void(int, int)>& progress) {
+Status writeStudioCapture(Studio& studio, const std::string& dir,
+                          const std::function<void(int, int)>& progress) {
   auto writer = CaptureWriter::create(dir, studio.cameras());
   if (!writer) return writer.status();
   const fs::path gt = fs::path(dir) / "groundtruth";
@@ -120,7 +129,9 @@ Status writeStudioCapture(Studio& studio, const std::string& dir, const std::fun
   for (const auto& cam : studio.cameras())
     for (const char* sub : {"mask", "labels", "landmarks"}) {
       fs::create_directories(gt / cam.name / sub, ec);
-      if (ec) return invalidArgument(str((gt / cam.name / sub).string(), ": cannot create: ", ec.message()));
+      if (ec)
+        return invalidArgument(
+            str((gt / cam.name / sub).string(), ": cannot create: ", ec.message()));
     }
   const StudioOptions& o = studio.options();
   Json info;
@@ -145,7 +156,8 @@ Status writeStudioCapture(Studio& studio, const std::string& dir, const std::fun
   const Skeleton& sk = studio.model().skeleton();
   MC_RETURN_IF_ERROR(writeFileAtomic((gt / "skeleton.json").string(), skeletonJson(sk)));
   MC_RETURN_IF_ERROR(writeFileAtomic((gt / "labels.json").string(), labelsJson(sk)));
-  MC_RETURN_IF_ERROR(writeSubjectObj((gt / "subject.obj").string(), "subject.mtl", "subject_texture.png", studio.subject()));
+  MC_RETURN_IF_ERROR(writeSubjectObj((gt / "subject.obj").string(), "subject.mtl",
+                                     "subject_texture.png", studio.subject()));
   MC_RETURN_IF_ERROR(writePng((gt / "subject_texture.png").string(), studio.subject().texture));
 
   std::string jointsLines;
@@ -157,8 +169,10 @@ Status writeStudioCapture(Studio& studio, const std::string& dir, const std::fun
       const std::string& name = studio.cameras()[v].name;
       const StudioView& view = f.views[v];
       MC_RETURN_IF_ERROR(writer->write(static_cast<int>(v), i, view.render.colour));
-      MC_RETURN_IF_ERROR(writePng((gt / name / "mask" / frameName(i, ".png")).string(), view.render.mask));
-      MC_RETURN_IF_ERROR(writePng((gt / name / "labels" / frameName(i, ".png")).string(), view.render.labels));
+      MC_RETURN_IF_ERROR(
+          writePng((gt / name / "mask" / frameName(i, ".png")).string(), view.render.mask));
+      MC_RETURN_IF_ERROR(
+          writePng((gt / name / "labels" / frameName(i, ".png")).string(), view.render.labels));
       MC_RETURN_IF_ERROR(writeFileAtomic((gt / name / "landmarks" / frameName(i, ".json")).string(),
                                          viewLandmarksJson(studio, f, static_cast<int>(v))));
     }
@@ -169,10 +183,11 @@ Status writeStudioCapture(Studio& studio, const std::string& dir, const std::fun
 
 cv::Vec3b labelColour(int id) {
   if (id <= 0) return {0, 0, 0};
-  static const cv::Vec3b kPalette[] = {{75, 25, 230},  {75, 180, 60},  {25, 225, 255}, {200, 130, 0},
-                                       {48, 130, 245}, {180, 30, 145}, {240, 240, 70}, {230, 50, 240},
-                                       {60, 245, 210}, {212, 190, 250}, {128, 128, 0}, {255, 190, 220},
-                                       {40, 110, 170}, {200, 250, 255}, {0, 0, 128},   {195, 255, 170}};
+  static const cv::Vec3b kPalette[] = {
+      {75, 25, 230},  {75, 180, 60},   {25, 225, 255}, {200, 130, 0},
+      {48, 130, 245}, {180, 30, 145},  {240, 240, 70}, {230, 50, 240},
+      {60, 245, 210}, {212, 190, 250}, {128, 128, 0},  {255, 190, 220},
+      {40, 110, 170}, {200, 250, 255}, {0, 0, 128},    {195, 255, 170}};
   return kPalette[(id - 1) % 16];
 }
 
@@ -181,12 +196,14 @@ Result<cv::Mat> makeContactSheet(const std::string& dir, const SheetOptions& opt
   auto folder = openCaptureFolder(dir, oo);
   if (!folder) return folder.status();
   if (options.frame < 0 || options.frame >= folder->frames)
-    return invalidArgument(str(dir, ": no frame ", options.frame, " (", folder->frames, " frames)"));
+    return invalidArgument(
+        str(dir, ": no frame ", options.frame, " (", folder->frames, " frames)"));
   const fs::path gt = fs::path(dir) / "groundtruth";
   std::vector<int> parents;
   if (auto sk = readFile((gt / "skeleton.json").string())) {
     try {
-      for (const auto& j : Json::parse(*sk)["joints"]) parents.push_back(j["parent_index"].get<int>());
+      for (const auto& j : Json::parse(*sk)["joints"])
+        parents.push_back(j["parent_index"].get<int>());
     } catch (const std::exception& e) {
       return dataLoss(str((gt / "skeleton.json").string(), ": ", e.what()));
     }
@@ -204,9 +221,11 @@ Result<cv::Mat> makeContactSheet(const std::string& dir, const SheetOptions& opt
     auto img = readCaptureImage(*folder, v, options.frame);
     if (!img) return img.status();
     if (options.layer == "mask" || options.layer == "labels") {
-      const std::string path = (gt / cam.name / options.layer / frameName(options.frame, ".png")).string();
+      const std::string path =
+          (gt / cam.name / options.layer / frameName(options.frame, ".png")).string();
       cv::Mat layer = cv::imread(path, cv::IMREAD_GRAYSCALE);
-      if (layer.empty() || layer.size() != img->size()) return notFound(str(path, ": missing or unreadable"));
+      if (layer.empty() || layer.size() != img->size())
+        return notFound(str(path, ": missing or unreadable"));
       for (int r = 0; r < layer.rows; ++r)
         for (int c = 0; c < layer.cols; ++c) {
           const uchar x = layer.at<uchar>(r, c);
@@ -217,11 +236,14 @@ Result<cv::Mat> makeContactSheet(const std::string& dir, const SheetOptions& opt
     }
     const double s = double(tw) / cam.width;
     cv::Mat tile;
-    cv::resize(*img, tile, cv::Size(tw, static_cast<int>(std::lround(cam.height * s))), 0, 0, cv::INTER_AREA);
+    cv::resize(*img, tile, cv::Size(tw, static_cast<int>(std::lround(cam.height * s))), 0, 0,
+               cv::INTER_AREA);
     auto P = [&](const Json& px) {
-      return cv::Point2d((px[0].get<double>() + 0.5) * s - 0.5, (px[1].get<double>() + 0.5) * s - 0.5);
+      return cv::Point2d((px[0].get<double>() + 0.5) * s - 0.5,
+                         (px[1].get<double>() + 0.5) * s - 0.5);
     };
-    const std::string maskPath = (gt / cam.name / "mask" / frameName(options.frame, ".png")).string();
+    const std::string maskPath =
+        (gt / cam.name / "mask" / frameName(options.frame, ".png")).string();
     if (options.drawMaskOutline && fs::exists(maskPath)) {
       cv::Mat mask = cv::imread(maskPath, cv::IMREAD_GRAYSCALE);
       if (!mask.empty()) {
@@ -232,7 +254,8 @@ Result<cv::Mat> makeContactSheet(const std::string& dir, const SheetOptions& opt
         cv::drawContours(tile, contours, -1, cv::Scalar(0, 255, 255), 1, cv::LINE_8);
       }
     }
-    const std::string lmPath = (gt / cam.name / "landmarks" / frameName(options.frame, ".json")).string();
+    const std::string lmPath =
+        (gt / cam.name / "landmarks" / frameName(options.frame, ".json")).string();
     if (auto text = readFile(lmPath)) {
       try {
         Json lm = Json::parse(*text);
@@ -241,25 +264,27 @@ Result<cv::Mat> makeContactSheet(const std::string& dir, const SheetOptions& opt
           if (parents[i] < 0 || !joints[i]["in_image"].get<bool>()) continue;
           const Json& pj = joints[static_cast<size_t>(parents[i])];
           if (!pj["in_image"].get<bool>()) continue;
-          cv::line(tile, P(joints[i]["pixel"]), P(pj["pixel"]), cv::Scalar(0, 220, 0), 2, cv::LINE_AA);
+          cv::line(tile, P(joints[i]["pixel"]), P(pj["pixel"]), cv::Scalar(0, 220, 0), 2,
+                   cv::LINE_AA);
         }
         for (const auto& j : joints)
-          if (j["in_image"].get<bool>()) cv::circle(tile, P(j["pixel"]), 3, cv::Scalar(0, 0, 255), -1, cv::LINE_AA);
+          if (j["in_image"].get<bool>())
+            cv::circle(tile, P(j["pixel"]), 3, cv::Scalar(0, 0, 255), -1, cv::LINE_AA);
         for (const auto& l : lm["landmarks"]) {
           if (!l["in_image"].get<bool>()) continue;
           const cv::Point2d p = P(l["pixel"]);
           const bool vis = l["visible"].get<bool>();
           cv::drawMarker(tile, p, vis ? cv::Scalar(255, 0, 255) : cv::Scalar(160, 120, 160),
                          cv::MARKER_CROSS, 9, 2, cv::LINE_AA);
-          cv::putText(tile, l["name"].get<std::string>(), p + cv::Point2d(4, -3), cv::FONT_HERSHEY_PLAIN, 0.7,
-                      cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+          cv::putText(tile, l["name"].get<std::string>(), p + cv::Point2d(4, -3),
+                      cv::FONT_HERSHEY_PLAIN, 0.7, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
         }
       } catch (const std::exception& e) {
         return dataLoss(str(lmPath, ": ", e.what()));
       }
     }
-    cv::putText(tile, str(cam.name, "  frame ", options.frame), cv::Point(6, 16), cv::FONT_HERSHEY_SIMPLEX, 0.5,
-                cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+    cv::putText(tile, str(cam.name, "  frame ", options.frame), cv::Point(6, 16),
+                cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
     const int r = v / cols, c = v % cols;
     cv::Rect roi(c * tw, r * th, tile.cols, std::min(tile.rows, th));
     tile(cv::Rect(0, 0, roi.width, roi.height)).copyTo(sheet(roi));

@@ -22,10 +22,12 @@ struct Rng {
     z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
     return z ^ (z >> 31);
   }
-  double uniform(double lo, double hi) { return lo + (hi - lo) * (next() >> 11) * (1.0 / 9007199254740992.0); }
+  double uniform(double lo, double hi) {
+    return lo + (hi - lo) * (next() >> 11) * (1.0 / 9007199254740992.0);
+  }
 };
 
-constexpr int kCells = 4;      // texture atlas: 4x4 cells, one per segment
+constexpr int kCells = 4;  // texture atlas: 4x4 cells, one per segment
 constexpr int kCellPx = 64;
 
 cv::Vec3b jitter(Rng& rng, cv::Vec3b c, int amount) {
@@ -58,7 +60,8 @@ void addEllipsoid(StudioSubject* s, int joint, const Eigen::Vector3d& a, const E
     for (int k = 0; k <= kSegs; ++k) {
       const double ph = 2.0 * M_PI * k / kSegs;
       const Eigen::Vector3d p = c + axis * (half * std::cos(th)) +
-                                x * (rx * std::sin(th) * std::sin(ph)) + z * (rz * std::sin(th) * std::cos(ph));
+                                x * (rx * std::sin(th) * std::sin(ph)) +
+                                z * (rz * std::sin(th) * std::cos(ph));
       s->positions.push_back(p);
       s->uvs.emplace_back(u0 + inset + (cw - 2 * inset) * (k / double(kSegs)),
                           v0 + inset + (cw - 2 * inset) * (r / double(kRings)));
@@ -94,10 +97,13 @@ Status StudioSubject::validate() const {
     return invalidArgument("subject: per-vertex arrays differ in size");
   for (const auto& t : triangles)
     for (int i = 0; i < 3; ++i)
-      if (t[i] < 0 || t[i] >= static_cast<int>(n)) return invalidArgument("subject: triangle index out of range");
+      if (t[i] < 0 || t[i] >= static_cast<int>(n))
+        return invalidArgument("subject: triangle index out of range");
   for (int j : segment)
-    if (j < 1 || j >= skeleton.size()) return invalidArgument("subject: segment label out of range");
-  if (texture.empty() || texture.type() != CV_8UC3) return invalidArgument("subject: texture must be CV_8UC3");
+    if (j < 1 || j >= skeleton.size())
+      return invalidArgument("subject: segment label out of range");
+  if (texture.empty() || texture.type() != CV_8UC3)
+    return invalidArgument("subject: texture must be CV_8UC3");
   return Status::ok();
 }
 
@@ -112,7 +118,9 @@ Result<StudioSubject> makeEllipsoidSubject(uint64_t seed) {
   const Skeleton& sk = s.skeleton;
   auto J = [&](const char* name) { return *sk.indexOf(name); };
   auto C = [&](const char* name) { return sk.joint(J(name)).center; };
-  auto S = [&](const char* name) { return sk.sites()[static_cast<size_t>(*sk.siteIndexOf(name))].position; };
+  auto S = [&](const char* name) {
+    return sk.sites()[static_cast<size_t>(*sk.siteIndexOf(name))].position;
+  };
   const double H = height / 1.75 * girth;
 
   // Texture: skin, shirt and trousers colours from the seed, stripes on the shirt.
@@ -127,27 +135,32 @@ Result<StudioSubject> makeEllipsoidSubject(uint64_t seed) {
   // Pelvis and trunk.
   {
     const Eigen::Vector3d hipMid = 0.5 * (C("l_hip") + C("r_hip"));
-    addEllipsoid(&s, J("sacroiliac"), hipMid - up * 0.09 * H, C("vl5") + up * 0.02, 0.17 * H, 0.11 * H, 1.15);
+    addEllipsoid(&s, J("sacroiliac"), hipMid - up * 0.09 * H, C("vl5") + up * 0.02, 0.17 * H,
+                 0.11 * H, 1.15);
     paintCell(s.texture, J("sacroiliac"), trousers, trousers, 0);
-    addEllipsoid(&s, J("vl5"), C("vl5") - up * 0.03, C("vc4") - up * 0.01, 0.17 * H, 0.11 * H, 1.05);
+    addEllipsoid(&s, J("vl5"), C("vl5") - up * 0.03, C("vc4") - up * 0.01, 0.17 * H, 0.11 * H,
+                 1.05);
     paintCell(s.texture, J("vl5"), shirt, shirt2, 8);
-    addEllipsoid(&s, J("vc4"), C("vc4") - up * 0.03, C("skullbase") + up * 0.01, 0.055 * H, 0.055 * H, 1.2);
+    addEllipsoid(&s, J("vc4"), C("vc4") - up * 0.03, C("skullbase") + up * 0.01, 0.055 * H,
+                 0.055 * H, 1.2);
     paintCell(s.texture, J("vc4"), skin, skin, 0);
-    addEllipsoid(&s, J("skullbase"), C("skullbase") - up * 0.02, S("skull_tip"), 0.085 * height / 1.75,
-                 0.10 * height / 1.75, 1.0);
+    addEllipsoid(&s, J("skullbase"), C("skullbase") - up * 0.02, S("skull_tip"),
+                 0.085 * height / 1.75, 0.10 * height / 1.75, 1.0);
     paintCell(s.texture, J("skullbase"), skin, jitter(rng, {40, 50, 70}, 20), 0);
   }
   for (const char* side : {"l", "r"}) {
     auto N = [&](const char* part) { return str(side, "_", part); };
     auto CJ = [&](const std::string& n) { return C(n.c_str()); };
     auto JJ = [&](const std::string& n) { return J(n.c_str()); };
-    addEllipsoid(&s, JJ(N("shoulder")), CJ(N("shoulder")), CJ(N("elbow")), 0.050 * H, 0.050 * H, 1.15);
+    addEllipsoid(&s, JJ(N("shoulder")), CJ(N("shoulder")), CJ(N("elbow")), 0.050 * H, 0.050 * H,
+                 1.15);
     paintCell(s.texture, JJ(N("shoulder")), shirt, shirt2, 8);
     addEllipsoid(&s, JJ(N("elbow")), CJ(N("elbow")), CJ(N("wrist")), 0.040 * H, 0.040 * H, 1.1);
     paintCell(s.texture, JJ(N("elbow")), skin, skin, 0);
     addEllipsoid(&s, JJ(N("wrist")), CJ(N("wrist")), S(N("hand_tip").c_str()), 0.045, 0.022, 1.0);
     paintCell(s.texture, JJ(N("wrist")), skin, skin, 0);
-    addEllipsoid(&s, JJ(N("hip")), CJ(N("hip")) + up * 0.03, CJ(N("knee")), 0.075 * H, 0.075 * H, 1.1);
+    addEllipsoid(&s, JJ(N("hip")), CJ(N("hip")) + up * 0.03, CJ(N("knee")), 0.075 * H, 0.075 * H,
+                 1.1);
     paintCell(s.texture, JJ(N("hip")), trousers, trousers, 0);
     addEllipsoid(&s, JJ(N("knee")), CJ(N("knee")), CJ(N("ankle")), 0.055 * H, 0.055 * H, 1.05);
     paintCell(s.texture, JJ(N("knee")), trousers, trousers, 0);
@@ -214,7 +227,8 @@ std::vector<Eigen::Vector3d> poseLandmarks(const StudioSubject& subject, const F
     Eigen::Vector3d p = Eigen::Vector3d::Zero();
     for (size_t k = 0; k < 4; ++k)
       if (l.skinJoints[k] >= 0)
-        p += double(l.skinWeights[k]) * (fk.world_T_segment[static_cast<size_t>(l.skinJoints[k])] * l.rest);
+        p += double(l.skinWeights[k]) *
+             (fk.world_T_segment[static_cast<size_t>(l.skinJoints[k])] * l.rest);
     out.push_back(p);
   }
   return out;
@@ -233,7 +247,8 @@ void toRenderMesh(const StudioSubject& subject, const std::vector<Eigen::Vector3
   out->vertexColours.clear();
   out->triangleLabels.clear();
   out->vertexLabels.resize(subject.segment.size());
-  for (size_t i = 0; i < subject.segment.size(); ++i) out->vertexLabels[i] = static_cast<uint8_t>(subject.segment[i]);
+  for (size_t i = 0; i < subject.segment.size(); ++i)
+    out->vertexLabels[i] = static_cast<uint8_t>(subject.segment[i]);
 }
 
 Status writeSubjectObj(const std::string& objPath, const std::string& mtlName,
@@ -243,23 +258,33 @@ Status writeSubjectObj(const std::string& objPath, const std::string& mtlName,
   o << "# modelcap studio subject seed " << subject.seed << " (" << subject.source << ")\n"
     << "# metres, +Y up, facing +Z; groups = H-Anim segments\n"
     << "mtllib " << mtlName << "\n";
-  for (const auto& p : subject.positions) o << "v " << p.x() << ' ' << p.y() << ' ' << p.z() << '\n';
+  for (const auto& p : subject.positions)
+    o << "v " << p.x() << ' ' << p.y() << ' ' << p.z() << '\n';
   // OBJ's vt has v pointing up the image.
   for (const auto& t : subject.uvs) o << "vt " << t.x() << ' ' << 1.0 - t.y() << '\n';
   o << "usemtl subject\n";
+  // One group per segment: triangles ordered by their segment (stable, so deterministic).
+  std::vector<size_t> order(subject.triangles.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  auto seg = [&](size_t t) {
+    return subject.segment[static_cast<size_t>(subject.triangles[t][0])];
+  };
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return seg(a) < seg(b); });
   int group = -1;
-  for (const auto& t : subject.triangles) {
-    const int g = subject.segment[static_cast<size_t>(t[0])];
+  for (size_t k : order) {
+    const auto& t = subject.triangles[k];
+    const int g = seg(k);
     if (g != group) {
       group = g;
       o << "g " << subject.skeleton.joint(g).segment << '\n';
     }
-    o << "f " << t[0] + 1 << '/' << t[0] + 1 << ' ' << t[1] + 1 << '/' << t[1] + 1 << ' ' << t[2] + 1 << '/'
-      << t[2] + 1 << '\n';
+    o << "f " << t[0] + 1 << '/' << t[0] + 1 << ' ' << t[1] + 1 << '/' << t[1] + 1 << ' '
+      << t[2] + 1 << '/' << t[2] + 1 << '\n';
   }
   MC_RETURN_IF_ERROR(writeFileAtomic(objPath, o.str()));
   const std::string mtlPath = (objPath.substr(0, objPath.find_last_of('/') + 1)) + mtlName;
-  return writeFileAtomic(mtlPath, str("newmtl subject\nKa 1 1 1\nKd 1 1 1\nmap_Kd ", textureFile, "\n"));
+  return writeFileAtomic(mtlPath,
+                         str("newmtl subject\nKa 1 1 1\nKd 1 1 1\nmap_Kd ", textureFile, "\n"));
 }
 
 }  // namespace modelcap

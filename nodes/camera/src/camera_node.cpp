@@ -98,9 +98,11 @@ class VideoSource : public FrameSource {
     std::unique_ptr<VideoSource> s(new VideoSource());
     auto wanted = splitList(c.views);
     for (const auto& cam : *cams)
-      if (wanted.empty() || std::find(wanted.begin(), wanted.end(), cam.name) != wanted.end()) s->cams_.push_back(cam);
+      if (wanted.empty() || std::find(wanted.begin(), wanted.end(), cam.name) != wanted.end())
+        s->cams_.push_back(cam);
     for (const auto& w : wanted)
-      if (std::none_of(s->cams_.begin(), s->cams_.end(), [&](const Camera& k) { return k.name == w; }))
+      if (std::none_of(s->cams_.begin(), s->cams_.end(),
+                       [&](const Camera& k) { return k.name == w; }))
         return notFound(str(calib, ": no view '", w, "'"));
     s->fps_ = c.fps;
     for (const auto& cam : s->cams_) {
@@ -113,13 +115,14 @@ class VideoSource : public FrameSource {
         }
       }
       if (file.empty())
-        return notFound(str((fs::path(c.path) / cam.name).string(), ".{mp4,avi,mkv,mov}: no video for view '",
-                            cam.name, "'"));
+        return notFound(str((fs::path(c.path) / cam.name).string(),
+                            ".{mp4,avi,mkv,mov}: no video for view '", cam.name, "'"));
       auto cap = std::make_unique<cv::VideoCapture>(file);
       if (!cap->isOpened()) return notFound(str(file, ": cannot open the video"));
       const int n = static_cast<int>(cap->get(cv::CAP_PROP_FRAME_COUNT));
       if (n <= 0) return invalidArgument(str(file, ": no frames"));
-      if (s->frames_ == 0) s->frames_ = n;
+      if (s->frames_ == 0)
+        s->frames_ = n;
       else if (n != s->frames_)
         return invalidArgument(str(file, ": ", n, " frames but ", s->files_[0], " has ", s->frames_,
                                    " (mismatched frame counts)"));
@@ -142,8 +145,9 @@ class VideoSource : public FrameSource {
       if (!caps_[v]->read(out->images[v]) || out->images[v].empty())
         return dataLoss(str(files_[v], ": cannot read frame ", frame));
       if (out->images[v].cols != cams_[v].width || out->images[v].rows != cams_[v].height)
-        return invalidArgument(str(files_[v], ": frame is ", out->images[v].cols, "x", out->images[v].rows,
-                                   ", calibration says ", cams_[v].width, "x", cams_[v].height));
+        return invalidArgument(str(files_[v], ": frame is ", out->images[v].cols, "x",
+                                   out->images[v].rows, ", calibration says ", cams_[v].width, "x",
+                                   cams_[v].height));
     }
     next_ = frame + 1;
     return Status::ok();
@@ -162,25 +166,33 @@ class VideoSource : public FrameSource {
 class DeviceSource : public FrameSource {
  public:
   static Result<std::unique_ptr<FrameSource>> open(const CameraNodeConfig& c) {
-    if (c.path.empty()) return invalidArgument("source=device needs path=<calibration.yaml> of the devices");
+    if (c.path.empty())
+      return invalidArgument("source=device needs path=<calibration.yaml> of the devices");
     if (!fs::exists(c.path)) return notFound(str(c.path, ": missing calibration"));
     auto cams = readCalibration(c.path);
     if (!cams) return cams.status();
     auto entries = splitList(c.views);
-    if (entries.empty()) return invalidArgument("source=device needs views=<view>=<device>,... (e.g. front=0)");
+    if (entries.empty())
+      return invalidArgument("source=device needs views=<view>=<device>,... (e.g. front=0)");
     std::unique_ptr<DeviceSource> s(new DeviceSource());
     for (const auto& e : entries) {
       auto eq = e.find('=');
-      if (eq == std::string::npos) return invalidArgument(str("views: '", e, "': expected view=device"));
+      if (eq == std::string::npos)
+        return invalidArgument(str("views: '", e, "': expected view=device"));
       const std::string view = e.substr(0, eq), dev = e.substr(eq + 1);
-      auto it = std::find_if(cams->begin(), cams->end(), [&](const Camera& k) { return k.name == view; });
+      auto it =
+          std::find_if(cams->begin(), cams->end(), [&](const Camera& k) { return k.name == view; });
       if (it == cams->end()) return notFound(str(c.path, ": no view '", view, "'"));
       auto idx = parseInt(dev);
-      if (!idx && !fs::exists(dev)) return unavailable(str("device '", dev, "' for view '", view, "' does not exist"));
+      if (!idx && !fs::exists(dev))
+        return unavailable(str("device '", dev, "' for view '", view, "' does not exist"));
       auto cap = std::make_unique<cv::VideoCapture>();
-      if (idx) cap->open(static_cast<int>(*idx));
-      else cap->open(dev);
-      if (!cap->isOpened()) return unavailable(str("device '", dev, "' for view '", view, "' cannot be opened"));
+      if (idx)
+        cap->open(static_cast<int>(*idx));
+      else
+        cap->open(dev);
+      if (!cap->isOpened())
+        return unavailable(str("device '", dev, "' for view '", view, "' cannot be opened"));
       cap->set(cv::CAP_PROP_FRAME_WIDTH, it->width);
       cap->set(cv::CAP_PROP_FRAME_HEIGHT, it->height);
       s->cams_.push_back(*it);
@@ -198,13 +210,16 @@ class DeviceSource : public FrameSource {
     out->encoded.clear();
     // Grab all first, then retrieve, so the views are as close in time as the devices allow.
     for (size_t v = 0; v < caps_.size(); ++v)
-      if (!caps_[v]->grab()) return unavailable(str("device '", devices_[v], "' (view '", cams_[v].name, "'): grab failed"));
+      if (!caps_[v]->grab())
+        return unavailable(
+            str("device '", devices_[v], "' (view '", cams_[v].name, "'): grab failed"));
     for (size_t v = 0; v < caps_.size(); ++v) {
       if (!caps_[v]->retrieve(out->images[v]) || out->images[v].empty())
         return unavailable(str("device '", devices_[v], "': no image"));
       if (out->images[v].cols != cams_[v].width || out->images[v].rows != cams_[v].height)
-        return invalidArgument(str("device '", devices_[v], "': delivers ", out->images[v].cols, "x",
-                                   out->images[v].rows, ", calibration says ", cams_[v].width, "x", cams_[v].height));
+        return invalidArgument(str("device '", devices_[v], "': delivers ", out->images[v].cols,
+                                   "x", out->images[v].rows, ", calibration says ", cams_[v].width,
+                                   "x", cams_[v].height));
     }
     return Status::ok();
   }
@@ -215,7 +230,8 @@ class DeviceSource : public FrameSource {
   std::vector<std::unique_ptr<cv::VideoCapture>> caps_;
 };
 
-void fillPoint(msgs::GroundTruthPoint* p, const std::string& name, const Eigen::Vector3d& x, const ViewPoint* vp) {
+void fillPoint(msgs::GroundTruthPoint* p, const std::string& name, const Eigen::Vector3d& x,
+               const ViewPoint* vp) {
   p->set_name(name);
   for (int i = 0; i < 3; ++i) p->add_position(x[i]);
   if (vp) {
@@ -255,22 +271,28 @@ CameraNodeConfig declareCameraParams(ParamSet& p) {
   c.path = p.declare("path", c.path,
                      "folder: capture folder; video: folder with calibration.yaml + <view>.mp4; "
                      "device: calibration.yaml");
-  c.views = p.declare("views", c.views, "comma-separated views (empty = all); device: view=index|path,...");
+  c.views = p.declare("views", c.views,
+                      "comma-separated views (empty = all); device: view=index|path,...");
   c.rateHz = p.declare("rate_hz", c.rateHz, "frame sets per second (0 = as fast as possible)");
-  c.fps = p.declare("fps", c.fps, "stamp rate: stamp = frame / fps (studio, folder; video: the file's)");
+  c.fps = p.declare("fps", c.fps,
+                    "stamp rate: stamp = frame / fps (studio, folder; video: the file's)");
   c.loop = p.declare("loop", c.loop, "start again after the last frame");
   c.encoding = p.declare("encoding", c.encoding, "image encoding: raw (bgr8) | png | jpeg");
   c.jpegQuality = p.declare("jpeg_quality", c.jpegQuality, "JPEG quality 1..100");
-  c.frames = p.declare("frames", c.frames, "studio: clip length (0 = default); others: limit (0 = all)");
+  c.frames =
+      p.declare("frames", c.frames, "studio: clip length (0 = default); others: limit (0 = all)");
   c.subject = p.declare("subject", c.subject, "studio: subject seed");
-  c.subjectModel = p.declare("subject_model", c.subjectModel, "studio: body (parametric person) | ellipsoids (quick)");
-  c.motion = p.declare("motion", c.motion, "studio: still | arm-raise | walk | run | jump | FILE.bvh");
+  c.subjectModel = p.declare("subject_model", c.subjectModel,
+                             "studio: body (parametric person) | ellipsoids (quick)");
+  c.motion =
+      p.declare("motion", c.motion, "studio: still | arm-raise | walk | run | jump | FILE.bvh");
   c.realism = p.declare("realism", c.realism, "studio: clean | studio | harsh");
   c.size = p.declare("size", c.size, "studio: image size WIDTHxHEIGHT");
   c.rig = p.declare("rig", c.rig, "studio: orthogonal4 | ringN");
   c.groundtruth = p.declare("groundtruth", c.groundtruth, "studio: publish groundtruth/... topics");
-  c.waitForSubscribers = p.declare("wait_for_subscribers", c.waitForSubscribers,
-                                   "before the first frame, wait until the image topics have this many subscribers in total");
+  c.waitForSubscribers = p.declare(
+      "wait_for_subscribers", c.waitForSubscribers,
+      "before the first frame, wait until the image topics have this many subscribers in total");
   c.waitTimeoutS = p.declare("wait_timeout_s", c.waitTimeoutS, "bound of that wait, seconds");
   c.hold = p.declare("hold", c.hold, "keep running after the last frame (latched topics stay up)");
   return c;
@@ -339,13 +361,17 @@ Result<Camera> fromCalibrationMsg(const msgs::CameraCalibration& m) {
   return c;
 }
 
-Status toImageMsg(const cv::Mat& img, const std::string& encoding, int jpegQuality, msgs::Image* out) {
+Status toImageMsg(const cv::Mat& img, const std::string& encoding, int jpegQuality,
+                  msgs::Image* out) {
   out->set_width(static_cast<uint32_t>(img.cols));
   out->set_height(static_cast<uint32_t>(img.rows));
   if (encoding == "raw") {
-    if (img.type() == CV_8UC3) out->set_encoding("bgr8");
-    else if (img.type() == CV_8UC1) out->set_encoding("mono8");
-    else return invalidArgument("toImageMsg: expected CV_8UC3 or CV_8UC1");
+    if (img.type() == CV_8UC3)
+      out->set_encoding("bgr8");
+    else if (img.type() == CV_8UC1)
+      out->set_encoding("mono8");
+    else
+      return invalidArgument("toImageMsg: expected CV_8UC3 or CV_8UC1");
     out->set_step(static_cast<uint32_t>(img.cols * img.channels()));
     std::string* d = out->mutable_data();
     d->resize(static_cast<size_t>(img.rows) * out->step());
@@ -355,9 +381,12 @@ Status toImageMsg(const cv::Mat& img, const std::string& encoding, int jpegQuali
   }
   std::vector<uchar> buf;
   std::vector<int> params;
-  if (encoding == "png") params = {cv::IMWRITE_PNG_COMPRESSION, 6};
-  else if (encoding == "jpeg") params = {cv::IMWRITE_JPEG_QUALITY, jpegQuality};
-  else return invalidArgument(str("encoding '", encoding, "': expected raw, png or jpeg"));
+  if (encoding == "png")
+    params = {cv::IMWRITE_PNG_COMPRESSION, 6};
+  else if (encoding == "jpeg")
+    params = {cv::IMWRITE_JPEG_QUALITY, jpegQuality};
+  else
+    return invalidArgument(str("encoding '", encoding, "': expected raw, png or jpeg"));
   if (!cv::imencode(encoding == "png" ? ".png" : ".jpg", img, buf, params))
     return internalError(str("cannot encode ", encoding));
   out->set_encoding(encoding);
@@ -370,7 +399,8 @@ Result<cv::Mat> fromImageMsg(const msgs::Image& m) {
   const int w = static_cast<int>(m.width()), h = static_cast<int>(m.height());
   if (m.encoding() == "bgr8" || m.encoding() == "rgb8" || m.encoding() == "mono8") {
     const int ch = m.encoding() == "mono8" ? 1 : 3;
-    if (m.step() < static_cast<uint32_t>(w * ch) || m.data().size() < static_cast<size_t>(h) * m.step())
+    if (m.step() < static_cast<uint32_t>(w * ch) ||
+        m.data().size() < static_cast<size_t>(h) * m.step())
       return invalidArgument("image: data shorter than height * step");
     cv::Mat view(h, w, ch == 1 ? CV_8UC1 : CV_8UC3, const_cast<char*>(m.data().data()), m.step());
     cv::Mat out = view.clone();
@@ -397,10 +427,13 @@ msgs::Header header(const FrameSet& set, const std::string& frameId) {
 bool withGroundTruth(const FrameSource& source, const CameraNodeConfig& config) {
   return config.groundtruth && source.studio() != nullptr;
 }
-bool passPng(const CameraNodeConfig& config) { return config.encoding == "png" && config.source == "folder"; }
+bool passPng(const CameraNodeConfig& config) {
+  return config.encoding == "png" && config.source == "folder";
+}
 }  // namespace
 
-std::vector<TopicMessage> latchedMessages(const FrameSource& source, const CameraNodeConfig& config) {
+std::vector<TopicMessage> latchedMessages(const FrameSource& source,
+                                          const CameraNodeConfig& config) {
   std::vector<TopicMessage> out;
   for (const auto& cam : source.cameras())
     out.push_back({str("camera/", cam.name, "/calibration"),
@@ -430,8 +463,8 @@ std::vector<TopicMessage> latchedMessages(const FrameSource& source, const Camer
   return out;
 }
 
-Result<bool> readFrameSet(FrameSource& source, const CameraNodeConfig& config, int64_t index, int64_t liveStampNs,
-                          FrameSet* set) {
+Result<bool> readFrameSet(FrameSource& source, const CameraNodeConfig& config, int64_t index,
+                          int64_t liveStampNs, FrameSet* set) {
   const int n = source.frames();
   set->index = index;
   set->sourceFrame = 0;
@@ -475,7 +508,8 @@ Status frameMessages(const FrameSource& source, const CameraNodeConfig& config, 
     addMatrix(e->mutable_rotation(), f.localRotations[static_cast<size_t>(j)]);
     addMatrix(e->mutable_segment_rotation(), f.segmentRotations[static_cast<size_t>(j)]);
   }
-  for (size_t i = 0; i < lms.size(); ++i) fillPoint(pose->add_landmarks(), lms[i].name, f.landmarks[i], nullptr);
+  for (size_t i = 0; i < lms.size(); ++i)
+    fillPoint(pose->add_landmarks(), lms[i].name, f.landmarks[i], nullptr);
   out->push_back({"groundtruth/pose", pose, set.stampNs});
   const std::string maskEncoding = config.encoding == "raw" ? "raw" : "png";
   for (size_t v = 0; v < f.views.size(); ++v) {
@@ -491,7 +525,8 @@ Status frameMessages(const FrameSource& source, const CameraNodeConfig& config, 
     out->push_back({str("groundtruth/", name, "/labels"), l, set.stampNs});
     auto gv = std::make_shared<msgs::GroundTruthView>();
     *gv->mutable_header() = header(set, name);
-    for (size_t i = 0; i < lms.size(); ++i) fillPoint(gv->add_landmarks(), lms[i].name, f.landmarks[i], &view.landmarks[i]);
+    for (size_t i = 0; i < lms.size(); ++i)
+      fillPoint(gv->add_landmarks(), lms[i].name, f.landmarks[i], &view.landmarks[i]);
     for (int j = 0; j < sk.size(); ++j)
       fillPoint(gv->add_joints(), sk.joint(j).name, f.jointPositions[static_cast<size_t>(j)],
                 &view.joints[static_cast<size_t>(j)]);
@@ -502,9 +537,12 @@ Status frameMessages(const FrameSource& source, const CameraNodeConfig& config, 
 
 CameraPublisher::~CameraPublisher() = default;
 
-const std::vector<Camera>& CameraPublisher::cameras() const { return source_->cameras(); }
+const std::vector<Camera>& CameraPublisher::cameras() const {
+  return source_->cameras();
+}
 
-Result<std::unique_ptr<CameraPublisher>> CameraPublisher::create(Node& node, const CameraNodeConfig& config) {
+Result<std::unique_ptr<CameraPublisher>> CameraPublisher::create(Node& node,
+                                                                 const CameraNodeConfig& config) {
   std::unique_ptr<CameraPublisher> p(new CameraPublisher(node, config));
   auto src = openFrameSource(config);
   if (!src) return src.status();
@@ -527,18 +565,24 @@ Status CameraPublisher::advertise() {
     const std::string topic = str("camera/", cam.name, "/image");
     MC_RETURN_IF_ERROR(advertiseOne<msgs::Image>(topic, imageQos));
     imagePublishers_.push_back(publishers_[topic]);
-    MC_RETURN_IF_ERROR(advertiseOne<msgs::CameraCalibration>(str("camera/", cam.name, "/calibration"), QoS::latched(1)));
+    MC_RETURN_IF_ERROR(advertiseOne<msgs::CameraCalibration>(
+        str("camera/", cam.name, "/calibration"), QoS::latched(1)));
     if (withGroundTruth(*source_, config_)) {
-      MC_RETURN_IF_ERROR(advertiseOne<msgs::Image>(str("groundtruth/", cam.name, "/mask"), QoS::reliable()));
-      MC_RETURN_IF_ERROR(advertiseOne<msgs::Image>(str("groundtruth/", cam.name, "/labels"), QoS::reliable()));
-      MC_RETURN_IF_ERROR(advertiseOne<msgs::GroundTruthView>(str("groundtruth/", cam.name, "/landmarks"), QoS::reliable()));
+      MC_RETURN_IF_ERROR(
+          advertiseOne<msgs::Image>(str("groundtruth/", cam.name, "/mask"), QoS::reliable()));
+      MC_RETURN_IF_ERROR(
+          advertiseOne<msgs::Image>(str("groundtruth/", cam.name, "/labels"), QoS::reliable()));
+      MC_RETURN_IF_ERROR(advertiseOne<msgs::GroundTruthView>(
+          str("groundtruth/", cam.name, "/landmarks"), QoS::reliable()));
     }
   }
   if (withGroundTruth(*source_, config_)) {
     MC_RETURN_IF_ERROR(advertiseOne<msgs::GroundTruthPose>("groundtruth/pose", QoS::reliable()));
-    MC_RETURN_IF_ERROR(advertiseOne<msgs::GroundTruthSubject>("groundtruth/subject", QoS::latched(1)));
+    MC_RETURN_IF_ERROR(
+        advertiseOne<msgs::GroundTruthSubject>("groundtruth/subject", QoS::latched(1)));
   }
-  for (const auto& m : latchedMessages(*source_, config_)) MC_RETURN_IF_ERROR(publishers_[m.topic].publish(*m.message));
+  for (const auto& m : latchedMessages(*source_, config_))
+    MC_RETURN_IF_ERROR(publishers_[m.topic].publish(*m.message));
   return Status::ok();
 }
 
@@ -569,10 +613,13 @@ Status CameraPublisher::run() {
           return n >= want;
         },
         static_cast<int>(config_.waitTimeoutS * 1000));
-    if (!ok) node_.warn(str("starting without ", want, " image subscriber(s) after ", config_.waitTimeoutS, " s"));
+    if (!ok)
+      node_.warn(str("starting without ", want, " image subscriber(s) after ", config_.waitTimeoutS,
+                     " s"));
   }
-  const auto period = config_.rateHz > 0 ? std::chrono::nanoseconds(static_cast<int64_t>(1e9 / config_.rateHz))
-                                         : std::chrono::nanoseconds(0);
+  const auto period = config_.rateHz > 0
+                          ? std::chrono::nanoseconds(static_cast<int64_t>(1e9 / config_.rateHz))
+                          : std::chrono::nanoseconds(0);
   auto due = Clock::now();
   while (node_.ok() && !Node::signalled()) {
     auto more = publishNext();
@@ -581,7 +628,8 @@ Status CameraPublisher::run() {
     if (period.count() > 0) {
       due += period;
       while (node_.ok() && Clock::now() < due) {
-        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(due - Clock::now()).count();
+        const auto left =
+            std::chrono::duration_cast<std::chrono::milliseconds>(due - Clock::now()).count();
         node_.spinOnce(static_cast<int>(std::max<int64_t>(0, left)));
       }
       // Fell far behind (slow rendering): do not burst to catch up.
@@ -590,17 +638,19 @@ Status CameraPublisher::run() {
       node_.spinOnce(0);
     }
   }
-  node_.info(str("published ", published_, " frame set(s) of ", source_->cameras().size(), " view(s)"));
+  node_.info(
+      str("published ", published_, " frame set(s) of ", source_->cameras().size(), " view(s)"));
   if (config_.hold) node_.spin();
   return Status::ok();
 }
 
 int runCameraNodeMain(int argc, char** argv) {
-  NodeArgs args("camera",
-                "Publishes synchronised frame sets of calibrated views (camera/<view>/image, latched "
-                "camera/<view>/calibration) from the synthetic studio (with groundtruth/...), a capture "
-                "folder, video files or devices.",
-                argc, argv);
+  NodeArgs args(
+      "camera",
+      "Publishes synchronised frame sets of calibrated views (camera/<view>/image, latched "
+      "camera/<view>/calibration) from the synthetic studio (with groundtruth/...), a capture "
+      "folder, video files or devices.",
+      argc, argv);
   CameraNodeConfig config = declareCameraParams(args.params());
   if (auto exit = args.finish()) return *exit;
   if (auto s = config.validate(); !s.isOk()) {

@@ -41,7 +41,8 @@ struct CaptureOpenOptions {
 // Opens and checks a capture folder: the calibration exists and parses, every selected view
 // has a folder with 000000.png.. without gaps, all views have the same frame count, and (with
 // checkHeaders) every PNG header is readable and matches its camera's size.
-Result<CaptureFolder> openCaptureFolder(const std::string& dir, const CaptureOpenOptions& options = {});
+Result<CaptureFolder> openCaptureFolder(const std::string& dir,
+                                        const CaptureOpenOptions& options = {});
 
 // Reads one image as CV_8UC3 BGR (grey images are converted); fails naming the file when it
 // cannot be decoded or its size differs from the calibration.

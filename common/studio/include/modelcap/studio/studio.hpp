@@ -21,7 +21,8 @@ namespace modelcap {
 
 struct StudioOptions {
   uint64_t subjectSeed = 1;
-  std::string subjectModel = "body";  // body (common/body makeSubject) | ellipsoids (quick stand-in)
+  std::string subjectModel =
+      "body";                       // body (common/body makeSubject) | ellipsoids (quick stand-in)
   std::string rig = "orthogonal4";  // "orthogonal4" (front, left, back, right) or "ringN"
   int width = 640, height = 480;
   // "" or "still": the capture pose (arms out, feet apart); "arm-raise", "walk", "run",
@@ -64,11 +65,11 @@ struct StudioFrame {
   int index = 0;
   int64_t stampNs = 0;
   Pose pose;
-  std::vector<Eigen::Vector3d> jointPositions;   // world, metres, per skeleton joint
-  std::vector<Eigen::Matrix3d> localRotations;   // H-Anim Joint rotation (kinematics.hpp)
-  std::vector<Eigen::Matrix3d> segmentRotations; // world_T_segment rotation (rest -> posed)
-  std::vector<Eigen::Vector3d> landmarks;        // world, per subject landmark
-  std::vector<StudioView> views;                 // per camera (empty when not rendered)
+  std::vector<Eigen::Vector3d> jointPositions;    // world, metres, per skeleton joint
+  std::vector<Eigen::Matrix3d> localRotations;    // H-Anim Joint rotation (kinematics.hpp)
+  std::vector<Eigen::Matrix3d> segmentRotations;  // world_T_segment rotation (rest -> posed)
+  std::vector<Eigen::Vector3d> landmarks;         // world, per subject landmark
+  std::vector<StudioView> views;                  // per camera (empty when not rendered)
 };
 
 class Studio {
@@ -100,7 +101,8 @@ class Studio {
 };
 
 // Projects world points into a rendered view (visibility from its depth, mask lookup).
-std::vector<ViewPoint> projectPoints(const Camera& camera, const std::vector<Eigen::Vector3d>& points,
+std::vector<ViewPoint> projectPoints(const Camera& camera,
+                                     const std::vector<Eigen::Vector3d>& points,
                                      const RenderOutput& render);
 
 // Part-label ids of the studio: id = skeleton joint index of the segment (1..16), 0 background.

@@ -2,8 +2,8 @@
 // (layout in docs/capture-folder.md), and the contact sheet that shows it.
 #pragma once
 
-#include <opencv2/core.hpp>
 #include <functional>
+#include <opencv2/core.hpp>
 #include <string>
 
 #include "modelcap/core/status.hpp"

@@ -68,10 +68,10 @@ CameraNodeConfig declareCameraParams(ParamSet& params);
 
 // One synchronised frame set from a source.
 struct FrameSet {
-  int64_t index = 0;     // frame index in the stream (keeps counting when looping)
-  int sourceFrame = 0;   // frame within the source
+  int64_t index = 0;    // frame index in the stream (keeps counting when looping)
+  int sourceFrame = 0;  // frame within the source
   int64_t stampNs = 0;
-  std::vector<cv::Mat> images;      // per view, CV_8UC3 BGR (empty when `encoded` is set)
+  std::vector<cv::Mat> images;       // per view, CV_8UC3 BGR (empty when `encoded` is set)
   std::vector<std::string> encoded;  // per view, PNG file bytes (folder sources, png encoding)
   const StudioFrame* groundtruth = nullptr;  // studio only
 };
@@ -95,7 +95,8 @@ Result<std::unique_ptr<FrameSource>> openFrameSource(const CameraNodeConfig& con
 msgs::CameraCalibration toCalibrationMsg(const Camera& camera);
 Result<Camera> fromCalibrationMsg(const msgs::CameraCalibration& msg);
 // Encodes a BGR image as `encoding` (raw -> bgr8, png, jpeg).
-Status toImageMsg(const cv::Mat& bgr, const std::string& encoding, int jpegQuality, msgs::Image* out);
+Status toImageMsg(const cv::Mat& bgr, const std::string& encoding, int jpegQuality,
+                  msgs::Image* out);
 // Decodes any Image the node publishes back to BGR (mono8 -> CV_8U).
 Result<cv::Mat> fromImageMsg(const msgs::Image& msg);
 
@@ -108,7 +109,8 @@ struct TopicMessage {
 
 // The latched messages: per view camera/<view>/calibration, and groundtruth/subject (studio
 // with ground truth).
-std::vector<TopicMessage> latchedMessages(const FrameSource& source, const CameraNodeConfig& config);
+std::vector<TopicMessage> latchedMessages(const FrameSource& source,
+                                          const CameraNodeConfig& config);
 // The messages of one frame set in publishing order: camera/<view>/image per view, then the
 // ground truth (studio). `set` comes from source.read(); stamps and seq are taken from it.
 Status frameMessages(const FrameSource& source, const CameraNodeConfig& config, const FrameSet& set,
@@ -120,7 +122,8 @@ Result<bool> readFrameSet(FrameSource& source, const CameraNodeConfig& config, i
 // The node's publishing logic, driven by run() or by calling publishNext() from a test.
 class CameraPublisher {
  public:
-  static Result<std::unique_ptr<CameraPublisher>> create(Node& node, const CameraNodeConfig& config);
+  static Result<std::unique_ptr<CameraPublisher>> create(Node& node,
+                                                         const CameraNodeConfig& config);
   ~CameraPublisher();
 
   const std::vector<Camera>& cameras() const;
