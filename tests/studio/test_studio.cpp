@@ -7,6 +7,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "modelcap/body/bvh.hpp"
+#include "modelcap/body/motion.hpp"
 #include "modelcap/core/files.hpp"
 #include "modelcap/core/strings.hpp"
 #include "modelcap/studio/capture_folder.hpp"
@@ -232,4 +234,27 @@ TEST(Studio, ContactSheet) {
   so.layer = "colour";
   so.frame = 5;
   EXPECT_FALSE(makeContactSheet(dir.string(), so).isOk());
+}
+
+TEST(Studio, BvhMotionAndRingRig) {
+  // A BVH written from the procedural walk, read back through retargeting.
+  const KinematicModel model(Skeleton::capture(1.7), DofSet::kFull);
+  ProceduralOptions po;
+  po.frames = 4;
+  const BvhData bvh = clipToBvh(model, walkMotion(model, po));
+  fs::path dir = tempDir("bvh");
+  fs::create_directories(dir);
+  const std::string path = (dir / "walk.bvh").string();
+  ASSERT_TRUE(writeBvhFile(path, bvh).isOk());
+  auto o = small(path, 3);
+  o.rig = "ring6";
+  auto studio = Studio::create(o);
+  ASSERT_TRUE(studio.isOk()) << studio.status().message();
+  EXPECT_EQ((*studio)->frames(), 3);
+  ASSERT_EQ((*studio)->cameras().size(), 6u);
+  EXPECT_EQ((*studio)->cameras()[5].name, "cam05");
+  StudioFrame f;
+  ASSERT_TRUE((*studio)->frame(2, &f).isOk());
+  for (const auto& v : f.views)
+    for (const auto& j : v.joints) EXPECT_TRUE(j.inImage && j.onMask);
 }
