@@ -77,15 +77,7 @@ int bagRecord(const Globals& g, const RecordArgs& a) {
     auto sub = node.subscribeRaw(
         topic,
         [&](const RawMessage& m) {
-          bagtools::IncomingMessage in;
-          in.topic = m.info.topic;
-          in.type = m.info.type;
-          if (m.info.publisher) in.descriptorSet = m.info.publisher->descriptor_set();
-          in.seq = m.info.seq;
-          in.publishTimeNs = m.info.publishTimeNs;
-          in.receiveTimeNs = node.now();
-          in.data = m.data;
-          in.size = m.size;
+          const bagtools::IncomingMessage in = bagtools::incomingFrom(m, node.now());
           Status s = (*rec)->write(in);
           if (!s.isOk() && writeErrors++ == 0)
             std::fprintf(stderr, "modelcap: recording %s: %s\n", in.topic.c_str(), s.message().c_str());

@@ -23,18 +23,8 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 const std::string& masterAddr() {
-  static std::atomic<bool> stop{false};
-  static std::string address = [] {
-    std::promise<std::string> bound;
-    auto f = bound.get_future();
-    std::thread([&bound] {
-      MasterOptions o;
-      o.address = "tcp://127.0.0.1:*";
-      (void)runMaster(o, stop, [&](const std::string& ep) { bound.set_value(ep); });
-    }).detach();
-    return f.get();
-  }();
-  return address;
+  static MasterThread master;  // lives for the whole benchmark run
+  return master.address();
 }
 
 NodeOptions nodeOpts(const std::string& name) {

@@ -15,30 +15,6 @@
 namespace modelcap {
 namespace {
 
-class MasterThread {
- public:
-  MasterThread() {
-    std::promise<std::string> bound;
-    auto f = bound.get_future();
-    thread_ = std::thread([this, &bound] {
-      MasterOptions o;
-      o.address = "tcp://127.0.0.1:*";
-      Status s = runMaster(o, stop_, [&](const std::string& ep) { bound.set_value(ep); });
-      if (!s.isOk()) bound.set_value("");
-    });
-    address_ = f.get();
-  }
-  ~MasterThread() {
-    stop_ = true;
-    thread_.join();
-  }
-  const std::string& address() const { return address_; }
-
- private:
-  std::atomic<bool> stop_{false};
-  std::thread thread_;
-  std::string address_;
-};
 
 NodeOptions opts(const std::string& name, const std::string& master) {
   NodeOptions o;

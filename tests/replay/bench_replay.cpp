@@ -27,18 +27,8 @@ using Clock = std::chrono::steady_clock;
 constexpr int kFrames = 60;  // 2 s at 30 fps, 4 views: 240 images of 921 600 bytes
 
 const std::string& masterAddr() {
-  static std::atomic<bool> stop{false};
-  static std::string address = [] {
-    std::promise<std::string> bound;
-    auto f = bound.get_future();
-    std::thread([&bound] {
-      MasterOptions o;
-      o.address = "tcp://127.0.0.1:*";
-      (void)runMaster(o, stop, [&](const std::string& ep) { bound.set_value(ep); });
-    }).detach();
-    return f.get();
-  }();
-  return address;
+  static MasterThread master;  // lives for the whole benchmark run
+  return master.address();
 }
 
 NodeOptions opts(const std::string& name) {

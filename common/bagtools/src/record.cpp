@@ -6,6 +6,19 @@
 
 namespace modelcap::bagtools {
 
+IncomingMessage incomingFrom(const RawMessage& m, int64_t receiveTimeNs) {
+  IncomingMessage in;
+  in.topic = m.info.topic;
+  in.type = m.info.type;
+  if (m.info.publisher) in.descriptorSet = m.info.publisher->descriptor_set();
+  in.seq = m.info.seq;
+  in.publishTimeNs = m.info.publishTimeNs;
+  in.receiveTimeNs = receiveTimeNs;
+  in.data = m.data;
+  in.size = m.size;
+  return in;
+}
+
 namespace pb = google::protobuf;
 
 Status FlushingSink::write(const void* data, size_t size) {

@@ -71,26 +71,24 @@ Status LockstepCoordinator::waitForGraph(const std::vector<std::string>& topics,
   }
 }
 
-Status LockstepCoordinator::step(RawPublisher& publisher, const google::protobuf::Message& message,
-                                 int timeoutMs) {
+Status LockstepCoordinator::tagged(const std::function<Status()>& publish, int timeoutMs) {
   const uint64_t token = nextToken_++;
   node_.setLockstepToken(token);
-  Status s = publisher.publish(message);
+  Status s = publish();
   node_.setLockstepToken(0);
   auto roots = node_.takeLockstepProduced();
   MC_RETURN_IF_ERROR(s);
   return waitDone(token, roots, timeoutMs);
 }
 
+Status LockstepCoordinator::step(RawPublisher& publisher, const google::protobuf::Message& message,
+                                 int timeoutMs) {
+  return tagged([&] { return publisher.publish(message); }, timeoutMs);
+}
+
 Status LockstepCoordinator::stepSerialized(RawPublisher& publisher, const std::string& bytes,
                                            int timeoutMs) {
-  const uint64_t token = nextToken_++;
-  node_.setLockstepToken(token);
-  Status s = publisher.publishSerialized(bytes);
-  node_.setLockstepToken(0);
-  auto roots = node_.takeLockstepProduced();
-  MC_RETURN_IF_ERROR(s);
-  return waitDone(token, roots, timeoutMs);
+  return tagged([&] { return publisher.publishSerialized(bytes); }, timeoutMs);
 }
 
 Status LockstepCoordinator::waitDone(uint64_t token, const std::vector<msgs::MessageRef>& roots,

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <future>
 #include <random>
 
 #include "graph.pb.h"
@@ -108,6 +109,30 @@ Status runMaster(const MasterOptions& options, const std::atomic<bool>& stop,
     }
   }
   return Status::ok();
+}
+
+MasterThread::MasterThread(const std::string& address) {
+  std::promise<std::string> bound;
+  auto f = bound.get_future();
+  thread_ = std::thread([this, address, &bound] {
+    MasterOptions o;
+    o.address = address;
+    bool told = false;
+    status_ = runMaster(o, stop_, [&](const std::string& ep) {
+      told = true;
+      bound.set_value(ep);
+    });
+    if (!told) bound.set_value("");
+  });
+  address_ = f.get();
+  if (address_.empty()) {
+    thread_.join();  // runMaster returned: status_ says why
+  }
+}
+
+MasterThread::~MasterThread() {
+  stop_ = true;
+  if (thread_.joinable()) thread_.join();
 }
 
 }  // namespace modelcap

@@ -14,44 +14,13 @@
 #include "modelcap/replay/replay.hpp"
 
 namespace modelcap::replay {
-namespace {
-
-// A master for this replay only, on an ephemeral port.
-class PrivateMaster {
- public:
-  Status start() {
-    std::promise<std::string> bound;
-    auto f = bound.get_future();
-    thread_ = std::thread([this, &bound] {
-      MasterOptions o;
-      o.address = "tcp://127.0.0.1:*";
-      Status s = runMaster(o, stop_, [&](const std::string& ep) { bound.set_value(ep); });
-      if (!s.isOk()) bound.set_value("");
-    });
-    address_ = f.get();
-    if (address_.empty()) return unavailable("could not start a private master");
-    return Status::ok();
-  }
-  ~PrivateMaster() {
-    stop_ = true;
-    if (thread_.joinable()) thread_.join();
-  }
-  const std::string& address() const { return address_; }
-
- private:
-  std::atomic<bool> stop_{false};
-  std::thread thread_;
-  std::string address_;
-};
-
-}  // namespace
 
 Result<ReplayResult> runReplay(const ReplayOptions& o) {
   ReplayResult result;
   // Every node this process starts runs on sim time.
   setenv("MODELCAP_USE_SIM_TIME", "1", 1);
-  PrivateMaster master;
-  MC_RETURN_IF_ERROR(master.start());
+  MasterThread master;  // private to this replay, on an ephemeral port
+  if (master.address().empty()) return master.status();
   const std::string address = master.address();
 
   LoadOptions load;
@@ -93,16 +62,7 @@ Result<ReplayResult> runReplay(const ReplayOptions& o) {
     std::vector<Subscription> subs;
     for (const auto& topic : o.recordTopics) {
       auto sub = node.subscribeRaw(topic, [&](const RawMessage& m) {
-        bagtools::IncomingMessage in;
-        in.topic = m.info.topic;
-        in.type = m.info.type;
-        if (m.info.publisher) in.descriptorSet = m.info.publisher->descriptor_set();
-        in.seq = m.info.seq;
-        in.publishTimeNs = m.info.publishTimeNs;
-        in.receiveTimeNs = node.now();
-        in.data = m.data;
-        in.size = m.size;
-        Status s = (*rec)->write(in);
+        Status s = (*rec)->write(bagtools::incomingFrom(m, node.now()));
         if (!s.isOk() && recorderStatus.isOk()) recorderStatus = s;
       });
       if (!sub) {

@@ -69,6 +69,9 @@ struct IncomingMessage {
   size_t size = 0;
 };
 
+// A message as a subscribeRaw callback received it, stamped `receiveTimeNs` (the node clock).
+IncomingMessage incomingFrom(const RawMessage& message, int64_t receiveTimeNs);
+
 // The `header.stamp_ns` of a message whose type has a `header` message field with an int64
 // `stamp_ns` (the modelcap convention); nullopt when the type has none.
 std::optional<int64_t> headerStampNs(const google::protobuf::Message& message);

@@ -15,6 +15,7 @@
 // at start; others do on their first tagged message.
 #pragma once
 
+#include <functional>
 #include <map>
 #include <set>
 #include <string>
@@ -55,6 +56,8 @@ class LockstepCoordinator {
       return publisher != o.publisher ? publisher < o.publisher : seq < o.seq;
     }
   };
+  // Publishes under a fresh token and waits for the graph.
+  Status tagged(const std::function<Status()>& publish, int timeoutMs);
   Status refreshSubscriberCounts();
   Status waitDone(uint64_t token, const std::vector<msgs::MessageRef>& roots, int timeoutMs);
   size_t subscriptionsOf(const std::string& topic);

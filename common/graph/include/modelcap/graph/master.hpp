@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <thread>
 
 #include "modelcap/core/status.hpp"
 
@@ -32,6 +33,25 @@ Status runMaster(const MasterOptions& options, const std::atomic<bool>& stop,
 #include "graph.pb.h"
 
 namespace modelcap {
+
+// A master running on a background thread of this process, on an ephemeral port unless
+// told otherwise: tests, benchmarks and `modelcap bag replay` use it. Stops when destroyed.
+class MasterThread {
+ public:
+  explicit MasterThread(const std::string& address = "tcp://127.0.0.1:*");
+  ~MasterThread();
+  MasterThread(const MasterThread&) = delete;
+  MasterThread& operator=(const MasterThread&) = delete;
+  // The bound endpoint; empty when the master could not start (see status()).
+  const std::string& address() const { return address_; }
+  const Status& status() const { return status_; }
+
+ private:
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+  std::string address_;
+  Status status_;
+};
 
 // Asks the master at `address` for the graph without registering a node (CLI queries).
 Result<msgs::GraphState> queryMaster(const std::string& address, int timeoutMs = 2000);
