@@ -25,14 +25,16 @@ function(modelcap_executable)
   target_compile_options(${A_NAME} PRIVATE ${MODELCAP_WARNINGS})
 endfunction()
 
-# modelcap_test(NAME t SOURCES ... [DEPS ...] [LABELS ...] [TIMEOUT s])
+# modelcap_test(NAME t SOURCES ... [DEPS ...] [LABELS ...] [TIMEOUT s] [RESOURCE_LOCK name])
+# RESOURCE_LOCK serialises tests that share something outside the build (e.g. the npm
+# folder the interop tests install into on first use).
 # A GoogleTest binary; each TEST becomes one ctest entry. Tests run with the
 # build's bin/ folder in MODELCAP_BIN_DIR so multi-process tests find executables.
 function(modelcap_test)
   if(NOT MODELCAP_BUILD_TESTS)
     return()
   endif()
-  cmake_parse_arguments(A "" "NAME;TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
+  cmake_parse_arguments(A "" "NAME;TIMEOUT;RESOURCE_LOCK" "SOURCES;DEPS;LABELS" ${ARGN})
   if(NOT A_TIMEOUT)
     set(A_TIMEOUT 120)
   endif()
@@ -46,6 +48,9 @@ function(modelcap_test)
   set(props TIMEOUT ${A_TIMEOUT} ENVIRONMENT "MODELCAP_BIN_DIR=${CMAKE_BINARY_DIR}/bin")
   if(A_LABELS)
     list(APPEND props LABELS "${A_LABELS}")
+  endif()
+  if(A_RESOURCE_LOCK)
+    list(APPEND props RESOURCE_LOCK "${A_RESOURCE_LOCK}")
   endif()
   gtest_discover_tests(${A_NAME} DISCOVERY_MODE PRE_TEST PROPERTIES ${props})
 endfunction()

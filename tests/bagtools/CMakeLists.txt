@@ -1,5 +1,5 @@
 modelcap_test(NAME test_bagtools SOURCES test_bagtools.cpp DEPS modelcap_bagtools)
-modelcap_test(NAME test_bagtools_cli SOURCES test_bagtools_cli.cpp DEPS modelcap_bagtools TIMEOUT 300)
+modelcap_test(NAME test_bagtools_cli SOURCES test_bagtools_cli.cpp DEPS modelcap_bagtools TIMEOUT 300 RESOURCE_LOCK npm)
 if(MODELCAP_BUILD_TESTS)
   add_dependencies(test_bagtools_cli modelcap modelcap-test-talker modelcap-test-listener)
   target_include_directories(test_bagtools_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../graph)

@@ -272,16 +272,17 @@ nodes:
 
 TEST(LaunchFile, ValidationModeKeepsMissingExecutables) {
   TempDir dir;
+  // A node that does not exist anywhere (modelcap-camera does now, in build/bin).
   const std::string path = dir.write("main.yaml", R"(nodes:
-  - executable: modelcap-camera
+  - executable: modelcap-no-such-node
 )");
   LoadOptions o = testOptions();
   o.requireExecutables = false;
   auto plan = loadLaunchFile(path, {}, o);
   ASSERT_TRUE(plan.isOk()) << plan.status().toString();
-  EXPECT_EQ(plan->nodes[0].name, "camera");
+  EXPECT_EQ(plan->nodes[0].name, "no-such-node");
   EXPECT_TRUE(plan->nodes[0].executablePath.empty());
-  EXPECT_NE(formatPlan(*plan).find("camera [executable not found]"), std::string::npos);
+  EXPECT_NE(formatPlan(*plan).find("no-such-node [executable not found]"), std::string::npos);
 }
 
 TEST(LaunchFile, ParseLaunchArgs) {
