@@ -280,9 +280,9 @@ TEST(LaunchFile, ValidationModeKeepsMissingExecutables) {
   o.requireExecutables = false;
   auto plan = loadLaunchFile(path, {}, o);
   ASSERT_TRUE(plan.isOk()) << plan.status().toString();
-  EXPECT_EQ(plan->nodes[0].name, "no-such-node");
+  EXPECT_EQ(plan->nodes[0].name, "no_such_node");  // a derived name uses _ for -
   EXPECT_TRUE(plan->nodes[0].executablePath.empty());
-  EXPECT_NE(formatPlan(*plan).find("no-such-node [executable not found]"), std::string::npos);
+  EXPECT_NE(formatPlan(*plan).find("no_such_node [executable not found]"), std::string::npos);
 }
 
 TEST(LaunchFile, ParseLaunchArgs) {
