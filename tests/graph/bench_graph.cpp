@@ -1,6 +1,7 @@
 // Middleware throughput and latency, each beside raw ZeroMQ doing the same in the same run:
 // raw = an XPUB (NODROP, same high-water marks) to a SUB, one frame per message, the
-// payload copied into the frame once (as serialization does for modelcap).
+// payload copied into the frame once (as serialization does for modelcap), each side with
+// its own ZeroMQ context (I/O thread) as two processes — or two modelcap nodes — have.
 #include <benchmark/benchmark.h>
 
 #include <atomic>
@@ -80,7 +81,7 @@ void rawThroughput(benchmark::State& state, size_t size, bool tcp) {
   const int n = countFor(size);
   std::string payload(size, 'x');
   for (auto _ : state) {
-    zmq::context_t ctx(1);
+    zmq::context_t ctx(1), subCtx(1);
     zmq::socket_t pub(ctx, zmq::socket_type::xpub);
     pub.set(zmq::sockopt::xpub_nodrop, 1);
     pub.set(zmq::sockopt::sndhwm, 1000);
@@ -88,7 +89,7 @@ void rawThroughput(benchmark::State& state, size_t size, bool tcp) {
     std::string ep = tcp ? "tcp://127.0.0.1:*" : "ipc:///tmp/modelcap-bench-raw-" + std::to_string(getpid());
     pub.bind(ep);
     ep = pub.get(zmq::sockopt::last_endpoint);
-    zmq::socket_t sub(ctx, zmq::socket_type::sub);
+    zmq::socket_t sub(subCtx, zmq::socket_type::sub);
     sub.set(zmq::sockopt::rcvhwm, 1000);
     sub.set(zmq::sockopt::linger, 0);
     sub.set(zmq::sockopt::subscribe, "");
@@ -167,15 +168,16 @@ void rawLatency(benchmark::State& state, size_t size, bool tcp) {
   const int n = rttCount(size);
   std::string payload(size, 'x');
   for (auto _ : state) {
-    zmq::context_t ctx(1);
-    auto makePair = [&](const std::string& tag, zmq::socket_t& pub, zmq::socket_t& sub) {
-      pub = zmq::socket_t(ctx, zmq::socket_type::xpub);
+    zmq::context_t ctxA(1), ctxB(1);  // the pinging side and the echoing side
+    auto makePair = [&](const std::string& tag, zmq::socket_t& pub, zmq::socket_t& sub,
+                        zmq::context_t& pubCtx, zmq::context_t& subCtx) {
+      pub = zmq::socket_t(pubCtx, zmq::socket_type::xpub);
       pub.set(zmq::sockopt::xpub_nodrop, 1);
       pub.set(zmq::sockopt::linger, 0);
       std::string ep = tcp ? "tcp://127.0.0.1:*" : "ipc:///tmp/modelcap-bench-" + tag + std::to_string(getpid());
       pub.bind(ep);
       ep = pub.get(zmq::sockopt::last_endpoint);
-      sub = zmq::socket_t(ctx, zmq::socket_type::sub);
+      sub = zmq::socket_t(subCtx, zmq::socket_type::sub);
       sub.set(zmq::sockopt::linger, 0);
       sub.set(zmq::sockopt::subscribe, "");
       sub.connect(ep);
@@ -183,8 +185,8 @@ void rawLatency(benchmark::State& state, size_t size, bool tcp) {
       (void)pub.recv(s);
     };
     zmq::socket_t pingPub, pingSub, pongPub, pongSub;
-    makePair("ping", pingPub, pingSub);
-    makePair("pong", pongPub, pongSub);
+    makePair("ping", pingPub, pingSub, ctxA, ctxB);
+    makePair("pong", pongPub, pongSub, ctxB, ctxA);
     std::thread echo([&] {
       for (int i = 0; i < n; ++i) {
         zmq::message_t m;
