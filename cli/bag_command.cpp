@@ -19,16 +19,8 @@
 namespace modelcap::cli {
 namespace {
 
-std::string normalise(const std::string& t) { return t.empty() || t[0] == '/' ? t : "/" + t; }
-
 NodeOptions bagNode(const Globals& g, const std::string& role) {
-  NodeOptions o;
-  o.name = str("/_modelcap_bag/", role, "_", getpid());
-  o.masterAddress = masterAddress(g.master);
-  o.publishLog = false;
-  o.quiet = true;
-  o.handleSignals = true;
-  return o;
+  return toolNode(g, "/_modelcap_bag", role);
 }
 
 // ---- record ---------------------------------------------------------------------------
@@ -89,7 +81,7 @@ int bagRecord(const Globals& g, const RecordArgs& a) {
     return Status::ok();
   };
   for (const auto& t : a.topics) {
-    Status s = subscribe(normalise(t));
+    Status s = subscribe(absoluteName(t));
     if (!s.isOk()) return fail(str("cannot subscribe to ", t, ": ", s.message()));
   }
   auto discover = [&] {
@@ -156,7 +148,7 @@ struct PlayArgs {
 int bagPlay(const Globals& g, const PlayArgs& a) {
   bagtools::PlayOptions o;
   o.path = a.file;
-  for (const auto& t : a.topics) o.topics.insert(normalise(t));
+  for (const auto& t : a.topics) o.topics.insert(absoluteName(t));
   o.startS = a.start;
   o.durationS = a.duration;
   o.loop = a.loop;
@@ -165,7 +157,7 @@ int bagPlay(const Globals& g, const PlayArgs& a) {
   for (const auto& r : a.remaps) {
     auto p = bagtools::parseRemap(r);
     if (!p) return fail(p.status().message());
-    o.remaps[normalise(p->first)] = normalise(p->second);
+    o.remaps[absoluteName(p->first)] = absoluteName(p->second);
   }
   {
     // Fail on an unreadable file before joining the graph.
@@ -198,7 +190,7 @@ int bagPlay(const Globals& g, const PlayArgs& a) {
     auto lp = std::make_unique<bagtools::LockstepPacing>(*coordinator,
                                                          static_cast<int>(a.stepTimeout * 1000));
     std::vector<std::string> nodes;
-    for (const auto& n : a.waitNodes) nodes.push_back(normalise(n));
+    for (const auto& n : a.waitNodes) nodes.push_back(absoluteName(n));
     lp->expectNodes(nodes, static_cast<int>(std::max(1.0, a.waitSubscribers) * 1000));
     pacing = std::move(lp);
   } else {
@@ -262,7 +254,7 @@ void addBagCommand(CLI::App& app, Globals& g, Runner& run) {
   c->callback([&run, cat] {
     run = [cat] {
       std::set<std::string> topics;
-      for (const auto& t : cat->topics) topics.insert(normalise(t));
+      for (const auto& t : cat->topics) topics.insert(absoluteName(t));
       auto n = bagtools::catBag(cat->file, topics, cat->json, stdout);
       std::fflush(stdout);
       if (!n) return fail(n.status().message());
@@ -282,7 +274,7 @@ void addBagCommand(CLI::App& app, Globals& g, Runner& run) {
   e->add_option("--out", ex->out, "Output folder (created)")->required();
   e->callback([&run, ex] {
     run = [ex] {
-      auto r = bagtools::exportTopic(ex->file, normalise(ex->topic), ex->out);
+      auto r = bagtools::exportTopic(ex->file, absoluteName(ex->topic), ex->out);
       if (!r) return fail(r.status().message());
       std::printf("exported %llu messages to %s", static_cast<unsigned long long>(r->messages),
                   r->jsonlPath.c_str());

@@ -6,6 +6,8 @@
 #include <functional>
 #include <string>
 
+#include "modelcap/graph/node.hpp"
+
 namespace modelcap::cli {
 
 // Options every verb shares.
@@ -23,6 +25,13 @@ void addLaunchCommand(CLI::App& app, Globals& g, Runner& run);
 void addStudioCommand(CLI::App& app, Globals& g, Runner& run);  // studio render/sheet/bag
 void addReplayCommands(CLI::App& app, Globals& g, Runner& run);  // bag replay/diff (after bag)
 void addBagCommand(CLI::App& app, Globals& g, Runner& run);  // bag record/info/cat/export/recover/play
+
+// "/chatter" for "chatter": topic and node names typed on the command line are absolute.
+std::string absoluteName(const std::string& name);
+
+// Options for a node the CLI runs itself (echo, pub, record, play): an anonymous name
+// under `group` (e.g. "/_modelcap_cli"), quiet, no /log, stopped by Ctrl-C.
+NodeOptions toolNode(const Globals& g, const std::string& group, const std::string& role);
 
 // Prints "modelcap: <message>" on stderr and returns exit code 1.
 int fail(const std::string& message);

@@ -53,17 +53,9 @@ std::string topicType(const msgs::TopicState& t) {
   return types.empty() ? "(unknown)" : join({types.begin(), types.end()}, ", ");
 }
 
-std::string normaliseTopic(const std::string& t) { return t.empty() || t[0] == '/' ? t : "/" + t; }
-
-// A node for the CLI's own subscriptions and publications: anonymous, quiet, no /log.
+// A node for the CLI's own subscriptions and publications.
 NodeOptions cliNode(const Globals& g, const std::string& role) {
-  NodeOptions o;
-  o.name = str("/_modelcap_cli/", role, "_", getpid());
-  o.masterAddress = masterAddress(g.master);
-  o.publishLog = false;
-  o.quiet = true;
-  o.handleSignals = true;
-  return o;
+  return toolNode(g, "/_modelcap_cli", role);
 }
 
 std::string unknownTopic(const msgs::GraphState& s, const std::string& topic) {
@@ -105,7 +97,7 @@ int nodeList(const Globals& g) {
 int nodeInfo(const Globals& g, const std::string& rawName) {
   auto s = graph(g);
   if (!s) return fail(s.status().message());
-  const std::string name = normaliseTopic(rawName);
+  const std::string name = absoluteName(rawName);
   const msgs::NodeInfo* node = nullptr;
   for (const auto& n : s->nodes())
     if (n.name() == name) node = &n;
@@ -143,7 +135,7 @@ int topicList(const Globals& g, bool verbose) {
 int topicInfo(const Globals& g, const std::string& rawTopic) {
   auto s = graph(g);
   if (!s) return fail(s.status().message());
-  const std::string topic = normaliseTopic(rawTopic);
+  const std::string topic = absoluteName(rawTopic);
   const msgs::TopicState* t = findTopic(*s, topic);
   if (!t) return fail(unknownTopic(*s, topic));
   std::map<uint64_t, msgs::PublisherStats> ps;
@@ -177,7 +169,7 @@ int topicInfo(const Globals& g, const std::string& rawTopic) {
 int topicEcho(const Globals& g, const std::string& rawTopic, int count, bool json) {
   auto s = graph(g);
   if (!s) return fail(s.status().message());
-  const std::string topic = normaliseTopic(rawTopic);
+  const std::string topic = absoluteName(rawTopic);
   if (!findTopic(*s, topic)) {
     std::fprintf(stderr, "modelcap: no publisher on %s yet; waiting (Ctrl-C to stop)\n",
                  topic.c_str());
@@ -212,7 +204,7 @@ int topicRate(const Globals& g, const std::string& rawTopic, bool bandwidth, int
               int reports) {
   auto s = graph(g);
   if (!s) return fail(s.status().message());
-  const std::string topic = normaliseTopic(rawTopic);
+  const std::string topic = absoluteName(rawTopic);
   if (!findTopic(*s, topic)) return fail(unknownTopic(*s, topic));
   Node node(cliNode(g, bandwidth ? "bw" : "hz"));
   using Clock = std::chrono::steady_clock;
@@ -274,7 +266,7 @@ int topicPub(const Globals& g, const std::string& rawTopic, const std::string& t
              const std::string& text, int count, double rate, bool latch) {
   auto s = graph(g);
   if (!s) return fail(s.status().message());
-  const std::string topic = normaliseTopic(rawTopic);
+  const std::string topic = absoluteName(rawTopic);
   DynamicTypes types;
   for (const auto& t : s->topics())
     for (const auto& p : t.publishers())

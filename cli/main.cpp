@@ -1,9 +1,27 @@
 // modelcap: the command line of the capture graph.
 #include <cstdio>
 
+#include <unistd.h>
+
 #include "commands.hpp"
+#include "modelcap/core/strings.hpp"
+#include "modelcap/graph/master.hpp"
 
 namespace modelcap::cli {
+std::string absoluteName(const std::string& name) {
+  return name.empty() || name[0] == '/' ? name : "/" + name;
+}
+
+NodeOptions toolNode(const Globals& g, const std::string& group, const std::string& role) {
+  NodeOptions o;
+  o.name = str(group, "/", role, "_", getpid());
+  o.masterAddress = masterAddress(g.master);
+  o.publishLog = false;
+  o.quiet = true;
+  o.handleSignals = true;
+  return o;
+}
+
 int fail(const std::string& message) {
   std::fprintf(stderr, "modelcap: %s\n", message.c_str());
   return 1;

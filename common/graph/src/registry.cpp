@@ -14,6 +14,13 @@ msgs::MasterReply Registry::makeReply(const msgs::MasterRequest& request) const 
   return reply;
 }
 
+msgs::MasterReply Registry::makeEvent() const {
+  msgs::MasterReply ev;
+  ev.set_master_instance(instance_);
+  ev.set_ok(true);
+  return ev;
+}
+
 const Registry::NodeEntry* Registry::nodeOf(const std::string& name) const {
   auto it = nodes_.find(name);
   return it == nodes_.end() ? nullptr : &it->second;
@@ -98,9 +105,7 @@ std::vector<Outgoing> Registry::handle(const std::string& peer, const msgs::Mast
         if (!isNew) continue;
         const NodeEntry* n = nodeOf(sub.node());
         if (!n) continue;
-        msgs::MasterReply ev;
-        ev.set_master_instance(instance_);
-        ev.set_ok(true);
+        msgs::MasterReply ev = makeEvent();
         *ev.mutable_publisher_up() = info;
         out.push_back({n->peer, ev});
       }
@@ -125,9 +130,7 @@ std::vector<Outgoing> Registry::handle(const std::string& peer, const msgs::Mast
         if (!isNew) continue;
         const NodeEntry* n = nodeOf(pub.node());
         if (!n) continue;
-        msgs::MasterReply ev;
-        ev.set_master_instance(instance_);
-        ev.set_ok(true);
+        msgs::MasterReply ev = makeEvent();
         *ev.mutable_subscriber_up() = info;
         out.push_back({n->peer, ev});
       }
@@ -160,9 +163,7 @@ void Registry::removePublisher(uint64_t id, std::vector<Outgoing>& out) {
     if (sub.topic() != info.topic() || !told.insert(sub.node()).second) continue;
     const NodeEntry* n = nodeOf(sub.node());
     if (!n) continue;
-    msgs::MasterReply ev;
-    ev.set_master_instance(instance_);
-    ev.set_ok(true);
+    msgs::MasterReply ev = makeEvent();
     *ev.mutable_publisher_down() = info;
     out.push_back({n->peer, ev});
   }
@@ -179,9 +180,7 @@ void Registry::removeSubscriber(uint64_t id, std::vector<Outgoing>& out) {
     if (pub.topic() != info.topic() || !told.insert(pub.node()).second) continue;
     const NodeEntry* n = nodeOf(pub.node());
     if (!n) continue;
-    msgs::MasterReply ev;
-    ev.set_master_instance(instance_);
-    ev.set_ok(true);
+    msgs::MasterReply ev = makeEvent();
     *ev.mutable_subscriber_down() = info;
     out.push_back({n->peer, ev});
   }

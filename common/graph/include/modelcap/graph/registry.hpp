@@ -38,6 +38,7 @@ class Registry {
   };
 
   msgs::MasterReply makeReply(const msgs::MasterRequest& request) const;
+  msgs::MasterReply makeEvent() const;  // an unsolicited event from this master
   void removeNode(const std::string& name, std::vector<Outgoing>& out);
   void removePublisher(uint64_t id, std::vector<Outgoing>& out);
   void removeSubscriber(uint64_t id, std::vector<Outgoing>& out);
