@@ -30,8 +30,12 @@ TEST(BagCrc, MatchesKnownValueAndPortable) {
   std::mt19937 rng(1);
   std::string buf(100000, '\0');
   for (auto& c : buf) c = static_cast<char>(rng());
-  for (size_t len : {0, 1, 15, 16, 63, 64, 127, 128, 129, 1000, 4097, 99999}) {
+  // Lengths around every path's thresholds (table, 16/64-byte PCLMUL, 256-byte VPCLMULQDQ
+  // folds), at aligned and odd start addresses.
+  for (size_t len : {0, 1, 15, 16, 63, 64, 127, 128, 129, 255, 256, 511, 512, 513, 767, 768, 1000,
+                     1023, 1024, 1041, 4097, 65536 + 48, 99999}) {
     EXPECT_EQ(crc32Update(0, buf.data(), len), internal::crc32Portable(0, buf.data(), len)) << len;
+    EXPECT_EQ(crc32Update(7, buf.data() + 3, len), internal::crc32Portable(7, buf.data() + 3, len)) << len;
     for (size_t split : {size_t{0}, len / 3, len}) {
       uint32_t a = crc32Update(0, buf.data(), split);
       uint32_t b = crc32Update(0, buf.data() + split, len - split);
@@ -39,6 +43,33 @@ TEST(BagCrc, MatchesKnownValueAndPortable) {
       EXPECT_EQ(crc32Update(a, buf.data() + split, len - split), crc32Update(0, buf.data(), len));
     }
   }
+}
+
+TEST(BagBuffer, GrowsWithoutLosingBytesAndKeepsCapacity) {
+  ByteBuffer b;
+  EXPECT_TRUE(b.empty());
+  b.append("abc", 3);
+  b.resize(2);
+  EXPECT_EQ(b.view(), "ab");
+  // Large sizes are mapped (huge pages): content survives growth across that boundary.
+  std::string big(5u << 20, '\0');
+  for (size_t i = 0; i < big.size(); ++i) big[i] = static_cast<char>(i * 13 + (i >> 11));
+  b.append(big.data(), big.size());
+  ASSERT_EQ(b.size(), big.size() + 2);
+  EXPECT_EQ(b.view().substr(0, 2), "ab");
+  EXPECT_TRUE(b.view().substr(2) == big);
+  const size_t cap = b.capacity();
+  b.clear();
+  b.resizeForOverwrite(100);
+  EXPECT_EQ(b.capacity(), cap);
+  ByteBuffer moved(std::move(b));
+  EXPECT_EQ(moved.capacity(), cap);
+  EXPECT_EQ(b.capacity(), 0u);  // NOLINT(bugprone-use-after-move): moved-from is empty
+  ByteBuffer other;
+  other.append("xy", 2);
+  other.swap(moved);
+  EXPECT_EQ(moved.view(), "xy");
+  EXPECT_EQ(other.size(), 100u);
 }
 
 class BagRoundTrip : public ::testing::TestWithParam<Compression> {};
@@ -63,6 +94,21 @@ TEST_P(BagRoundTrip, IndexedAndStreamingAgree) {
                    [&](size_t a, size_t b) { return written[a].logTime < written[b].logTime; });
   size_t i = 0;
   Status s = reader.forEach({}, [&](const MessageView& m) {
+    const Sample& e = written[order[i++]];
+    EXPECT_EQ(m.message.sequence, e.sequence);
+    EXPECT_EQ(m.message.logTime, e.logTime);
+    EXPECT_EQ(m.message.publishTime, e.logTime + 1);
+    EXPECT_EQ(m.message.data, e.data);
+    EXPECT_EQ(m.message.channelId, e.channel);
+    EXPECT_NE(m.channel, nullptr);
+    return true;
+  });
+  ASSERT_TRUE(s.isOk()) << s.toString();
+  EXPECT_EQ(i, written.size());
+  // The same without copies: payloads viewed in the cursor's chunk buffers, which are
+  // recycled while chunks overlap in time (these do: random times over many chunks).
+  i = 0;
+  s = reader.forEachBorrowed({}, [&](const BorrowedMessage& m) {
     const Sample& e = written[order[i++]];
     EXPECT_EQ(m.message.sequence, e.sequence);
     EXPECT_EQ(m.message.logTime, e.logTime);

@@ -32,9 +32,9 @@ size_t nextCapacity(size_t produced, uint64_t limit) {
 
 }  // namespace
 
-Status compress(std::string_view codec, int level, std::string_view in, std::string& out) {
+Status compress(std::string_view codec, int level, std::string_view in, ByteBuffer& out) {
   if (codec == "zstd") {
-    out.resize(ZSTD_compressBound(in.size()));
+    out.resizeForOverwrite(ZSTD_compressBound(in.size()));
     size_t n = ZSTD_compressCCtx(zstdCtx().c, out.data(), out.size(), in.data(), in.size(), level);
     if (ZSTD_isError(n)) return internalError(str("zstd compression failed: ", ZSTD_getErrorName(n)));
     out.resize(n);
@@ -45,7 +45,7 @@ Status compress(std::string_view codec, int level, std::string_view in, std::str
     prefs.frameInfo.contentSize = in.size();
     prefs.frameInfo.blockSizeID = LZ4F_max4MB;
     prefs.compressionLevel = level;
-    out.resize(LZ4F_compressFrameBound(in.size(), &prefs));
+    out.resizeForOverwrite(LZ4F_compressFrameBound(in.size(), &prefs));
     size_t n = LZ4F_compressFrame(out.data(), out.size(), in.data(), in.size(), &prefs);
     if (LZ4F_isError(n)) return internalError(str("lz4 compression failed: ", LZ4F_getErrorName(n)));
     out.resize(n);
@@ -55,8 +55,12 @@ Status compress(std::string_view codec, int level, std::string_view in, std::str
 }
 
 Status decompress(std::string_view codec, std::string_view in, uint64_t uncompressedSize,
-                  std::string& out, const std::string& where) {
-  out.clear();
+                  ByteBuffer& out, const std::string& where) {
+  // Start with what the buffer already holds (reused across chunks) or the first step.
+  auto firstSize = [&] {
+    return static_cast<size_t>(std::max<uint64_t>(
+        std::min<uint64_t>(out.capacity(), uncompressedSize), nextCapacity(0, uncompressedSize)));
+  };
   if (codec == "zstd") {
     ZSTD_DCtx* d = zstdCtx().d;
     ZSTD_DCtx_reset(d, ZSTD_reset_session_only);
@@ -68,7 +72,7 @@ Status decompress(std::string_view codec, std::string_view in, uint64_t uncompre
     }
     ZSTD_inBuffer ib{in.data(), in.size(), 0};
     size_t produced = 0;
-    out.resize(nextCapacity(0, uncompressedSize));
+    out.resizeForOverwrite(firstSize());
     for (;;) {
       ZSTD_outBuffer ob{out.data(), out.size(), produced};
       size_t r = ZSTD_decompressStream(d, &ob, &ib);
@@ -114,7 +118,7 @@ Status decompress(std::string_view codec, std::string_view in, uint64_t uncompre
     size_t produced = 0;
     size_t consumed = 0;
     int stalled = 0;
-    out.resize(nextCapacity(0, uncompressedSize));
+    out.resizeForOverwrite(firstSize());
     for (;;) {
       size_t dstSize = out.size() - produced;
       size_t srcSize = in.size() - consumed;

@@ -40,33 +40,46 @@ Status checkChunkFraming(std::string_view data, uint64_t chunkOffset) {
   return Status::ok();
 }
 
-// Decompresses and checks a chunk; `out` receives the uncompressed records.
-Status expandChunk(Chunk& chunk, uint64_t offset, bool checkCrc, uint64_t maxBytes,
-                   std::string& out) {
-  const std::string where = str("Chunk record at offset ", offset);
+// Checks a chunk and finds its uncompressed records: `records` = chunk.records itself when
+// the chunk is uncompressed (no copy), else the bytes decompressed into `out`.
+Status expandChunk(const ChunkRef& chunk, uint64_t offset, bool checkCrc, uint64_t maxBytes,
+                   ByteBuffer& out, std::string_view& records) {
   if (chunk.uncompressedSize > maxBytes) {
-    return dataLoss(str(where, ": uncompressed size ", chunk.uncompressedSize,
-                        " is beyond the limit of ", maxBytes, " bytes"));
+    return dataLoss(str("Chunk record at offset ", offset, ": uncompressed size ",
+                        chunk.uncompressedSize, " is beyond the limit of ", maxBytes, " bytes"));
   }
   if (chunk.compression.empty()) {
     if (chunk.records.size() != chunk.uncompressedSize) {
-      return dataLoss(str(where, ": uncompressed chunk holds ", chunk.records.size(),
-                          " bytes but declares ", chunk.uncompressedSize));
+      return dataLoss(str("Chunk record at offset ", offset, ": uncompressed chunk holds ",
+                          chunk.records.size(), " bytes but declares ", chunk.uncompressedSize));
     }
-    out.swap(chunk.records);
-    chunk.records.clear();
+    records = chunk.records;
   } else {
-    MC_RETURN_IF_ERROR(internal::decompress(chunk.compression, chunk.records,
-                                            chunk.uncompressedSize, out, where));
+    MC_RETURN_IF_ERROR(internal::decompress(chunk.compression, chunk.records, chunk.uncompressedSize,
+                                            out, str("Chunk record at offset ", offset)));
+    records = out.view();
   }
   if (checkCrc && chunk.uncompressedCrc != 0) {
-    const uint32_t crc = crc32(out);
+    const uint32_t crc = crc32(records);
     if (crc != chunk.uncompressedCrc) {
-      return dataLoss(str(where, ": CRC mismatch (stored ", chunk.uncompressedCrc, ", computed ",
-                          crc, ")"));
+      return dataLoss(str("Chunk record at offset ", offset, ": CRC mismatch (stored ",
+                          chunk.uncompressedCrc, ", computed ", crc, ")"));
     }
   }
-  return checkChunkFraming(out, offset);
+  return checkChunkFraming(records, offset);
+}
+
+// Sets `rec` to the message, reusing the payload string of a Message already in it.
+void assignMessage(Record& rec, const MessageRef& m) {
+  if (auto* msg = std::get_if<Message>(&rec)) {
+    msg->channelId = m.channelId;
+    msg->sequence = m.sequence;
+    msg->logTime = m.logTime;
+    msg->publishTime = m.publishTime;
+    msg->data.assign(m.data);
+  } else {
+    rec = Message{m.channelId, m.sequence, m.logTime, m.publishTime, std::string(m.data)};
+  }
 }
 
 uint64_t attachmentFieldsLength(const Attachment& a) {
@@ -91,14 +104,21 @@ Result<bool> StreamReader::next(StreamRecord& out) {
                                static_cast<size_t>(len));
       const uint64_t inner = chunkPos_;
       chunkPos_ += kRecordPrefixSize + static_cast<size_t>(len);
-      auto rec = parseRecord(op, content, chunkOffset_);
-      if (!rec) {
+      Status bad;
+      if (op == 0x05) {
+        auto m = parseMessageRef(content, chunkOffset_);
+        if (m) assignMessage(out.record, *m);
+        else bad = m.status();
+      } else {
+        auto rec = parseRecord(op, content, chunkOffset_);
+        if (rec) out.record = std::move(rec).value();
+        else bad = rec.status();
+      }
+      if (!bad.isOk()) {
         inChunk_ = false;
         canContinue_ = true;
-        return dataLoss(str(rec.status().message(), " (inside the chunk, at ", inner,
-                            " in its records)"));
+        return dataLoss(str(bad.message(), " (inside the chunk, at ", inner, " in its records)"));
       }
-      out.record = std::move(rec).value();
       out.offset = chunkOffset_;
       out.inChunk = true;
       out.offsetInChunk = inner;
@@ -155,7 +175,7 @@ Result<bool> StreamReader::nextTopLevel(StreamRecord& out) {
     done_ = true;
     return dataLoss(str(at(op, offset), " has length ", len, ", 20 expected"));
   }
-  content_.resize(static_cast<size_t>(len));
+  content_.resizeForOverwrite(static_cast<size_t>(len));
   Status rs = src_.read(pos_ + kRecordPrefixSize, static_cast<size_t>(len), content_.data());
   if (!rs.isOk()) {
     done_ = true;
@@ -169,6 +189,51 @@ Result<bool> StreamReader::nextTopLevel(StreamRecord& out) {
     const size_t n = op == 0x02 ? 16 : content_.size();
     runningCrc_ = crc32Update(runningCrc_, content_.data(), n);
   }
+  out.offset = offset;
+  out.inChunk = false;
+  out.offsetInChunk = 0;
+  // Messages and chunks are parsed in place (no copy of their bulk bytes).
+  if (op == 0x05 || op == 0x06) {
+    Status bad;
+    if (op == 0x05) {
+      auto m = parseMessageRef(content_, offset);
+      if (!m) {
+        bad = m.status();
+      } else {
+        assignMessage(out.record, *m);
+      }
+    } else {
+      auto c = parseChunkRef(content_, offset);
+      if (!c) {
+        bad = c.status();
+      } else {
+        const ChunkRef& chunk = *c;
+        std::string_view records;
+        // Uncompressed records stay where they were read: chunkBuf_ takes content_'s memory.
+        if (chunk.compression.empty()) content_.swap(chunkBuf_);
+        Status s = expandChunk(chunk, offset, opt_.checkCrcs, opt_.maxChunkBytes, chunkBuf_, records);
+        if (!s.isOk()) {
+          canContinue_ = true;
+          lastGoodEnd_ = pos_;
+          return s;
+        }
+        out.record = Chunk{chunk.messageStartTime, chunk.messageEndTime, chunk.uncompressedSize,
+                           chunk.uncompressedCrc, std::string(chunk.compression),
+                           opt_.keepChunkBytes ? std::string(chunk.records) : std::string()};
+        chunkData_ = records;
+        chunkPos_ = 0;
+        chunkOffset_ = offset;
+        inChunk_ = opt_.expandChunks;
+      }
+    }
+    if (!bad.isOk()) {
+      canContinue_ = true;
+      crcBroken_ = true;
+      return bad;
+    }
+    lastGoodEnd_ = pos_;
+    return true;
+  }
   auto parsed = parseRecord(op, content_, offset);
   if (!parsed) {
     canContinue_ = op != 0x02;
@@ -177,9 +242,6 @@ Result<bool> StreamReader::nextTopLevel(StreamRecord& out) {
     return parsed.status();
   }
   Record& rec = parsed.value();
-  out.offset = offset;
-  out.inChunk = false;
-  out.offsetInChunk = 0;
   switch (op) {
     case 0x0F: {
       const uint32_t stored = std::get<DataEnd>(rec).dataSectionCrc;
@@ -212,26 +274,10 @@ Result<bool> StreamReader::nextTopLevel(StreamRecord& out) {
       pos_ += kMagicSize;
       break;
     }
-    case 0x06: {
-      Chunk& chunk = std::get<Chunk>(rec);
-      std::string keep;
-      if (opt_.keepChunkBytes) keep = chunk.records;
-      Status s = expandChunk(chunk, offset, opt_.checkCrcs, opt_.maxChunkBytes, chunkData_);
-      if (!s.isOk()) {
-        canContinue_ = true;
-        lastGoodEnd_ = pos_;
-        return s;
-      }
-      chunk.records = std::move(keep);
-      chunkPos_ = 0;
-      chunkOffset_ = offset;
-      inChunk_ = opt_.expandChunks;
-      break;
-    }
     case 0x09: {
       const Attachment& a = std::get<Attachment>(rec);
       if (opt_.checkCrcs && a.crc != 0) {
-        const uint32_t crc = crc32(std::string_view(content_).substr(0, attachmentFieldsLength(a)));
+        const uint32_t crc = crc32(content_.view().substr(0, attachmentFieldsLength(a)));
         if (crc != a.crc) {
           canContinue_ = true;
           lastGoodEnd_ = pos_;
@@ -267,15 +313,16 @@ Result<std::unique_ptr<McapReader>> McapReader::open(std::unique_ptr<ByteSource>
   return r;
 }
 
-Result<Record> McapReader::readRecordAt(uint64_t offset, uint64_t length, uint8_t expect) const {
+Result<std::string_view> McapReader::readRecordInto(uint64_t offset, uint64_t length,
+                                                    uint8_t expect, ByteBuffer& buf) const {
   const uint64_t size = src_->size();
   if (length < kRecordPrefixSize || offset > size || length > size - offset) {
     return dataLoss(str(at(expect, offset), ": index says ", length,
                         " bytes, beyond the end of the file (", size, " bytes)"));
   }
-  std::string buf(static_cast<size_t>(length), '\0');
+  buf.resizeForOverwrite(static_cast<size_t>(length));
   MC_RETURN_IF_ERROR(src_->read(offset, buf.size(), buf.data()));
-  const uint8_t op = static_cast<uint8_t>(buf[0]);
+  const uint8_t op = static_cast<uint8_t>(buf.data()[0]);
   const uint64_t len = getU64(buf.data() + 1);
   if (op != expect) {
     return dataLoss(str("index points at offset ", offset, " for a ", opcodeName(expect),
@@ -285,7 +332,14 @@ Result<Record> McapReader::readRecordAt(uint64_t offset, uint64_t length, uint8_
     return dataLoss(str(at(op, offset), ": length ", len, " differs from the index's ",
                         length - kRecordPrefixSize));
   }
-  return parseRecord(op, std::string_view(buf).substr(kRecordPrefixSize), offset);
+  return buf.view().substr(kRecordPrefixSize);
+}
+
+Result<Record> McapReader::readRecordAt(uint64_t offset, uint64_t length, uint8_t expect) const {
+  ByteBuffer buf;
+  auto content = readRecordInto(offset, length, expect, buf);
+  if (!content) return content.status();
+  return parseRecord(expect, *content, offset);
 }
 
 Status McapReader::load() {
@@ -333,8 +387,10 @@ Status McapReader::loadSummary(const Footer& footer, uint64_t footerOffset) {
     return dataLoss(str("Footer record at offset ", footerOffset, ": summary start ",
                         footer.summaryStart, " is outside the file"));
   }
-  std::string buf(static_cast<size_t>(footerOffset - footer.summaryStart), '\0');
-  MC_RETURN_IF_ERROR(src_->read(footer.summaryStart, buf.size(), buf.data()));
+  ByteBuffer bytes;
+  bytes.resizeForOverwrite(static_cast<size_t>(footerOffset - footer.summaryStart));
+  MC_RETURN_IF_ERROR(src_->read(footer.summaryStart, bytes.size(), bytes.data()));
+  const std::string_view buf = bytes.view();
   if (footer.summaryCrc != 0) {
     char fprefix[kRecordPrefixSize + 16];
     MC_RETURN_IF_ERROR(src_->read(footerOffset, sizeof fprefix, fprefix));
@@ -356,7 +412,7 @@ Status McapReader::loadSummary(const Footer& footer, uint64_t footerOffset) {
     if (len > buf.size() - p - kRecordPrefixSize) {
       return dataLoss(str(at(op, off), " claims ", len, " bytes, beyond the summary section"));
     }
-    auto rec = parseRecord(op, std::string_view(buf).substr(p + kRecordPrefixSize, len), off);
+    auto rec = parseRecord(op, buf.substr(p + kRecordPrefixSize, len), off);
     if (!rec) return rec.status();
     p += kRecordPrefixSize + static_cast<size_t>(len);
     std::visit(
@@ -556,11 +612,24 @@ struct MessageCursor::Impl {
   };
   std::vector<Source> sources;
   size_t nextSource = 0;
+  // The bytes of one loaded chunk (its uncompressed records) or loose message, kept while
+  // messages parsed from it wait in the heap or the last one handed out is being used.
+  // Slots are recycled with their capacity, so steady-state reading allocates nothing.
+  struct Slot {
+    ByteBuffer bytes;
+    size_t pending = 0;
+  };
+  std::vector<Slot> slots;
+  std::vector<uint32_t> freeSlots;
+  static constexpr uint32_t kNoSlot = UINT32_MAX;
+  uint32_t held = kNoSlot;  // slot of the message handed out last
+  ByteBuffer scratch;       // compressed chunk records, before decompression
   struct Pending {
     uint64_t logTime;
     uint64_t fileOffset;
     uint64_t inner;
-    Message message;
+    MessageRef message;  // data views slots[slot].bytes
+    uint32_t slot;
   };
   struct Later {
     bool operator()(const Pending& a, const Pending& b) const {
@@ -570,41 +639,104 @@ struct MessageCursor::Impl {
     }
   };
   std::priority_queue<Pending, std::vector<Pending>, Later> heap;
-  std::string chunkData;
 
-  bool keep(const Message& m) const {
+  bool keep(const MessageRef& m) const {
     if (m.logTime < filter.startNs || m.logTime >= filter.endNs) return false;
     return allChannels || wanted.count(m.channelId) > 0;
   }
 
+  uint32_t takeSlot() {
+    if (!freeSlots.empty()) {
+      uint32_t s = freeSlots.back();
+      freeSlots.pop_back();
+      return s;
+    }
+    slots.emplace_back();
+    return static_cast<uint32_t>(slots.size() - 1);
+  }
+  void releaseIfUnused(uint32_t s) {
+    if (slots[s].pending == 0) freeSlots.push_back(s);
+  }
+
+  void push(const MessageRef& m, uint64_t fileOffset, uint64_t inner, uint32_t slot) {
+    heap.push({m.logTime, fileOffset, inner, m, slot});
+    ++slots[slot].pending;
+  }
+
   Status load(const Source& s) {
+    const uint32_t slot = takeSlot();
+    Status st = loadInto(s, slot);
+    releaseIfUnused(slot);
+    return st;
+  }
+
+  Status loadInto(const Source& s, uint32_t slot) {
+    ByteBuffer& bytes = slots[slot].bytes;
     if (s.loose) {
       const auto& l = reader->loose_[s.index];
-      auto rec = reader->readRecordAt(l.offset, l.length, 0x05);
-      if (!rec) return rec.status();
-      Message& m = std::get<Message>(rec.value());
-      if (keep(m)) heap.push({m.logTime, l.offset, 0, std::move(m)});
+      auto content = reader->readRecordInto(l.offset, l.length, 0x05, bytes);
+      if (!content) return content.status();
+      auto m = parseMessageRef(*content, l.offset);
+      if (!m) return m.status();
+      if (keep(*m)) push(*m, l.offset, 0, slot);
       return Status::ok();
     }
     const ChunkIndex& ci = reader->chunks_[s.index];
-    auto rec = reader->readRecordAt(ci.chunkStartOffset, ci.chunkLength, 0x06);
-    if (!rec) return rec.status();
-    Chunk& chunk = std::get<Chunk>(rec.value());
-    MC_RETURN_IF_ERROR(expandChunk(chunk, ci.chunkStartOffset, true, 4ull << 30, chunkData));
+    // Uncompressed records are used where they were read, so a chunk the index calls
+    // uncompressed is read into the slot itself, a compressed one into scratch, from where
+    // it is decompressed into the slot. When the chunk's header contradicts the index, the
+    // buffers swap (views into them stay valid).
+    const bool readIntoSlot = ci.compression.empty();
+    auto content = reader->readRecordInto(ci.chunkStartOffset, ci.chunkLength, 0x06,
+                                          readIntoSlot ? bytes : scratch);
+    if (!content) return content.status();
+    auto chunk = parseChunkRef(*content, ci.chunkStartOffset);
+    if (!chunk) return chunk.status();
+    if (chunk->compression.empty() != readIntoSlot) bytes.swap(scratch);
+    std::string_view records;
+    MC_RETURN_IF_ERROR(expandChunk(*chunk, ci.chunkStartOffset, true, 4ull << 30, bytes, records));
     size_t p = 0;
-    while (p < chunkData.size()) {  // framing already checked
-      const uint8_t op = static_cast<uint8_t>(chunkData[p]);
-      const uint64_t len = getU64(chunkData.data() + p + 1);
+    while (p < records.size()) {  // framing already checked
+      const uint8_t op = static_cast<uint8_t>(records[p]);
+      const uint64_t len = getU64(records.data() + p + 1);
       if (op == 0x05) {
-        auto m = parseRecord(op, std::string_view(chunkData).substr(p + kRecordPrefixSize, len),
-                             ci.chunkStartOffset);
+        auto m = parseMessageRef(records.substr(p + kRecordPrefixSize, len), ci.chunkStartOffset);
         if (!m) return dataLoss(str(m.status().message(), " (inside the chunk at ", p, ")"));
-        Message& msg = std::get<Message>(m.value());
-        if (keep(msg)) heap.push({msg.logTime, ci.chunkStartOffset, p, std::move(msg)});
+        if (keep(*m)) push(*m, ci.chunkStartOffset, p, slot);
       }
       p += kRecordPrefixSize + static_cast<size_t>(len);
     }
     return Status::ok();
+  }
+
+  // The next message in order, or false at the end. Its data stays valid until the next call.
+  Result<bool> advance(MessageRef& out) {
+    if (held != kNoSlot) {
+      releaseIfUnused(held);
+      held = kNoSlot;
+    }
+    while (nextSource < sources.size() &&
+           (heap.empty() || sources[nextSource].start <= heap.top().logTime)) {
+      MC_RETURN_IF_ERROR(load(sources[nextSource]));
+      ++nextSource;
+    }
+    if (heap.empty()) return false;
+    const Pending& top = heap.top();
+    out = top.message;
+    held = top.slot;
+    --slots[held].pending;
+    heap.pop();
+    return true;
+  }
+
+  void describe(uint16_t channelId, const Channel*& channel, const Schema*& schema) const {
+    auto ch = reader->channels_.find(channelId);
+    channel = ch == reader->channels_.end() ? nullptr : &ch->second;
+    schema = nullptr;
+    if (channel) {
+      auto sc = reader->schemas_.find(channel->schemaId);
+      if (sc != reader->schemas_.end()) schema = &sc->second;
+    }
   }
 };
 
@@ -643,24 +775,23 @@ Result<std::unique_ptr<MessageCursor>> McapReader::messages(const ReadFilter& fi
   return std::unique_ptr<MessageCursor>(new MessageCursor(std::move(impl)));
 }
 
+Result<bool> MessageCursor::next(BorrowedMessage& out) {
+  auto r = impl_->advance(out.message);
+  if (!r || !*r) return r;
+  impl_->describe(out.message.channelId, out.channel, out.schema);
+  return true;
+}
+
 Result<bool> MessageCursor::next(MessageView& out) {
-  Impl& d = *impl_;
-  while (d.nextSource < d.sources.size() &&
-         (d.heap.empty() || d.sources[d.nextSource].start <= d.heap.top().logTime)) {
-    MC_RETURN_IF_ERROR(d.load(d.sources[d.nextSource]));
-    ++d.nextSource;
-  }
-  if (d.heap.empty()) return false;
-  // priority_queue::top is const; moving out is safe because pop follows immediately.
-  out.message = std::move(const_cast<Impl::Pending&>(d.heap.top()).message);
-  d.heap.pop();
-  auto ch = d.reader->channels_.find(out.message.channelId);
-  out.channel = ch == d.reader->channels_.end() ? nullptr : &ch->second;
-  out.schema = nullptr;
-  if (out.channel) {
-    auto s = d.reader->schemas_.find(out.channel->schemaId);
-    if (s != d.reader->schemas_.end()) out.schema = &s->second;
-  }
+  MessageRef m;
+  auto r = impl_->advance(m);
+  if (!r || !*r) return r;
+  out.message.channelId = m.channelId;
+  out.message.sequence = m.sequence;
+  out.message.logTime = m.logTime;
+  out.message.publishTime = m.publishTime;
+  out.message.data.assign(m.data);  // reuses the string's capacity
+  impl_->describe(m.channelId, out.channel, out.schema);
   return true;
 }
 

@@ -313,6 +313,44 @@ void appendRecord(std::string& out, const Record& record, std::string_view paddi
   for (int i = 0; i < 8; ++i) out[start + 1 + i] = static_cast<char>(len >> (8 * i));
 }
 
+namespace {
+MessageRef readMessage(Cursor& c) {
+  MessageRef r;
+  r.channelId = c.u16("channel_id");
+  r.sequence = c.u32("sequence");
+  r.logTime = c.u64("log_time");
+  r.publishTime = c.u64("publish_time");
+  if (!c.failed()) r.data = c.rest();
+  return r;
+}
+ChunkRef readChunk(Cursor& c) {
+  ChunkRef r;
+  r.messageStartTime = c.u64("message_start_time");
+  r.messageEndTime = c.u64("message_end_time");
+  r.uncompressedSize = c.u64("uncompressed_size");
+  r.uncompressedCrc = c.u32("uncompressed_crc");
+  uint32_t n = c.u32("compression");
+  r.compression = c.bytes(n, "compression");
+  uint64_t m = c.u64("records");
+  r.records = c.bytes(m, "records");
+  return r;
+}
+}  // namespace
+
+Result<MessageRef> parseMessageRef(std::string_view content, uint64_t fileOffset) {
+  Cursor c(content, 0x05, fileOffset);
+  MessageRef r = readMessage(c);
+  if (c.failed()) return c.status();
+  return r;
+}
+
+Result<ChunkRef> parseChunkRef(std::string_view content, uint64_t fileOffset) {
+  Cursor c(content, 0x06, fileOffset);
+  ChunkRef r = readChunk(c);
+  if (c.failed()) return c.status();
+  return r;
+}
+
 Result<Record> parseRecord(uint8_t opcode, std::string_view content, uint64_t fileOffset) {
   Cursor c(content, opcode, fileOffset);
   Record rec;
@@ -352,25 +390,14 @@ Result<Record> parseRecord(uint8_t opcode, std::string_view content, uint64_t fi
       break;
     }
     case 0x05: {
-      Message r;
-      r.channelId = c.u16("channel_id");
-      r.sequence = c.u32("sequence");
-      r.logTime = c.u64("log_time");
-      r.publishTime = c.u64("publish_time");
-      if (!c.failed()) r.data = std::string(c.rest());
-      rec = std::move(r);
+      const MessageRef m = readMessage(c);
+      rec = Message{m.channelId, m.sequence, m.logTime, m.publishTime, std::string(m.data)};
       break;
     }
     case 0x06: {
-      Chunk r;
-      r.messageStartTime = c.u64("message_start_time");
-      r.messageEndTime = c.u64("message_end_time");
-      r.uncompressedSize = c.u64("uncompressed_size");
-      r.uncompressedCrc = c.u32("uncompressed_crc");
-      r.compression = c.str32("compression");
-      uint64_t n = c.u64("records");
-      r.records = std::string(c.bytes(n, "records"));
-      rec = std::move(r);
+      const ChunkRef k = readChunk(c);
+      rec = Chunk{k.messageStartTime, k.messageEndTime, k.uncompressedSize, k.uncompressedCrc,
+                  std::string(k.compression), std::string(k.records)};
       break;
     }
     case 0x07: {

@@ -3,6 +3,8 @@
 // Every failure is a Status (kDataLoss for damaged data) naming the byte offset and the record
 // kind. Lengths are checked against the file size before anything is allocated, and
 // decompression output is bounded by the declared size.
+// Record and chunk bytes live in ByteBuffers that each reader or cursor reuses (capacity is
+// kept), and messages are parsed in place, so reading does not allocate per record.
 #pragma once
 
 #include <cstdint>
@@ -13,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "modelcap/bag/buffer.hpp"
 #include "modelcap/bag/io.hpp"
 #include "modelcap/bag/records.hpp"
 #include "modelcap/core/status.hpp"
@@ -62,17 +65,28 @@ class StreamReader {
   bool afterDataEnd_ = false;
   uint32_t runningCrc_ = 0;  // data section until Data End, then the summary
   bool crcBroken_ = false;   // some bytes were skipped: the data CRC cannot be checked
-  std::string content_;
-  // Open chunk being expanded.
-  std::string chunkData_;
+  ByteBuffer content_;  // the current top-level record's content
+  // Open chunk being expanded: its uncompressed records (in chunkBuf_).
+  ByteBuffer chunkBuf_;
+  std::string_view chunkData_;
   size_t chunkPos_ = 0;
   uint64_t chunkOffset_ = 0;
   bool inChunk_ = false;
 };
 
 // A message as McapReader yields it, with its channel and schema (schema may be null).
+// The cursor copies the payload into message.data, reusing that string's capacity: keep one
+// MessageView across next() calls (as forEach does) and reading does not allocate.
 struct MessageView {
   Message message;
+  const Channel* channel = nullptr;
+  const Schema* schema = nullptr;
+};
+
+// The same without a copy: message.data points into the cursor's chunk buffer and is valid
+// until the next call to next() on that cursor, or its destruction (copy it to keep it).
+struct BorrowedMessage {
+  MessageRef message;
   const Channel* channel = nullptr;
   const Schema* schema = nullptr;
 };
@@ -136,6 +150,9 @@ class McapReader {
   // Convenience: calls `fn` for each message until it returns false.
   template <typename Fn>
   Status forEach(const ReadFilter& filter, Fn&& fn) const;
+  // The same with BorrowedMessage (payload not copied; valid during the call only).
+  template <typename Fn>
+  Status forEachBorrowed(const ReadFilter& filter, Fn&& fn) const;
 
   Result<Attachment> readAttachment(const AttachmentIndex& index) const;
   Result<Metadata> readMetadata(const MetadataIndex& index) const;
@@ -149,6 +166,10 @@ class McapReader {
   Status load();
   Status loadSummary(const Footer& footer, uint64_t footerOffset);
   Status scan();
+  // Reads the record [offset, offset + length) into `buf`, checks its opcode and length
+  // and returns its content (a view into `buf`).
+  Result<std::string_view> readRecordInto(uint64_t offset, uint64_t length, uint8_t expectOpcode,
+                                          ByteBuffer& buf) const;
   Result<Record> readRecordAt(uint64_t offset, uint64_t length, uint8_t expectOpcode) const;
 
   std::unique_ptr<ByteSource> src_;
@@ -172,10 +193,11 @@ class McapReader {
 };
 
 // Pull-style iteration: `while (true) { auto r = cursor->next(view); if (!r) error; if
-// (!*r) break; ... }`. Loads one chunk at a time as time advances.
+// (!*r) break; ... }`. Loads one chunk at a time as time advances, into buffers it reuses.
 class MessageCursor {
  public:
-  Result<bool> next(MessageView& out);
+  Result<bool> next(MessageView& out);      // payload copied into out.message.data
+  Result<bool> next(BorrowedMessage& out);  // payload viewed in place, valid until next call
   ~MessageCursor();
 
  private:
@@ -190,6 +212,19 @@ Status McapReader::forEach(const ReadFilter& filter, Fn&& fn) const {
   auto cursor = messages(filter);
   if (!cursor) return cursor.status();
   MessageView view;
+  for (;;) {
+    auto r = cursor.value()->next(view);
+    if (!r) return r.status();
+    if (!*r) return Status::ok();
+    if (!fn(view)) return Status::ok();
+  }
+}
+
+template <typename Fn>
+Status McapReader::forEachBorrowed(const ReadFilter& filter, Fn&& fn) const {
+  auto cursor = messages(filter);
+  if (!cursor) return cursor.status();
+  BorrowedMessage view;
   for (;;) {
     auto r = cursor.value()->next(view);
     if (!r) return r.status();

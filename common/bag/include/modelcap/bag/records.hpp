@@ -165,6 +165,27 @@ void appendRecordPrefix(std::string& out, uint8_t opcode, uint64_t contentLength
 // whose data runs to the end). Errors are kDataLoss and name the record kind and offset.
 Result<Record> parseRecord(uint8_t opcode, std::string_view content, uint64_t fileOffset);
 
+// Zero-copy views of the two records that carry bulk data, for readers that walk a buffer
+// in place: `data` / `records` / `compression` point into the parsed content and live as
+// long as it does. Same checks and error messages as parseRecord().
+struct MessageRef {
+  uint16_t channelId = 0;
+  uint32_t sequence = 0;
+  uint64_t logTime = 0;
+  uint64_t publishTime = 0;
+  std::string_view data;
+};
+struct ChunkRef {
+  uint64_t messageStartTime = 0;
+  uint64_t messageEndTime = 0;
+  uint64_t uncompressedSize = 0;
+  uint32_t uncompressedCrc = 0;
+  std::string_view compression;
+  std::string_view records;
+};
+Result<MessageRef> parseMessageRef(std::string_view content, uint64_t fileOffset);
+Result<ChunkRef> parseChunkRef(std::string_view content, uint64_t fileOffset);
+
 // Little-endian helpers.
 void putU16(std::string& out, uint16_t v);
 void putU32(std::string& out, uint32_t v);

@@ -17,6 +17,7 @@
 #include <string_view>
 #include <vector>
 
+#include "modelcap/bag/buffer.hpp"
 #include "modelcap/bag/io.hpp"
 #include "modelcap/bag/records.hpp"
 #include "modelcap/core/status.hpp"
@@ -136,7 +137,7 @@ class McapWriter {
 
   // Open chunk.
   std::string chunkRecords_;
-  std::string compressed_;
+  ByteBuffer compressed_;
   std::string scratch_;
   uint64_t chunkStart_ = 0;
   uint64_t chunkEnd_ = 0;
