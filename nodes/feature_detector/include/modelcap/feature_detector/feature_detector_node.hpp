@@ -1,0 +1,144 @@
+// modelcap-feature-detector: silhouettes in, body features out (paper section 2.3).
+//
+// Topics (relative to the node's namespace), for each view V of the `views` parameter:
+//   in:  silhouette/V            modelcap.msgs.Silhouette
+//   in:  camera/V/calibration    modelcap.msgs.CameraCalibration, latched
+//   out: features/V              modelcap.msgs.BodyFeatures, one per silhouette received,
+//                                even when nothing could be found (status and reason say why)
+//
+// Frame sets: the silhouettes of one set share header.seq and header.stamp_ns. A set is
+// detected once every view has sent its silhouette, all views together, so the side views'
+// part limits come from the front/back view through the calibrations. A set still missing a
+// view when `pending_sets` newer sets have started is detected with the views it has (their
+// reasons name the missing views); a silhouette of a set that was already detected, or a
+// second one of a view within a set, is detected on its own. So nothing waits forever and
+// at most `pending_sets` sets are held. A set that is still incomplete when the stream
+// ends is not published.
+//
+// View roles (front/back/left/right) come from the calibration (viewRoleOf) unless the
+// `roles` parameter sets them; without either, a view named like a role takes that role
+// (with a note in the reason); otherwise its features are BAD_INPUT with a reason.
+//
+// The logic (FeatureDetectorLogic) needs no sockets; runFeatureDetectorNode() wires it to a
+// Node. Output is a function of the input messages alone (no clock), so a replay is
+// byte-identical.
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "features.pb.h"
+#include "image.pb.h"
+#include "modelcap/camera/camera.hpp"
+#include "modelcap/core/status.hpp"
+#include "modelcap/features/features.hpp"
+#include "modelcap/graph/node.hpp"
+#include "modelcap/graph/params.hpp"
+#include "silhouette.pb.h"
+
+namespace modelcap {
+
+struct FeatureDetectorNodeOptions {
+  std::vector<std::string> views{"front", "left", "back", "right"};
+  // Roles set by hand, by view name; views not named here take the calibration's.
+  std::map<std::string, ViewRole> roles;
+  FeatureOptions features;
+  // Incomplete frame sets held at most; the oldest is detected with what it has when a
+  // newer set would exceed this. >= 1.
+  int pendingSets = 4;
+  int pngCompression = 1;   // 0..9 for labels_png
+  bool bestEffort = false;  // QoS of the silhouette subscriptions and the features
+
+  Status validate() const;
+};
+
+// Declares the node's parameters on `params` and returns the options they give.
+Result<FeatureDetectorNodeOptions> declareFeatureDetectorParams(ParamSet& params);
+
+// "front:front,left:left" -> {front: kFront, left: kLeft}; errors name the bad entry.
+Result<std::map<std::string, ViewRole>> parseViewRoles(const std::string& text);
+
+// Message conversions.
+msgs::BodyFeatures::Status toProto(FeatureStatus status);
+// Fills `msg` from one view's features (labels as an 8-bit PNG at `pngCompression`).
+void toBodyFeaturesMessage(const ViewFeatures& features, const msgs::Header& header, int width,
+                           int height, int chainLength, int pngCompression,
+                           msgs::BodyFeatures* msg);
+// Reads labels_png back (CV_8U BodyPart values; empty Mat when there are none).
+Result<cv::Mat> decodeBodyFeaturesLabels(const msgs::BodyFeatures& msg);
+// Reads a BodyFeatures message back (the points it carries, limits, labels, spans, status).
+// Fails on an unknown role or landmark name or labels that do not decode.
+Result<ViewFeatures> fromBodyFeaturesMessage(const msgs::BodyFeatures& msg);
+
+// A picture for people: `bgr` (the camera image, or black when empty) with the parts tinted
+// in partColour, the border chain coloured by part, the landmarks and limits (drawFeatures)
+// and a caption (view, role, status, flags, reason). The size of `features`' image.
+cv::Mat drawFeatureOverlay(const cv::Mat& bgr, const msgs::Silhouette& silhouette,
+                           const msgs::BodyFeatures& features);
+
+class FeatureDetectorLogic {
+ public:
+  static Result<FeatureDetectorLogic> create(const FeatureDetectorNodeOptions& options);
+
+  // One message to publish on features/<views[viewIndex]>.
+  struct Output {
+    size_t viewIndex = 0;
+    msgs::BodyFeatures features;
+  };
+
+  // A calibration of `view` (camera/<view>/calibration). A bad one is remembered as an
+  // error and named in that view's reasons until a good one arrives.
+  void onCalibration(const std::string& view, const msgs::CameraCalibration& calibration);
+  // A silhouette of `view`: returns the features to publish now (none while its set waits
+  // for the other views), in set order, each set's views in `views` order.
+  std::vector<Output> onSilhouette(const std::string& view, const msgs::Silhouette& silhouette);
+  // Detects every pending set with what it has (end of a stream, shutdown).
+  std::vector<Output> flush();
+
+  const FeatureDetectorNodeOptions& options() const { return options_; }
+  size_t pendingSets() const { return pending_.size(); }
+  // The role used for `view` now and where it came from ("set", "calibration", "name"), or
+  // nullopt when none is known.
+  std::optional<ViewRole> roleOf(const std::string& view, std::string* source = nullptr) const;
+
+ private:
+  struct SetKey {
+    uint64_t seq = 0;
+    int64_t stampNs = 0;
+    bool operator==(const SetKey& o) const { return seq == o.seq && stampNs == o.stampNs; }
+  };
+  struct PendingSet {
+    SetKey key;
+    std::map<size_t, msgs::Silhouette> byView;  // view index -> silhouette
+  };
+  struct CameraState {
+    std::optional<Camera> camera;
+    std::string error;  // last calibration error, empty when fine
+  };
+
+  // Detects the silhouettes of one set (view index -> silhouette); `note` is appended to
+  // every reason (empty: none).
+  std::vector<Output> detectSet(const std::map<size_t, msgs::Silhouette>& byView,
+                                const std::string& note);
+  void rememberDone(const SetKey& key);
+  bool isDone(const SetKey& key) const;
+  std::string missingViews(const PendingSet& set) const;
+
+  FeatureDetectorNodeOptions options_;
+  FeatureDetector detector_;
+  std::map<std::string, size_t> viewIndex_;
+  std::vector<CameraState> cameras_;  // by view index
+  std::deque<PendingSet> pending_;    // oldest first
+  std::deque<SetKey> done_;           // recently detected sets, bounded
+};
+
+// Subscribes and advertises every view's topics on `node` and runs the loop; returns the
+// node's exit code (after spin()).
+int runFeatureDetectorNode(Node& node, const FeatureDetectorNodeOptions& options);
+
+}  // namespace modelcap
