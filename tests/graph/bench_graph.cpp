@@ -3,6 +3,7 @@
 // payload copied into the frame once (as serialization does for modelcap), each side with
 // its own ZeroMQ context (I/O thread) as two processes — or two modelcap nodes — have.
 #include <benchmark/benchmark.h>
+#include <sys/resource.h>
 
 #include <atomic>
 #include <chrono>
@@ -38,6 +39,15 @@ NodeOptions nodeOpts(const std::string& name) {
   return o;
 }
 
+// CPU time of the whole process (every thread, user + system): on a loaded machine the
+// wall-clock rates swing widely, the CPU spent per message much less.
+double cpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  auto s = [](const timeval& t) { return static_cast<double>(t.tv_sec) + t.tv_usec * 1e-6; };
+  return s(u.ru_utime) + s(u.ru_stime);
+}
+
 int countFor(size_t size) { return size <= 1024 ? 200000 : size <= (1u << 20) ? 2000 : 300; }
 
 void setTransport(bool tcp) {
@@ -68,10 +78,12 @@ void modelcapThroughput(benchmark::State& state, size_t size, bool tcp) {
     (void)pub->publish(blob);
     while (got.load() < 1) std::this_thread::yield();
     auto t0 = Clock::now();
+    double cpu0 = cpuSeconds();
     for (int i = 1; i < n; ++i) (void)pub->publish(blob);
     rx.join();
     double secs = std::chrono::duration<double>(Clock::now() - t0).count();
     state.SetIterationTime(secs);
+    state.counters["cpu_us_per_msg"] = (cpuSeconds() - cpu0) / (n - 1) * 1e6;
     state.counters["bytes_per_second"] = static_cast<double>(size) * (n - 1) / secs;
     state.counters["msgs_per_second"] = (n - 1) / secs;
   }
@@ -114,10 +126,12 @@ void rawThroughput(benchmark::State& state, size_t size, bool tcp) {
     sendOne();
     while (got.load() < 1) std::this_thread::yield();
     auto t0 = Clock::now();
+    double cpu0 = cpuSeconds();
     for (int i = 1; i < n; ++i) sendOne();
     rx.join();
     double secs = std::chrono::duration<double>(Clock::now() - t0).count();
     state.SetIterationTime(secs);
+    state.counters["cpu_us_per_msg"] = (cpuSeconds() - cpu0) / (n - 1) * 1e6;
     state.counters["bytes_per_second"] = static_cast<double>(size) * (n - 1) / secs;
     state.counters["msgs_per_second"] = (n - 1) / secs;
   }
@@ -227,6 +241,7 @@ void registerAll() {
       benchmark::RegisterBenchmark(c.c_str(), modelcapThroughput, s.bytes, tcp)->UseManualTime()->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
       bench::addRatio({str(tr, " throughput ", s.name), c, b, "bytes_per_second", true,
                        s.bytes >= (1u << 20) ? 0.9 : 0.0});
+      bench::addRatio({str(tr, " cpu per message ", s.name, " (us)"), c, b, "cpu_us_per_msg", false});
     }
     const Size latSizes[] = {{"64B", 64}, {"1MiB", 1u << 20}};
     for (const auto& s : latSizes) {

@@ -1,6 +1,11 @@
 #include <google/protobuf/descriptor.pb.h>
 #include <gtest/gtest.h>
+#include <zmq.hpp>
 
+#include <cstring>
+#include <vector>
+
+#include "../../common/graph/src/frame_pool.hpp"  // internal, header-only
 #include "graph.pb.h"
 #include "header.pb.h"
 #include "modelcap/graph/dynamic.hpp"
@@ -143,6 +148,51 @@ TEST(Registry, UnknownNodeIsAskedToReregister) {
   reg.handle("p1", registerReq("/n", 1), 0);
   reg.handle("p2", registerReq("/n", 2), 0);
   EXPECT_EQ(reg.state().nodes(0).instance(), 2u);
+}
+
+TEST(FramePool, LargeFramesReuseTheirBuffersAfterZeroMqReleasesThem) {
+  auto pool = internal::FramePool::create(2, 8u << 20);
+  const size_t big = 1u << 20;
+  zmq::context_t ctx(1);
+  zmq::socket_t a(ctx, zmq::socket_type::pair), b(ctx, zmq::socket_type::pair);
+  a.bind("inproc://pool");
+  b.connect("inproc://pool");
+  const void* first = nullptr;
+  for (int i = 0; i < 5; ++i) {
+    zmq::message_t m = pool->make(big);
+    ASSERT_EQ(m.size(), big);
+    std::memset(m.data(), 'a' + i, big);
+    if (i == 0) first = m.data();
+    else EXPECT_EQ(m.data(), first) << "a released buffer is reused";
+    ASSERT_TRUE(a.send(m, zmq::send_flags::none));
+    zmq::message_t r;
+    ASSERT_TRUE(b.recv(r));  // inproc hands over the same buffer: no copy
+    ASSERT_EQ(r.size(), big);
+    EXPECT_EQ(static_cast<const char*>(r.data())[big - 1], 'a' + i);
+  }
+  EXPECT_EQ(pool->allocations(), 1u);
+  EXPECT_EQ(pool->freeCount(), 1u);
+  // Small frames are ZeroMQ's own; a buffer outliving its pool is freed, not reused.
+  EXPECT_EQ(pool->make(100).size(), 100u);
+  zmq::message_t late = pool->make(big);
+  zmq::message_t shared;
+  shared.copy(late);  // a latched copy shares the buffer
+  pool.reset();
+  EXPECT_EQ(static_cast<const uint8_t*>(shared.data()), static_cast<const uint8_t*>(late.data()));
+}
+
+TEST(FramePool, KeepsAtMostItsLimitOfFreeBuffers) {
+  auto pool = internal::FramePool::create(2, 8u << 20);
+  {
+    std::vector<zmq::message_t> held;
+    for (int i = 0; i < 4; ++i) held.push_back(pool->make(1u << 20));
+  }
+  EXPECT_EQ(pool->allocations(), 4u);
+  EXPECT_EQ(pool->freeCount(), 2u);
+  // A 5 MiB frame does not take a 1 MiB buffer, and is not kept beyond the byte limit.
+  { zmq::message_t m = pool->make(5u << 20); }
+  EXPECT_EQ(pool->allocations(), 5u);
+  EXPECT_EQ(pool->freeCount(), 2u);
 }
 
 }  // namespace

@@ -14,6 +14,7 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "frame_pool.hpp"
 #include "internal.hpp"
 #include "modelcap/core/strings.hpp"
 #include "modelcap/graph/master.hpp"
@@ -179,7 +180,7 @@ class PublisherCore {
       ref.set_topic(topic_);
     }
     const size_t envSize = env.ByteSizeLong();
-    zmq::message_t frame(kFrameHeader + envSize + payloadSize);
+    zmq::message_t frame = pool_->make(kFrameHeader + envSize + payloadSize);
     auto* p = static_cast<uint8_t*>(frame.data());
     p[0] = kFrameMagic;
     p[1] = kFrameVersion;
@@ -364,6 +365,7 @@ class PublisherCore {
   uint64_t seq_ = 0;
   bool closed_ = false;
   std::deque<zmq::message_t> history_;
+  std::shared_ptr<FramePool> pool_ = FramePool::create();  // large frames, reused
   mutable std::mutex expectMutex_;
   std::map<uint64_t, int64_t> expected_;  // subscriber id -> wait deadline (steady ms)
   std::set<uint64_t> present_;
