@@ -23,7 +23,10 @@ inline std::string binPath(const std::string& name) {
 
 class Process {
  public:
-  Process(std::vector<std::string> argv, std::vector<std::string> env = {}) {
+  // `inChild` runs in the child between fork and exec (e.g. to enter namespaces); when it
+  // throws or returns false the child exits with 126.
+  Process(std::vector<std::string> argv, std::vector<std::string> env = {},
+          std::function<bool()> inChild = {}) {
     int out[2];
     if (pipe2(out, O_CLOEXEC) != 0) return;
     pid_ = fork();
@@ -32,6 +35,14 @@ class Process {
       dup2(out[1], 2);
       setpgid(0, 0);
       for (auto& e : env) putenv(strdup(e.c_str()));
+      if (inChild) {
+        bool ok = false;
+        try {
+          ok = inChild();
+        } catch (...) {
+        }
+        if (!ok) _exit(126);
+      }
       std::vector<char*> args;
       for (auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
       args.push_back(nullptr);

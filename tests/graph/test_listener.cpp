@@ -17,6 +17,8 @@ int main(int argc, char** argv) {
   const int64_t delayUs = p.declare("delay_us", int64_t{0}, "work per message (slow subscriber)");
   const bool asLog = p.declare("as_log", false, "subscribe as modelcap.msgs.Log");
   const bool progress = p.declare("progress", false, "print a line every 1000 messages");
+  const bool showPublisher =
+      p.declare("show_publisher", false, "print the sender's advertised endpoints once");
   if (auto exit = args.finish()) return *exit;
   modelcap::Node node(args.nodeOptions());
   int64_t received = 0;
@@ -28,7 +30,13 @@ int main(int argc, char** argv) {
         topic, [&](const modelcap::msgs::Log&, const modelcap::MessageInfo&) { ++received; });
   } else {
     sub = node.subscribe<modelcap::msgs::Header>(
-        topic, [&](const modelcap::msgs::Header& h, const modelcap::MessageInfo&) {
+        topic, [&](const modelcap::msgs::Header& h, const modelcap::MessageInfo& info) {
+          if (showPublisher && received == 0) {
+            std::printf("publisher tcp=%s host_id=%s\n",
+                        info.publisher ? info.publisher->tcp_endpoint().c_str() : "?",
+                        info.publisher ? info.publisher->host_id().c_str() : "?");
+            std::fflush(stdout);
+          }
           if (h.seq() != last + 1) inOrder = false;
           last = h.seq();
           ++received;
