@@ -1,7 +1,8 @@
 // libFuzzer target over every reader and recover(). Build with clang:
 //   cmake -S . -B build-fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DMODELCAP_FUZZ=ON
 //   cmake --build build-fuzz --target fuzz_bag
-//   build-fuzz/tests/fuzz_bag -max_total_time=60 -max_len=4096 [corpus_dir]
+//   build-fuzz/tests/fuzz_bag -max_total_time=600 -max_len=8192 corpus_dir seed_dir
+// Seeds: bags/*.mcap and MODELCAP_CONFORMANCE_DUMP=dir test_bag_conformance (README, Bags).
 #include <cstddef>
 #include <cstdint>
 

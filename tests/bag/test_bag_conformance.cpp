@@ -8,6 +8,7 @@
 // the data-section and summary CRCs listed in the .json, so a rebuilt file is byte-exact.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -254,6 +255,17 @@ TEST(BagConformance, StreamedRecordsAndIndexedMessagesMatchTheSuite) {
       bytes = rebuild(spec);
       ASSERT_EQ(bytes.size(), size) << "rebuilt file differs from the LFS pointer's size";
       ++rebuilt;
+    }
+    // MODELCAP_CONFORMANCE_DUMP=DIR writes the (rebuilt) files there, e.g. to seed the
+    // fuzzer's corpus (see the README, "Bags").
+    if (const char* dump = std::getenv("MODELCAP_CONFORMANCE_DUMP")) {
+      fs::create_directories(dump);
+      const std::string name = str(specPath.parent_path().filename().string(), "-",
+                                   specPath.stem().string(), ".mcap");
+      std::FILE* f = std::fopen((fs::path(dump) / name).c_str(), "wb");
+      ASSERT_NE(f, nullptr) << dump;
+      std::fwrite(bytes.data(), 1, bytes.size(), f);
+      std::fclose(f);
     }
     // Streamed records, without Chunk and Message Index (the suite lists their contents).
     json got = json::array();
