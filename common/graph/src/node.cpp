@@ -14,6 +14,8 @@
 #include <cstring>
 #include <stdexcept>
 
+#include <google/protobuf/io/coded_stream.h>
+
 #include "frame_pool.hpp"
 #include "internal.hpp"
 #include "modelcap/core/strings.hpp"
@@ -103,6 +105,11 @@ class PublisherCore {
         log_(std::move(log)),
         id_(randomId()),
         xpub_(ctx, zmq::socket_type::xpub) {
+    msgs::Envelope constant;  // fields 1-3; seq, time and token follow per message
+    constant.set_type(type_.name);
+    constant.set_schema_hash(type_.schemaHash);
+    constant.set_publisher_id(id_);
+    envPrefix_ = constant.SerializeAsString();
     xpub_.set(zmq::sockopt::xpub_verbose, 1);
     xpub_.set(zmq::sockopt::linger, opts.lingerMs);
     if (qos_.reliability == Reliability::kReliable) {
@@ -166,27 +173,40 @@ class PublisherCore {
     std::lock_guard<std::mutex> lock(socketMutex_);
     if (closed_) return failedPrecondition(str("publisher on ", topic_, " is closed"));
     if (needWait_.load(std::memory_order_acquire)) waitForSubscribers();
-    msgs::Envelope env;
-    env.set_type(type_.name);
-    env.set_schema_hash(type_.schemaHash);
-    env.set_publisher_id(id_);
-    env.set_seq(seq_ + 1);
-    env.set_publish_time_ns(nowNs);
-    if (lockstep_ && lockstep_->token) {
-      env.set_lockstep_token(lockstep_->token);
+    // The envelope: its constant fields were serialized once (envPrefix_); the others are
+    // appended in field order, so the bytes equal Envelope::SerializeAsString().
+    const uint64_t seq = seq_ + 1;
+    const uint64_t stamp = static_cast<uint64_t>(nowNs);  // int64 on the wire: two's complement
+    const uint64_t token = lockstep_ ? lockstep_->token : 0;
+    if (token) {
       msgs::MessageRef& ref = lockstep_->produced.emplace_back();
       ref.set_publisher_id(id_);
-      ref.set_seq(seq_ + 1);
+      ref.set_seq(seq);
       ref.set_topic(topic_);
     }
-    const size_t envSize = env.ByteSizeLong();
+    using google::protobuf::io::CodedOutputStream;
+    const size_t envSize = envPrefix_.size() + 1 + CodedOutputStream::VarintSize64(seq) +
+                           (stamp ? 1 + CodedOutputStream::VarintSize64(stamp) : 0) +
+                           (token ? 1 + 8 : 0);
     zmq::message_t frame = pool_->make(kFrameHeader + envSize + payloadSize);
     auto* p = static_cast<uint8_t*>(frame.data());
     p[0] = kFrameMagic;
     p[1] = kFrameVersion;
     p[2] = static_cast<uint8_t>(envSize & 0xff);
     p[3] = static_cast<uint8_t>(envSize >> 8);
-    env.SerializeWithCachedSizesToArray(p + kFrameHeader);
+    uint8_t* e = p + kFrameHeader;
+    std::memcpy(e, envPrefix_.data(), envPrefix_.size());
+    e += envPrefix_.size();
+    *e++ = (msgs::Envelope::kSeqFieldNumber << 3) | 0;  // varint
+    e = CodedOutputStream::WriteVarint64ToArray(seq, e);
+    if (stamp) {
+      *e++ = (msgs::Envelope::kPublishTimeNsFieldNumber << 3) | 0;
+      e = CodedOutputStream::WriteVarint64ToArray(stamp, e);
+    }
+    if (token) {
+      *e++ = (msgs::Envelope::kLockstepTokenFieldNumber << 3) | 1;  // fixed64
+      e = CodedOutputStream::WriteLittleEndian64ToArray(token, e);
+    }
     write(p + kFrameHeader + envSize);
     ++seq_;
     if (qos_.latchDepth > 0) {
@@ -366,6 +386,7 @@ class PublisherCore {
   bool closed_ = false;
   std::deque<zmq::message_t> history_;
   std::shared_ptr<FramePool> pool_ = FramePool::create();  // large frames, reused
+  std::string envPrefix_;  // the serialized constant part of every envelope
   mutable std::mutex expectMutex_;
   std::map<uint64_t, int64_t> expected_;  // subscriber id -> wait deadline (steady ms)
   std::set<uint64_t> present_;
@@ -546,7 +567,27 @@ class SubscriptionCore {
     }
   }
 
+  // Per-message objects, kept between messages so their strings keep their capacity.
+  struct Decoded {
+    msgs::Envelope env;
+    RawMessage raw;
+  };
+
   void dispatch(const zmq::message_t& m) {
+    if (dispatching_) {  // a callback spinning a nested loop: the reused objects are busy
+      Decoded nested;
+      dispatchWith(m, nested);
+      return;
+    }
+    dispatching_ = true;
+    struct Busy {
+      bool& flag;
+      ~Busy() { flag = false; }
+    } busy{dispatching_};
+    dispatchWith(m, decoded_);
+  }
+
+  void dispatchWith(const zmq::message_t& m, Decoded& d) {
     const auto* p = static_cast<const uint8_t*>(m.data());
     const size_t n = m.size();
     if (n < kFrameHeader || (p[0] != kFrameMagic && p[0] != kFrameEnd) || p[1] != kFrameVersion) {
@@ -554,7 +595,7 @@ class SubscriptionCore {
       return;
     }
     const size_t envSize = p[2] | (size_t{p[3]} << 8);
-    msgs::Envelope env;
+    msgs::Envelope& env = d.env;
     if (kFrameHeader + envSize > n || !env.ParseFromArray(p + kFrameHeader, static_cast<int>(envSize))) {
       ++typeErrors_;
       return;
@@ -589,7 +630,7 @@ class SubscriptionCore {
       lockstep_->produced.clear();
     }
 
-    RawMessage raw;
+    RawMessage& raw = d.raw;
     raw.info.topic = topic_;
     raw.info.publisherId = env.publisher_id();
     raw.info.seq = env.seq();
@@ -638,6 +679,8 @@ class SubscriptionCore {
   LogFn log_;
   uint64_t id_;
   zmq::socket_t sub_;
+  Decoded decoded_;
+  bool dispatching_ = false;
   std::map<uint64_t, Peer> peers_;
   std::map<uint64_t, uint64_t> lastSeq_;
   std::atomic<uint64_t> received_{0}, bytes_{0}, gaps_{0}, typeErrors_{0}, dropped_{0};
@@ -766,8 +809,7 @@ class NodeImpl {
       subs_.clear();
       pubs_.clear();
     }
-    pollSubs_.clear();
-    pollPubs_.clear();
+    pollSet_.reset();
     pubs.clear();
     // ctx_ closes last and lingers for the publishers' queued messages.
   }
@@ -856,20 +898,30 @@ class NodeImpl {
     int64_t wait = timeoutMs;
     for (const auto& t : timers_) wait = std::min<int64_t>(wait, std::max<int64_t>(0, (t.nextNs - now) / 1000000));
     // The poll set is rebuilt only when publishers or subscriptions were added.
-    if (pollGeneration_ != generation_.load()) {
+    if (pollGeneration_ != generation_.load() || !pollSet_) {
       std::lock_guard<std::mutex> lock(registryMutex_);
       pollGeneration_ = generation_.load();
-      pollSubs_ = subs_;
-      pollPubs_ = pubs_;
-      pollItems_.clear();
-      pollItems_.push_back({nullptr, wake_.fd(), ZMQ_POLLIN, 0});
-      for (auto& sub : pollSubs_) pollItems_.push_back({sub->handle(), 0, ZMQ_POLLIN, 0});
-      for (auto& pub : pollPubs_) pollItems_.push_back({pub->handle(), 0, ZMQ_POLLIN, 0});
+      auto set = std::make_shared<PollSet>();
+      set->subs = subs_;
+      set->pubs = pubs_;
+      set->items.push_back({nullptr, wake_.fd(), ZMQ_POLLIN, 0});
+      for (auto& sub : set->subs) set->items.push_back({sub->handle(), 0, ZMQ_POLLIN, 0});
+      for (auto& pub : set->pubs) set->items.push_back({pub->handle(), 0, ZMQ_POLLIN, 0});
+      pollSet_ = std::move(set);
     }
-    // Copies: a callback may spin a nested loop that rebuilds the poll set.
-    auto subs = pollSubs_;
-    auto pubs = pollPubs_;
-    auto items = pollItems_;
+    // A callback may spin a nested loop that rebuilds the poll set: this round keeps its
+    // own reference to the set, and a nested round polls into its own items.
+    std::shared_ptr<const PollSet> set = pollSet_;
+    const auto& subs = set->subs;
+    const auto& pubs = set->pubs;
+    std::vector<zmq::pollitem_t> nestedItems;
+    std::vector<zmq::pollitem_t>& items = spinDepth_ == 0 ? pollItems_ : nestedItems;
+    items.assign(set->items.begin(), set->items.end());
+    ++spinDepth_;
+    struct Depth {
+      int& d;
+      ~Depth() { --d; }
+    } depth{spinDepth_};
     int rc = zmq_poll(items.data(), static_cast<int>(items.size()), static_cast<long>(wait));
     if (rc < 0) return;  // EINTR: the caller checks ok()
     if (items[0].revents & ZMQ_POLLIN) {
@@ -1037,10 +1089,15 @@ class NodeImpl {
   LockstepContext lockstep_;
   std::atomic<bool> spinning_{false};
   std::atomic<uint64_t> generation_{1};
+  struct PollSet {
+    std::vector<std::shared_ptr<SubscriptionCore>> subs;
+    std::vector<std::shared_ptr<PublisherCore>> pubs;
+    std::vector<zmq::pollitem_t> items;  // wake fd, subscriptions, publishers
+  };
   uint64_t pollGeneration_ = 0;
-  std::vector<std::shared_ptr<SubscriptionCore>> pollSubs_;
-  std::vector<std::shared_ptr<PublisherCore>> pollPubs_;
-  std::vector<zmq::pollitem_t> pollItems_;
+  std::shared_ptr<const PollSet> pollSet_;
+  std::vector<zmq::pollitem_t> pollItems_;  // the outermost round's poll results
+  int spinDepth_ = 0;
   Result<Subscription> simTimeSub_ = Subscription();
   int64_t lastCleanupMs_ = 0;
 };
