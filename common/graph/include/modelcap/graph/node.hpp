@@ -47,7 +47,9 @@ struct NodeOptions {
   std::string name;                 // node name (resolved against ns)
   std::string ns = "/";             // namespace prefixed to relative names
   std::string masterAddress;        // empty: $MODELCAP_MASTER or tcp://127.0.0.1:11411
-  std::string host;                 // advertised host; empty: $MODELCAP_HOST or 127.0.0.1
+  std::string host;                 // advertised host; empty: $MODELCAP_HOST, else the local
+                                    // address of the route to the master (127.0.0.1 for a
+                                    // loopback master)
   Remaps remaps;                    // topic remapping, applied after resolution
   int heartbeatPeriodMs = 200;      // how often the node tells the master it is alive
   int heartbeatTimeoutMs = 1500;    // silence after which the master forgets the node
