@@ -42,3 +42,22 @@ say "modelcap topic bw /chatter";   "$bin/modelcap" topic bw /chatter --reports 
 say "modelcap topic info /chatter"; "$bin/modelcap" topic info /chatter
 say "modelcap graph";               "$bin/modelcap" graph
 say "what the nodes printed";       cat "$work/launch.log"
+
+# The segment pipeline (launch/segment_nodes.yaml: segmenter -> feature-detector) on the sample
+# capture, in lock-step replay (the same bytes every run), then overlay pictures of its output.
+seg_out="$build/demo/segment"
+say "segment pipeline: bags/studio_still.mcap -> segmenter -> feature-detector (modelcap bag replay)"
+rm -rf "$seg_out"
+mkdir -p "$seg_out"
+play=() record=()
+for v in front left back right; do
+  play+=("/camera/$v/image" "/camera/$v/calibration")
+  record+=("/silhouette/$v" "/features/$v")
+done
+"$bin/modelcap" bag replay launch/segment_nodes.yaml bags/studio_still.mcap \
+  --play "${play[@]}" --record "${record[@]}" --out "$seg_out/segment.mcap" \
+  >"$work/segment.log" 2>&1 || { cat "$work/segment.log"; exit 1; }
+grep '^run ' "$work/segment.log"
+say "overlays: silhouette border chain coloured by part, landmarks, part limits, body parts"
+"$bin/modelcap-feature-overlay" bags/studio_still.mcap "$seg_out/segment.mcap" --out "$seg_out"
+echo "open $(cd "$seg_out" && pwd)/sheet_000000.png (all views) or <view>_000000.png"

@@ -6,8 +6,8 @@
 // input bag and the recording of a `modelcap bag replay` of launch/segment_nodes.yaml), matches
 // them by view and header.seq, and writes per frame set and view DIR/<view>_<seq:06d>.png
 // (drawFeatureOverlay: parts tinted, border chain by part, landmarks, limits, status and
-// reason) and a 2-column sheet of the set's views, DIR/sheet_<seq:06d>.png. The same bags give
-// the same files.
+// reason) and a 2-column sheet of the set's views cut to the person, DIR/sheet_<seq:06d>.png.
+// The same bags give the same files.
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <filesystem>
@@ -71,6 +71,8 @@ int main(int argc, char** argv) {
   app.add_option("--tile-width", tileWidth, "Width of a view in the sheet, pixels")
       ->capture_default_str()
       ->check(CLI::Range(64, 4096));
+  bool crop = true;
+  app.add_flag("!--no-crop", crop, "Sheet tiles show the whole image, not the person's box");
   CLI11_PARSE(app, argc, argv);
 
   // (seq, view) -> what the bags hold.
@@ -113,6 +115,23 @@ int main(int argc, char** argv) {
                  ec.message().c_str());
     return 1;
   }
+  // The sheet shows every view of a set cut to the same box: the union of the silhouettes'
+  // boxes, grown by a tenth of its height (and room for names at the sides).
+  std::map<uint64_t, cv::Rect> crops;
+  if (crop) {
+    for (const auto& [key, f] : frames) {
+      if (!f.silhouette || f.silhouette->bbox_width() <= 0) continue;
+      const cv::Rect b(f.silhouette->bbox_x(), f.silhouette->bbox_y(), f.silhouette->bbox_width(),
+                       f.silhouette->bbox_height());
+      auto [it, fresh] = crops.emplace(key.first, b);
+      if (!fresh) it->second |= b;
+    }
+    for (auto& [seq, r] : crops) {
+      const int m = std::max(8, r.height / 10);
+      const int mx = std::max(m, 90);  // room for the landmark names beside the hands
+      r = cv::Rect(r.x - mx, r.y - m, r.width + 2 * mx, r.height + 2 * m);
+    }
+  }
   const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, 6};
   int written = 0;
   // seq -> (rank of the view, view) -> tile; front, left, back, right first, others by name.
@@ -136,10 +155,17 @@ int main(int argc, char** argv) {
       return 1;
     }
     ++written;
-    cv::Mat tile;
-    const double scale = double(tileWidth) / img.cols;
-    cv::resize(img, tile, {tileWidth, static_cast<int>(std::lround(img.rows * scale))}, 0, 0,
-               cv::INTER_AREA);
+    std::printf("%s seq %llu: %s, %d features: %s\n", key.second.c_str(),
+                static_cast<unsigned long long>(key.first),
+                modelcap::msgs::BodyFeatures::Status_Name(f.features->status()).c_str(),
+                f.features->features_size(), f.features->reason().c_str());
+    cv::Mat tile = img;
+    if (!crops.empty()) {
+      tile = modelcap::drawFeatureOverlay(f.image, sil, *f.features, crops[key.first]);
+    }
+    const double scale = double(tileWidth) / tile.cols;
+    cv::resize(tile, tile, {tileWidth, static_cast<int>(std::lround(tile.rows * scale))}, 0, 0,
+               tile.cols > tileWidth ? cv::INTER_AREA : cv::INTER_LINEAR);
     sheets[key.first][{rank(key.second), key.second}] = tile;
   }
   for (auto& [seq, byView] : sheets) {

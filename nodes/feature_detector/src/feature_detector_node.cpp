@@ -275,7 +275,7 @@ Result<ViewFeatures> fromBodyFeaturesMessage(const msgs::BodyFeatures& msg) {
 }
 
 cv::Mat drawFeatureOverlay(const cv::Mat& bgr, const msgs::Silhouette& silhouette,
-                           const msgs::BodyFeatures& features) {
+                           const msgs::BodyFeatures& features, cv::Rect crop) {
   const int w = static_cast<int>(features.width()), h = static_cast<int>(features.height());
   cv::Mat img(std::max(h, 1), std::max(w, 1), CV_8UC3, cv::Scalar(0, 0, 0));
   if (!bgr.empty() && bgr.cols == img.cols && bgr.rows == img.rows) {
@@ -308,6 +308,9 @@ cv::Mat drawFeatureOverlay(const cv::Mat& bgr, const msgs::Silhouette& silhouett
       }
     }
   }
+
+  crop &= cv::Rect(0, 0, img.cols, img.rows);
+  if (!crop.empty()) img = img(crop).clone();
 
   // Caption under the picture: view, role, status, flags, then the reason wrapped.
   std::vector<std::string> lines;

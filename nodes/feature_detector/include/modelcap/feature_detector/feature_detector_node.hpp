@@ -77,9 +77,10 @@ Result<ViewFeatures> fromBodyFeaturesMessage(const msgs::BodyFeatures& msg);
 
 // A picture for people: `bgr` (the camera image, or black when empty) with the parts tinted
 // in partColour, the border chain coloured by part, the landmarks and limits (drawFeatures)
-// and a caption (view, role, status, flags, reason). The size of `features`' image.
+// and a caption (view, role, status, flags, reason) under it. The picture is `features`' image,
+// cut to `crop` when that is not empty.
 cv::Mat drawFeatureOverlay(const cv::Mat& bgr, const msgs::Silhouette& silhouette,
-                           const msgs::BodyFeatures& features);
+                           const msgs::BodyFeatures& features, cv::Rect crop = {});
 
 class FeatureDetectorLogic {
  public:
