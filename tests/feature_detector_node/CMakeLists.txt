@@ -26,4 +26,13 @@ if(TARGET modelcap_feature_detector AND TARGET modelcap-segmenter)
     PLAY ${segment_play}
     RECORD ${segment_record}
     TIMEOUT 120)
+  # Determinism: five runs in a row, every one byte-identical to the golden bag (~10 s).
+  add_bag_replay_test(NAME ReplaySegment.StillFiveRunsIdentical
+    LAUNCH ${CMAKE_SOURCE_DIR}/launch/segment_nodes.yaml
+    BAG ${CMAKE_SOURCE_DIR}/bags/studio_still.mcap
+    EXPECT ${CMAKE_CURRENT_SOURCE_DIR}/data/segment_still_golden.mcap
+    PLAY ${segment_play}
+    RECORD ${segment_record}
+    REPEAT 5
+    TIMEOUT 180)
 endif()
