@@ -323,18 +323,22 @@ cv::Mat drawFeatureOverlay(const cv::Mat& bgr, const msgs::Silhouette& silhouett
       head += " " + msgs::BodyFeatures::Flag_Name(static_cast<msgs::BodyFeatures::Flag>(f));
     }
   }
-  lines.push_back(head);
-  if (!parsed) lines.push_back(str("(", parsed.status().message(), ")"));
   const size_t perLine = static_cast<size_t>(std::max(20, img.cols / 8));
-  std::string line;
-  for (const auto& word : split(features.reason(), ' ')) {
-    if (!line.empty() && line.size() + 1 + word.size() > perLine) {
-      lines.push_back(line);
-      line.clear();
+  auto wrap = [&](const std::string& text) {
+    std::string line;
+    for (const auto& word : split(text, ' ')) {
+      if (!line.empty() && line.size() + 1 + word.size() > perLine) {
+        lines.push_back(line);
+        line.clear();
+      }
+      line += (line.empty() ? "" : " ") + word;
     }
-    line += (line.empty() ? "" : " ") + word;
-  }
-  if (!line.empty()) lines.push_back(line);
+    if (!line.empty()) lines.push_back(line);
+  };
+  wrap(head);
+  const size_t headLines = lines.size();
+  if (!parsed) wrap(str("(", parsed.status().message(), ")"));
+  wrap(features.reason());
   constexpr int kLineHeight = 16;
   cv::Mat out(img.rows + kLineHeight * static_cast<int>(lines.size()) + 6, img.cols, CV_8UC3,
               cv::Scalar(32, 32, 32));
@@ -342,7 +346,8 @@ cv::Mat drawFeatureOverlay(const cv::Mat& bgr, const msgs::Silhouette& silhouett
   for (size_t i = 0; i < lines.size(); ++i) {
     cv::putText(out, lines[i], {4, img.rows + kLineHeight * static_cast<int>(i + 1)},
                 cv::FONT_HERSHEY_SIMPLEX, 0.4,
-                i == 0 ? cv::Scalar(255, 255, 255) : cv::Scalar(200, 200, 200), 1, cv::LINE_AA);
+                i < headLines ? cv::Scalar(255, 255, 255) : cv::Scalar(200, 200, 200), 1,
+                cv::LINE_AA);
   }
   return out;
 }
