@@ -5,3 +5,6 @@ modelcap_executable(NAME modelcap
 # modelcap studio render|sheet|bag
 target_sources(modelcap PRIVATE studio_command.cpp)
 target_link_libraries(modelcap PRIVATE modelcap_studio modelcap_camera_node modelcap_bag)
+# modelcap eval segmentation
+target_sources(modelcap PRIVATE eval_command.cpp)
+target_link_libraries(modelcap PRIVATE modelcap_evaluation)

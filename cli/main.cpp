@@ -42,6 +42,7 @@ int main(int argc, char** argv) {
   addGraphCommands(app, g, run);
   addLaunchCommand(app, g, run);
   addStudioCommand(app, g, run);
+  addEvalCommand(app, g, run);
   addBagCommand(app, g, run);
   addReplayCommands(app, g, run);
   try {

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "modelcap/camera/rigs.hpp"
+#include "modelcap/evaluation/metrics.hpp"
 #include "modelcap/render/render.hpp"
 #include "modelcap/render/shapes.hpp"
 
@@ -59,49 +60,9 @@ inline Eigen::Vector3d enclosedHolePoint(float dx = 0.0f) {
   return {-0.225 + dx, 1.24, 0.0};
 }
 
-inline double iou(const cv::Mat& a, const cv::Mat& b) {
-  cv::Mat i, u;
-  cv::bitwise_and(a, b, i);
-  cv::bitwise_or(a, b, u);
-  const int nu = cv::countNonZero(u);
-  return nu == 0 ? 1.0 : double(cv::countNonZero(i)) / nu;
-}
-
-// Boundary pixels of a mask: mask pixels with a 4-neighbour outside it (or on the image edge).
-inline cv::Mat boundaryOf(const cv::Mat& mask) {
-  cv::Mat er;
-  cv::erode(mask, er, cv::getStructuringElement(cv::MORPH_CROSS, {3, 3}), {-1, -1}, 1,
-            cv::BORDER_CONSTANT, cv::Scalar(0));
-  return mask - er;
-}
-
-struct BoundaryError {
-  double mean = 0, max = 0;  // pixels, symmetric (both boundaries to the other)
-};
-
-inline BoundaryError boundaryError(const cv::Mat& est, const cv::Mat& truth) {
-  BoundaryError e;
-  const cv::Mat be = boundaryOf(est), bt = boundaryOf(truth);
-  double sum = 0;
-  int n = 0;
-  for (int pass = 0; pass < 2; ++pass) {
-    const cv::Mat& from = pass == 0 ? be : bt;
-    const cv::Mat& to = pass == 0 ? bt : be;
-    cv::Mat inv = 255 - to, dist;
-    cv::distanceTransform(inv, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE);
-    for (int y = 0; y < from.rows; ++y) {
-      for (int x = 0; x < from.cols; ++x) {
-        if (!from.at<uint8_t>(y, x)) continue;
-        const double d = dist.at<float>(y, x);
-        sum += d;
-        ++n;
-        e.max = std::max(e.max, d);
-      }
-    }
-  }
-  e.mean = n ? sum / n : 0;
-  return e;
-}
+// Mask measures: the ones `modelcap eval segmentation` reports (common/evaluation).
+inline double iou(const cv::Mat& a, const cv::Mat& b) { return maskIou(a, b); }
+inline cv::Mat boundaryOf(const cv::Mat& mask) { return maskBoundary(mask); }
 
 inline std::string outDir() {
   const std::filesystem::path dir =

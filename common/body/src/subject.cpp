@@ -467,12 +467,23 @@ Landmarks findLandmarks(const BodyModel& body) {
     const int an = JI((s + "ankle").c_str());
     const Vector3d toe = argbest(an, [&](const Vector3d& p) { return p.z() - 3.0 * p.y(); });
     const Vector3d heel = argbest(an, [&](const Vector3d& p) { return -p.z() - 3.0 * p.y(); });
-    // armpit: from the shoulder centre along the bisector of "down the torso" and "down the arm"
+    // armpit: the top of the gap between the arm and the torso in the frontal plane through
+    // the shoulder centre (the apex a front or back camera sees): the highest surface point
+    // that a vertical ray from below, in the gap, reaches.
     const int shj = JI((s + "shoulder").c_str());
     const Vector3d sh = sk.joint(shj).center;
-    const Vector3d dir = (Vector3d(0, -1, 0) + sk.boneDirection(shj)).normalized();
-    const auto hit = raycast(m, sh, dir);
-    const Vector3d pit = hit ? Vector3d(sh + *hit * dir) : sh;
+    const double out = side == 0 ? 1.0 : -1.0;  // +X is the subject's left
+    const double y0 = sh.y() - 0.30 * sc;
+    Vector3d pit = sh - Vector3d(0, 0.1 * sc, 0);
+    double bestTop = -1e18;
+    for (double dx = -0.12 * sc; dx <= 0.25 * sc; dx += 0.001) {
+      const Vector3d from(sh.x() + out * dx, y0, sh.z());
+      if (isInside(m, from)) continue;
+      const auto up = raycast(m, from, Vector3d::UnitY());
+      if (!up || y0 + *up > sh.y() || y0 + *up <= bestTop) continue;
+      bestTop = y0 + *up;
+      pit = from + Vector3d(0, *up, 0);
+    }
     (side == 0 ? L.leftHandTip : L.rightHandTip) = tip;
     (side == 0 ? L.leftToe : L.rightToe) = toe;
     (side == 0 ? L.leftHeel : L.rightHeel) = heel;

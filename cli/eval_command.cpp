@@ -1,0 +1,92 @@
+// modelcap eval segmentation: the segmenter and the feature detector against ground truth.
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <unistd.h>
+
+#include "commands.hpp"
+#include "modelcap/core/strings.hpp"
+#include "modelcap/evaluation/segmentation_eval.hpp"
+
+namespace modelcap::cli {
+namespace {
+
+struct EvalArgs {
+  std::vector<std::string> dirs;
+  std::string views;
+  int first = 0;
+  int frames = -1;
+  std::string overlays;
+  bool json = false;
+  bool check = false;
+  bool quiet = false;
+};
+
+int runEval(const EvalArgs& a) {
+  SegmentationEvalOptions o;
+  if (!a.views.empty()) o.views = split(a.views, ',');
+  o.firstFrame = a.first;
+  o.maxFrames = a.frames;
+  o.overlayDir = a.overlays;
+  if (auto s = o.features.validate(); !s.isOk()) return fail(s.message());
+  if (auto s = o.segmenter.validate(); !s.isOk()) return fail(s.message());
+  std::vector<ViewEvaluation> all;
+  const bool tty = isatty(STDERR_FILENO) && !a.quiet;
+  for (const auto& dir : a.dirs) {
+    auto r = evaluateCapture(dir, o, [&](int done, int total) {
+      if (tty) std::fprintf(stderr, "\r%s: %d/%d views", dir.c_str(), done, total);
+    });
+    if (tty) std::fprintf(stderr, "\n");
+    if (!r.isOk()) {
+      return fail(str(r.status().message(),
+                      " (a capture folder holds calibration.yaml and <view>/000000.png...; see "
+                      "docs/capture-folder.md)"));
+    }
+    all.insert(all.end(), r->begin(), r->end());
+  }
+  if (a.json) {
+    std::cout << evaluationJsonLines(all);
+  } else {
+    std::cout << formatEvaluation(all);
+    bool truth = false;
+    for (const auto& e : all) truth = truth || e.hasTruth;
+    if (!truth) {
+      std::cout << "\nNo ground truth (DIR/groundtruth/labels.json) in any folder: only the "
+                   "detection status is shown.\n";
+    }
+  }
+  if (!a.overlays.empty() && !a.quiet) {
+    std::fprintf(stderr, "overlays: %s\n", a.overlays.c_str());
+  }
+  if (a.check && !evaluationMeetsTargets(all)) {
+    std::fprintf(stderr, "modelcap: targets not met (see the Targets table)\n");
+    return 3;
+  }
+  return 0;
+}
+
+}  // namespace
+
+void addEvalCommand(CLI::App& app, Globals& /*g*/, Runner& run) {
+  auto* eval = app.add_subcommand("eval", "Measure pipeline stages against ground truth");
+  eval->require_subcommand(1);
+  auto a = std::make_shared<EvalArgs>();
+  auto* seg = eval->add_subcommand(
+      "segmentation",
+      "Segment and detect body features in capture folders; print mask IoU, boundary error, "
+      "landmark errors and part-label accuracy against DIR/groundtruth");
+  seg->add_option("dirs", a->dirs, "Capture folders (docs/capture-folder.md)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  seg->add_option("--views", a->views, "Comma-separated views (default: all of the calibration)");
+  seg->add_option("--first", a->first, "First frame")->capture_default_str();
+  seg->add_option("--frames", a->frames, "Frames to evaluate (-1: all)")->capture_default_str();
+  seg->add_option("--overlays", a->overlays,
+                  "Write overlay PNGs (parts, border chain, landmarks, limits) into this folder");
+  seg->add_flag("--json", a->json, "One JSON object per view and frame instead of tables");
+  seg->add_flag("--check", a->check, "Exit 3 when a target is not met");
+  seg->add_flag("--quiet", a->quiet, "No progress on stderr");
+  seg->callback([a, &run] { run = [a] { return runEval(*a); }; });
+}
+
+}  // namespace modelcap::cli

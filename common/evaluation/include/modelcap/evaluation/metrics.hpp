@@ -1,0 +1,28 @@
+// Measures of an estimate against the synthetic studio's ground truth (DESIGN.md "How good is
+// good"): mask overlap, boundary distance, part-label agreement.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+namespace modelcap {
+
+// Intersection over union of two masks (non-zero = set); 1 when both are empty.
+double maskIou(const cv::Mat& a, const cv::Mat& b);
+
+// Boundary pixels of a mask: set pixels with a 4-neighbour outside it (or on the image edge).
+cv::Mat maskBoundary(const cv::Mat& mask);
+
+// Symmetric boundary distance, pixels: every boundary pixel of each mask to the nearest
+// boundary pixel of the other; mean and maximum over both sets. Both 0 when both are empty;
+// when only one is empty, the image diagonal.
+struct BoundaryError {
+  double mean = 0, max = 0;
+};
+BoundaryError boundaryError(const cv::Mat& estimate, const cv::Mat& truth);
+
+// Fraction of the pixels set in `where` (CV_8U) whose labels agree (CV_8U, same size);
+// `pixels` gets their count. 1 when there are none.
+double labelAgreement(const cv::Mat& estimate, const cv::Mat& truth, const cv::Mat& where,
+                      int* pixels = nullptr);
+
+}  // namespace modelcap

@@ -1,0 +1,1263 @@
+#include "modelcap/features/features.hpp"
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+#include <numeric>
+#include <Eigen/Dense>
+#include <opencv2/imgproc.hpp>
+
+#include "modelcap/core/strings.hpp"
+#include "modelcap/segment/chain.hpp"
+
+namespace modelcap {
+namespace {
+
+constexpr const char* kLandmarkNames[kLandmarkCount] = {
+    "head_top", "l_hand_tip", "r_hand_tip", "l_foot",   "r_foot",
+    "l_heel",   "r_heel",     "l_armpit",   "r_armpit", "crotch"};
+
+// The border chain walked in the canonical order (on screen: from the head top to the
+// image's left, down, along the bottom to the right and back up), starting at the head top.
+struct Walk {
+  std::vector<cv::Point> p;
+  std::vector<int> orig;  // index of p[i] in the input chain
+
+  int n() const { return static_cast<int>(p.size()); }
+  int wrap(int i) const { return ((i % n()) + n()) % n(); }
+  const cv::Point& at(int i) const { return p[static_cast<size_t>(wrap(i))]; }
+};
+
+double signedArea(const std::vector<cv::Point>& c) {
+  double a = 0;
+  for (size_t i = 0; i < c.size(); ++i) {
+    const cv::Point& p = c[i];
+    const cv::Point& q = c[(i + 1) % c.size()];
+    a += static_cast<double>(p.x) * q.y - static_cast<double>(q.x) * p.y;
+  }
+  return 0.5 * a;
+}
+
+// The middle index of the run of walk indices around `i` (within [lo, hi]) where `same` holds.
+template <typename Pred>
+int runMiddle(const Walk& w, int i, int lo, int hi, Pred same) {
+  int a = i, b = i;
+  while (a - 1 >= lo && same(w.at(a - 1))) --a;
+  while (b + 1 <= hi && same(w.at(b + 1))) ++b;
+  return (a + b) / 2;
+}
+
+// Index in [lo, hi] (walk indices, may exceed n for wrapped spans) minimising score; the
+// middle of a run of equal scores.
+template <typename Score>
+int argminOn(const Walk& w, int lo, int hi, Score score) {
+  int best = lo;
+  double bestScore = score(w.at(lo));
+  for (int i = lo + 1; i <= hi; ++i) {
+    const double s = score(w.at(i));
+    if (s < bestScore) {
+      bestScore = s;
+      best = i;
+    }
+  }
+  return runMiddle(w, best, lo, hi, [&](const cv::Point& q) { return score(q) == bestScore; });
+}
+
+cv::Point2d toD(const cv::Point& p) { return {static_cast<double>(p.x), static_cast<double>(p.y)}; }
+cv::Point2d unit(cv::Point2d v) {
+  const double n = std::hypot(v.x, v.y);
+  return n > 1e-12 ? cv::Point2d(v.x / n, v.y / n) : cv::Point2d(0, 0);
+}
+double dot(cv::Point2d a, cv::Point2d b) { return a.x * b.x + a.y * b.y; }
+
+// Width of the run of mask pixels in row y that contains (or is nearest to) column x.
+int runWidthAt(const cv::Mat& mask, int y, int x) {
+  if (y < 0 || y >= mask.rows) return 0;
+  const uint8_t* r = mask.ptr<uint8_t>(y);
+  x = std::clamp(x, 0, mask.cols - 1);
+  if (!r[x]) {  // nearest mask pixel in the row
+    int d = 1;
+    for (; d < mask.cols; ++d) {
+      if (x - d >= 0 && r[x - d]) {
+        x -= d;
+        break;
+      }
+      if (x + d < mask.cols && r[x + d]) {
+        x += d;
+        break;
+      }
+    }
+    if (d == mask.cols) return 0;
+  }
+  int a = x, b = x;
+  while (a > 0 && r[a - 1]) --a;
+  while (b + 1 < mask.cols && r[b + 1]) ++b;
+  return b - a + 1;
+}
+
+// Width of the background run in row y containing column x (0 when (x, y) is on the mask).
+int gapWidthAt(const cv::Mat& mask, int y, int x) {
+  if (y < 0 || y >= mask.rows || x < 0 || x >= mask.cols) return 0;
+  const uint8_t* r = mask.ptr<uint8_t>(y);
+  if (r[x]) return 0;
+  int a = x, b = x;
+  while (a > 0 && !r[a - 1]) --a;
+  while (b + 1 < mask.cols && !r[b + 1]) ++b;
+  return b - a + 1;
+}
+
+void addReason(ViewFeatures* out, const std::string& sentence) {
+  if (out->reason.empty() || out->reason == "ok") {
+    out->reason = sentence;
+  } else {
+    out->reason += " " + sentence;
+  }
+}
+
+void setPoint(ViewFeatures* out, Landmark l, cv::Point2d px, double conf, bool found,
+              int chainIndex) {
+  FeaturePoint& f = out->point(l);
+  f.pixel = px;
+  f.confidence = conf;
+  f.found = found;
+  f.chainIndex = chainIndex;
+}
+
+// Marks the pixels of the 4-connected components of `cutMask` (the mask cut along the arms'
+// lines) that contain the seeds with their parts in `labels`; only inside `roi`, which holds
+// the person. A seed off the mask marks nothing.
+void labelComponents(const cv::Mat& cutMask, const std::vector<std::pair<cv::Point, BodyPart>>& seeds,
+                     const cv::Rect& roi, cv::Mat* labels) {
+  if (seeds.empty()) return;
+  cv::Mat comp;
+  cv::connectedComponents(cutMask(roi), comp, 4, CV_32S);
+  std::vector<std::pair<int, BodyPart>> ids;
+  for (const auto& [seed, part] : seeds) {
+    if (roi.contains(seed) && cutMask.at<uint8_t>(seed)) ids.push_back({comp.at<int>(seed - roi.tl()), part});
+  }
+  for (int y = 0; y < comp.rows; ++y) {
+    const int* c = comp.ptr<int>(y);
+    uint8_t* l = labels->ptr<uint8_t>(y + roi.y) + roi.x;
+    for (int x = 0; x < comp.cols; ++x) {
+      if (!c[x]) continue;
+      for (const auto& [id, part] : ids) {
+        if (c[x] == id) l[x] = static_cast<uint8_t>(part);
+      }
+    }
+  }
+}
+
+// The chain cut into runs of one part (labels at the chain points), in input-chain order.
+void chainSpans(const std::vector<cv::Point>& chain, const cv::Mat& labels,
+                std::vector<ChainSpan>* spans) {
+  spans->clear();
+  for (int i = 0; i < static_cast<int>(chain.size()); ++i) {
+    const auto part = static_cast<BodyPart>(labels.at<uint8_t>(chain[static_cast<size_t>(i)]));
+    if (spans->empty() || spans->back().part != part) {
+      spans->push_back({part, i, i + 1});
+    } else {
+      spans->back().end = i + 1;
+    }
+  }
+}
+
+void finishLabels(const std::vector<cv::Point>& chain, const cv::Rect& roi, ViewFeatures* out) {
+  out->partArea.fill(0);
+  for (int y = roi.y; y < roi.br().y; ++y) {
+    const uint8_t* l = out->labels.ptr<uint8_t>(y);
+    for (int x = roi.x; x < roi.br().x; ++x) ++out->partArea[l[x]];
+  }
+  out->partArea[0] = 0;
+  chainSpans(chain, out->labels, &out->spans);
+}
+
+// Labels by rows: head above neckY, shoulders to armpitY, torso to crotchY, `legs` below.
+void labelByRows(const cv::Mat& mask, const PartLimits& lim, BodyPart legs, const cv::Rect& roi,
+                 cv::Mat* labels) {
+  for (int y = roi.y; y < roi.br().y; ++y) {
+    const uint8_t* m = mask.ptr<uint8_t>(y);
+    uint8_t* l = labels->ptr<uint8_t>(y);
+    const BodyPart part = y < lim.neckY     ? BodyPart::kHead
+                          : y < lim.armpitY ? BodyPart::kShoulders
+                          : y < lim.crotchY ? BodyPart::kTorso
+                                            : legs;
+    for (int x = roi.x; x < roi.br().x; ++x) {
+      if (m[x]) l[x] = static_cast<uint8_t>(part);
+    }
+  }
+}
+
+struct Prepared {
+  cv::Mat mask;  // 0/255
+  std::vector<cv::Point> chain;
+  cv::Rect box;  // of the chain: every pixel of the person is inside
+  int height = 0;
+  double cx = 0;  // column of the body's axis (mask centroid)
+};
+
+// Checks and normalises the input; on failure fills `out` and returns false.
+bool prepare(const ViewSilhouette& v, ViewFeatures* out, Prepared* pr) {
+  out->view = v.view;
+  out->role = v.role;
+  out->reported = landmarksOf(v.role);
+  out->flags = 0;
+  out->reason.clear();
+  out->points = {};
+  out->spans.clear();
+  out->partArea.fill(0);
+  out->limits = {};
+  out->arms = {};
+  if (!v.hasPerson) {
+    out->status = FeatureStatus::kNoPerson;
+    out->reason = v.segmenterReason.empty()
+                      ? std::string("the silhouette holds no person: nothing to detect")
+                      : str("the segmenter found no person (", v.segmenterReason, ")");
+    out->labels = v.mask.empty() ? cv::Mat() : cv::Mat::zeros(v.mask.size(), CV_8U);
+    return false;
+  }
+  if (v.mask.empty() || v.mask.type() != CV_8U) {
+    out->status = FeatureStatus::kBadInput;
+    out->reason = "the silhouette mask is empty or not an 8-bit single-channel image";
+    out->labels = cv::Mat();
+    return false;
+  }
+  cv::compare(v.mask, 0, pr->mask, cv::CMP_GT);
+  out->labels = cv::Mat::zeros(v.mask.size(), CV_8U);
+  if (v.chain.empty()) {
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(pr->mask.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+    size_t best = 0;
+    double bestArea = -1;
+    for (size_t i = 0; i < contours.size(); ++i) {
+      const double a = cv::contourArea(contours[i]);
+      if (a > bestArea) {
+        bestArea = a;
+        best = i;
+      }
+    }
+    if (!contours.empty()) pr->chain = std::move(contours[best]);
+  } else {
+    pr->chain = v.chain;
+  }
+  if (pr->chain.empty() || cv::countNonZero(pr->mask) == 0) {
+    out->status = FeatureStatus::kNoPerson;
+    out->reason = "the silhouette mask is empty: nothing to detect";
+    return false;
+  }
+  for (const cv::Point& p : pr->chain) {
+    if (p.x < 0 || p.y < 0 || p.x >= pr->mask.cols || p.y >= pr->mask.rows ||
+        !pr->mask.at<uint8_t>(p)) {
+      out->status = FeatureStatus::kBadInput;
+      out->reason = str("the border chain leaves the mask at (", p.x, ", ", p.y,
+                        "): chain and mask do not belong together");
+      return false;
+    }
+  }
+  if (!isClosed8Connected(pr->chain)) {
+    out->status = FeatureStatus::kBadInput;
+    out->reason = "the border chain is not closed and 8-connected";
+    return false;
+  }
+  pr->box = cv::boundingRect(pr->chain);
+  pr->height = pr->box.height;
+  if (pr->height < 40 || pr->box.width < 8) {
+    out->status = FeatureStatus::kNoPerson;
+    out->reason = str("the silhouette is only ", pr->box.width, "x", pr->box.height,
+                      " pixels: too small for a person's features (move closer or use a "
+                      "higher resolution)");
+    return false;
+  }
+  // Only the person's blob (holes of the mask are kept); the rest of the image is cleared.
+  cv::Mat person = cv::Mat::zeros(pr->box.size(), CV_8U);
+  cv::drawContours(person, std::vector<std::vector<cv::Point>>{pr->chain}, 0, cv::Scalar(255),
+                   cv::FILLED, cv::LINE_8, cv::noArray(), INT_MAX, -pr->box.tl());
+  cv::Mat only = cv::Mat::zeros(pr->mask.size(), CV_8U);
+  cv::bitwise_and(pr->mask(pr->box), person, only(pr->box));
+  pr->mask = only;
+  const cv::Moments m = cv::moments(pr->mask(pr->box), true);
+  pr->cx = m.m00 > 0 ? pr->box.x + m.m10 / m.m00 : pr->box.x + pr->box.width / 2.0;
+
+  const bool border = v.touchesBorder || pr->box.x <= 0 || pr->box.y <= 0 ||
+                      pr->box.br().x >= pr->mask.cols || pr->box.br().y >= pr->mask.rows;
+  if (border) {
+    out->flags |= kFeatureCutByBorder;
+    addReason(out,
+              "The person touches the image border, so features there may be cut off: "
+              "frame the whole body with a margin.");
+  }
+  if (v.severalBlobs) {
+    out->flags |= kFeatureSeveralBlobs;
+    addReason(out,
+              "There are other large blobs besides the person (a second person or an object "
+              "in front of the screen?): the features are those of the largest one.");
+  }
+  return true;
+}
+
+Walk canonicalWalk(const Prepared& pr, const FeatureOptions& o) {
+  Walk w;
+  const int n = static_cast<int>(pr.chain.size());
+  const bool reverse = signedArea(pr.chain) > 0;
+  w.p.resize(static_cast<size_t>(n));
+  w.orig.resize(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    const int j = reverse ? (n - i) % n : i;
+    w.p[static_cast<size_t>(i)] = pr.chain[static_cast<size_t>(j)];
+    w.orig[static_cast<size_t>(i)] = j;
+  }
+  // Head top: the highest chain point near the body's column (middle of its run).
+  const double band = o.headBand * pr.height;
+  int best = -1;
+  for (int i = 0; i < n; ++i) {
+    const cv::Point& q = w.p[static_cast<size_t>(i)];
+    if (std::abs(q.x - pr.cx) > band) continue;
+    if (best < 0 || q.y < w.p[static_cast<size_t>(best)].y) best = i;
+  }
+  if (best < 0) best = 0;
+  const int top = w.p[static_cast<size_t>(best)].y;
+  const int mid = runMiddle(w, best, best - n + 1, best + n - 1,
+                            [&](const cv::Point& q) { return q.y == top; });
+  std::rotate(w.p.begin(), w.p.begin() + w.wrap(mid), w.p.end());
+  std::rotate(w.orig.begin(), w.orig.begin() + w.wrap(mid), w.orig.end());
+  return w;
+}
+
+struct FootBlob {
+  cv::Rect box;
+  int area = 0;
+};
+
+// The blobs of the bottom band (feet), largest first, left to right for the two largest.
+std::vector<FootBlob> footBlobs(const Prepared& pr, int bandTop) {
+  const int y0 = std::max(bandTop, pr.box.y);
+  const int y1 = pr.box.br().y;
+  std::vector<FootBlob> blobs;
+  if (y1 <= y0) return blobs;
+  cv::Mat band = pr.mask(cv::Range(y0, y1), cv::Range(pr.box.x, pr.box.br().x));
+  cv::Mat lab, stats, cents;
+  const int k = cv::connectedComponentsWithStats(band, lab, stats, cents, 8, CV_32S);
+  for (int i = 1; i < k; ++i) {
+    FootBlob b;
+    b.box = cv::Rect(stats.at<int>(i, cv::CC_STAT_LEFT) + pr.box.x,
+                     stats.at<int>(i, cv::CC_STAT_TOP) + y0,
+                     stats.at<int>(i, cv::CC_STAT_WIDTH), stats.at<int>(i, cv::CC_STAT_HEIGHT));
+    b.area = stats.at<int>(i, cv::CC_STAT_AREA);
+    blobs.push_back(b);
+  }
+  std::sort(blobs.begin(), blobs.end(),
+            [](const FootBlob& a, const FootBlob& b) { return a.area > b.area; });
+  // Keep blobs of at least a tenth of the largest (drops specks of a trouser hem).
+  while (blobs.size() > 1 && blobs.back().area * 10 < blobs.front().area) blobs.pop_back();
+  if (blobs.size() > 2) blobs.resize(2);
+  if (blobs.size() == 2 && blobs[1].box.x < blobs[0].box.x) std::swap(blobs[0], blobs[1]);
+  return blobs;
+}
+
+// Walk index of the lowest chain point inside `box` (the middle of its run), -1 if none.
+int lowestIn(const Walk& w, const cv::Rect& box) {
+  int best = -1;
+  for (int i = 0; i < w.n(); ++i) {
+    const cv::Point& q = w.at(i);
+    if (!box.contains(q)) continue;
+    if (best < 0 || q.y > w.at(best).y) best = i;
+  }
+  if (best < 0) return -1;
+  const int y = w.at(best).y;
+  return runMiddle(w, best, 0, w.n() - 1,
+                   [&](const cv::Point& q) { return q.y == y && box.contains(q); });
+}
+
+// Whether the gap under an apex ends in a flat hem (skirt, coat) rather than a crotch: the
+// gap width just below the apex over the width further down.
+// A hem is flat (the gap is nearly as wide one pixel under it as further down, where a
+// crotch narrows to a rounded point) and the garment flares out beyond the legs on both
+// sides at that row (the silhouette steps inwards just below it).
+bool flatHem(const cv::Mat& mask, cv::Point apex, int height, double ratio) {
+  const int d2 = std::max(6, static_cast<int>(std::lround(0.07 * height)));
+  const int w1 = gapWidthAt(mask, apex.y + 1, apex.x);
+  const int w2 = gapWidthAt(mask, apex.y + d2, apex.x);
+  if (w2 <= 0 || w1 < 4 || static_cast<double>(w1) < ratio * w2) return false;
+  // Outer extent of the silhouette around the apex column in a row.
+  auto extent = [&](int y, int* lo, int* hi) {
+    if (y < 0 || y >= mask.rows) return false;
+    const uint8_t* r = mask.ptr<uint8_t>(y);
+    int a = apex.x, b = apex.x;
+    while (a > 0 && !r[a]) --a;  // to the left leg
+    while (a > 0 && r[a - 1]) --a;
+    while (b + 1 < mask.cols && !r[b]) ++b;
+    while (b + 1 < mask.cols && r[b + 1]) ++b;
+    *lo = a;
+    *hi = b;
+    return true;
+  };
+  int la = 0, ha = 0, lb = 0, hb = 0;
+  const int below = std::max(3, static_cast<int>(std::lround(0.015 * height)));
+  if (!extent(apex.y - 1, &la, &ha) || !extent(apex.y + below, &lb, &hb)) return false;
+  const int step = std::max(2, static_cast<int>(std::lround(0.008 * height)));
+  return lb - la >= step && ha - hb >= step;
+}
+
+// Principal axis (unit) of the pixels of `part`, oriented along `hint`.
+cv::Point2d partAxis(const cv::Mat& labels, BodyPart part, cv::Point2d hint, const cv::Rect& roi,
+                     cv::Point2d* centroid) {
+  double n = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
+  for (int y = roi.y; y < roi.br().y; ++y) {
+    const uint8_t* l = labels.ptr<uint8_t>(y);
+    for (int x = roi.x; x < roi.br().x; ++x) {
+      if (l[x] != static_cast<uint8_t>(part)) continue;
+      n += 1;
+      sx += x;
+      sy += y;
+      sxx += static_cast<double>(x) * x;
+      syy += static_cast<double>(y) * y;
+      sxy += static_cast<double>(x) * y;
+    }
+  }
+  if (n < 10) return unit(hint);
+  const double mx = sx / n, my = sy / n;
+  const double cxx = sxx / n - mx * mx, cyy = syy / n - my * my, cxy = sxy / n - mx * my;
+  const double angle = 0.5 * std::atan2(2 * cxy, cxx - cyy);
+  cv::Point2d a(std::cos(angle), std::sin(angle));
+  if (dot(a, hint) < 0) a = -a;
+  *centroid = {mx, my};
+  return a;
+}
+
+// Half a pixel outwards: the mask marks pixels whose centre the body covers, so its true
+// boundary lies half a pixel beyond the border pixels, towards the background.
+cv::Point2d onBoundary(const cv::Point& p, cv::Point2d outward) {
+  return toD(p) + 0.5 * unit(outward);
+}
+
+}  // namespace
+
+const char* toString(ViewRole role) {
+  switch (role) {
+    case ViewRole::kFront:
+      return "front";
+    case ViewRole::kBack:
+      return "back";
+    case ViewRole::kLeft:
+      return "left";
+    case ViewRole::kRight:
+      return "right";
+  }
+  return "?";
+}
+
+Result<ViewRole> parseViewRole(std::string_view text) {
+  for (ViewRole r : {ViewRole::kFront, ViewRole::kBack, ViewRole::kLeft, ViewRole::kRight}) {
+    if (text == toString(r)) return r;
+  }
+  return invalidArgument(
+      str("unknown view role '", text, "': use front, back, left or right"));
+}
+
+ViewRole viewRoleOf(const Camera& camera, double* angleDeg) {
+  // The camera's optical axis in the world; the front camera looks along -Z at the subject.
+  const Eigen::Vector3d axis = camera.viewDirection().normalized();
+  const std::pair<ViewRole, Eigen::Vector3d> dirs[] = {
+      {ViewRole::kFront, {0, 0, -1}},
+      {ViewRole::kBack, {0, 0, 1}},
+      {ViewRole::kLeft, {-1, 0, 0}},
+      {ViewRole::kRight, {1, 0, 0}},
+  };
+  ViewRole best = ViewRole::kFront;
+  double bestCos = -2;
+  for (const auto& [role, d] : dirs) {
+    const double c = axis.dot(d);
+    if (c > bestCos) {
+      bestCos = c;
+      best = role;
+    }
+  }
+  if (angleDeg) *angleDeg = std::acos(std::clamp(bestCos, -1.0, 1.0)) * 180.0 / M_PI;
+  return best;
+}
+
+bool subjectLeftOnImageRight(ViewRole role) { return role == ViewRole::kFront; }
+
+const char* toString(BodyPart part) {
+  switch (part) {
+    case BodyPart::kNone:
+      return "none";
+    case BodyPart::kHead:
+      return "head";
+    case BodyPart::kShoulders:
+      return "shoulders";
+    case BodyPart::kTorso:
+      return "torso";
+    case BodyPart::kLeftArm:
+      return "l_arm";
+    case BodyPart::kRightArm:
+      return "r_arm";
+    case BodyPart::kLeftLeg:
+      return "l_leg";
+    case BodyPart::kRightLeg:
+      return "r_leg";
+  }
+  return "?";
+}
+
+const char* toString(Landmark landmark) {
+  return kLandmarkNames[static_cast<int>(landmark)];
+}
+
+std::optional<Landmark> parseLandmark(std::string_view name) {
+  for (int i = 0; i < kLandmarkCount; ++i) {
+    if (name == kLandmarkNames[i]) return static_cast<Landmark>(i);
+  }
+  return std::nullopt;
+}
+
+std::vector<Landmark> landmarksOf(ViewRole role) {
+  using L = Landmark;
+  switch (role) {
+    case ViewRole::kFront:
+      return {L::kHeadTop,    L::kLeftHandTip,  L::kRightHandTip, L::kLeftFoot,
+              L::kRightFoot,  L::kLeftArmpit,   L::kRightArmpit,  L::kCrotch};
+    case ViewRole::kBack:
+      return {L::kHeadTop,    L::kLeftHandTip,  L::kRightHandTip, L::kLeftHeel,
+              L::kRightHeel,  L::kLeftArmpit,   L::kRightArmpit,  L::kCrotch};
+    case ViewRole::kLeft:
+      return {L::kHeadTop, L::kLeftFoot, L::kLeftHeel};
+    case ViewRole::kRight:
+      return {L::kHeadTop, L::kRightFoot, L::kRightHeel};
+  }
+  return {};
+}
+
+const char* toString(FeatureStatus status) {
+  switch (status) {
+    case FeatureStatus::kOk:
+      return "ok";
+    case FeatureStatus::kPartial:
+      return "partial";
+    case FeatureStatus::kNoPerson:
+      return "no_person";
+    case FeatureStatus::kBadInput:
+      return "bad_input";
+  }
+  return "?";
+}
+
+Status FeatureOptions::validate() const {
+  auto frac = [](double v, const char* name, double lo, double hi) -> Status {
+    if (!(v > lo && v < hi)) {
+      return invalidArgument(str("features: ", name, " = ", v, " must be in (", lo, ", ", hi, ")"));
+    }
+    return Status::ok();
+  };
+  for (auto s : {frac(footBand, "foot_band", 0.0, 0.3), frac(headBand, "head_band", 0.0, 1.0),
+                 frac(minArmGap, "min_arm_gap", 0.0, 0.5),
+                 frac(minCrotchGap, "min_crotch_gap", 0.0, 0.5),
+                 frac(hemRatio, "hem_ratio", 0.0, 1.0),
+                 frac(minCrotchHeight, "min_crotch_height", 0.0, 1.0),
+                 frac(legCutSlope, "leg_cut_slope", -0.01, 20.0),
+                 frac(armDepthRatio, "arm_depth_ratio", 0.2, 5.0),
+                 frac(legCutOffset, "leg_cut_offset", -0.01, 0.2),
+                 frac(legRise, "leg_rise", -0.01, 0.3),
+                 frac(hiddenLegTop, "hidden_leg_top", 0.0, 1.0),
+                 frac(neckFraction, "neck_fraction", 0.0, 0.5),
+                 frac(armpitFraction, "armpit_fraction", 0.0, 1.0),
+                 frac(crotchFraction, "crotch_fraction", 0.0, 1.0),
+                 frac(estimatedConfidence, "estimated_confidence", 0.0, 0.5)}) {
+    if (!s.isOk()) return s;
+  }
+  if (!(neckFraction < armpitFraction && armpitFraction < crotchFraction)) {
+    return invalidArgument(
+        "features: the proportions must satisfy neck_fraction < armpit_fraction < "
+        "crotch_fraction");
+  }
+  return Status::ok();
+}
+
+FeatureDetector::FeatureDetector(const FeatureOptions& options) : options_(options) {
+  const Status s = options_.validate();
+  MC_CHECK(s.isOk(), s.message());
+}
+
+namespace {
+
+// Front and back views.
+void detectFrontBack(const FeatureOptions& o, const Prepared& pr, ViewFeatures* out) {
+  const Walk w = canonicalWalk(pr, o);
+  const int n = w.n();
+  const double H = pr.height;
+  const bool leftIsImageRight = subjectLeftOnImageRight(out->role);
+  const bool back = out->role == ViewRole::kBack;
+  const Landmark footL = back ? Landmark::kLeftHeel : Landmark::kLeftFoot;
+  const Landmark footR = back ? Landmark::kRightHeel : Landmark::kRightFoot;
+  // Image sides A (left of the image) and B (right), mapped to the subject's sides.
+  const Landmark handA = leftIsImageRight ? Landmark::kRightHandTip : Landmark::kLeftHandTip;
+  const Landmark handB = leftIsImageRight ? Landmark::kLeftHandTip : Landmark::kRightHandTip;
+  const Landmark pitA = leftIsImageRight ? Landmark::kRightArmpit : Landmark::kLeftArmpit;
+  const Landmark pitB = leftIsImageRight ? Landmark::kLeftArmpit : Landmark::kRightArmpit;
+  const Landmark footA = leftIsImageRight ? footR : footL;
+  const Landmark footB = leftIsImageRight ? footL : footR;
+  const BodyPart armA = leftIsImageRight ? BodyPart::kRightArm : BodyPart::kLeftArm;
+  const BodyPart armB = leftIsImageRight ? BodyPart::kLeftArm : BodyPart::kRightArm;
+  const BodyPart legA = leftIsImageRight ? BodyPart::kRightLeg : BodyPart::kLeftLeg;
+  const BodyPart legB = leftIsImageRight ? BodyPart::kLeftLeg : BodyPart::kRightLeg;
+  const char* sideA = leftIsImageRight ? "right" : "left";
+  const char* sideB = leftIsImageRight ? "left" : "right";
+  const double est = o.estimatedConfidence;
+  auto origIndex = [&](int i) { return w.orig[static_cast<size_t>(w.wrap(i))]; };
+
+  // Head top (index 0 of the walk).
+  const cv::Point head = w.at(0);
+  const bool headCut = head.y <= 0;
+  setPoint(out, Landmark::kHeadTop, onBoundary(head, {0, -1}), headCut ? est : 0.95, !headCut,
+           origIndex(0));
+  const double sole = pr.box.br().y - 1;
+
+  // Feet: the blobs of the bottom band.
+  const int bandTop = static_cast<int>(std::floor(sole - o.footBand * H));
+  const auto blobs = footBlobs(pr, bandTop);
+  int iFootA = -1, iFootB = -1;
+  bool legsApart = blobs.size() == 2;
+  if (legsApart) {
+    iFootA = lowestIn(w, blobs[0].box);
+    iFootB = lowestIn(w, blobs[1].box);
+    legsApart = iFootA > 0 && iFootB > iFootA;
+  }
+  if (!legsApart) {
+    // One blob: the feet together. Take its lower corners as estimates.
+    int lo = -1, hi = -1;
+    for (int i = 0; i < n; ++i) {
+      if (w.at(i).y < bandTop) continue;
+      if (lo < 0 || w.at(i).x < w.at(lo).x) lo = i;
+      if (hi < 0 || w.at(i).x > w.at(hi).x) hi = i;
+    }
+    iFootA = lo;
+    iFootB = hi;
+  }
+  const bool feetCut = sole >= pr.mask.rows - 1;
+  auto footConf = [&](bool ok) { return ok && !feetCut ? 0.9 : est; };
+  setPoint(out, footA, onBoundary(w.at(iFootA), {0, 1}), footConf(legsApart),
+           legsApart && !feetCut, origIndex(iFootA));
+  setPoint(out, footB, onBoundary(w.at(iFootB), {0, 1}), footConf(legsApart),
+           legsApart && !feetCut, origIndex(iFootB));
+
+  // Hands: the lateral extremes above the foot band, on each side of the feet on the walk.
+  int iHandA = -1, iHandB = -1;
+  for (int i = 1; i < n; ++i) {
+    const cv::Point& q = w.at(i);
+    if (q.y >= bandTop) continue;
+    if (i < std::max(iFootA, 1) && (iHandA < 0 || q.x < w.at(iHandA).x)) iHandA = i;
+    if (i > iFootB && (iHandB < 0 || q.x > w.at(iHandB).x)) iHandB = i;
+  }
+  bool plausible = iHandA > 0 && iHandB > 0 && iHandA < iFootA && iFootA <= iFootB &&
+                   iFootB < iHandB;
+  if (!plausible) {
+    out->flags |= kFeatureImplausibleShape;
+    addReason(out,
+              "The silhouette's extremities are not in the order of a standing person (head, "
+              "hand, foot, foot, hand around the border): stand upright facing the camera in "
+              "the capture pose.");
+    out->status = FeatureStatus::kPartial;
+    // Fall back to rows from proportions only.
+    out->limits.headTopY = head.y - 0.5;
+    out->limits.soleY = sole + 0.5;
+    const double h = out->limits.soleY - out->limits.headTopY;
+    out->limits.neckY = out->limits.headTopY + o.neckFraction * h;
+    out->limits.armpitY = out->limits.headTopY + o.armpitFraction * h;
+    out->limits.crotchY = out->limits.headTopY + o.crotchFraction * h;
+    labelByRows(pr.mask, out->limits, BodyPart::kTorso, pr.box, &out->labels);
+    return;
+  }
+  iHandA = runMiddle(w, iHandA, 1, iFootA - 1,
+                     [&](const cv::Point& q) { return q.x == w.at(iHandA).x; });
+  iHandB = runMiddle(w, iHandB, iFootB + 1, n - 1,
+                     [&](const cv::Point& q) { return q.x == w.at(iHandB).x; });
+
+  // Armpits: deepest point of the gap between arm and torso, along the gap's bisector.
+  struct Pit {
+    bool found = false;
+    cv::Point2d px;
+    int index = -1;
+    cv::Point2d armDir;
+  };
+  auto findPit = [&](int iHand, int lo, int hi, double outwardX) {
+    Pit pit;
+    const int i0 = argminOn(w, lo, hi, [](const cv::Point& q) { return q.y; });
+    const cv::Point2d hand = toD(w.at(iHand));
+    const double depth = hand.y - w.at(i0).y;
+    const bool atEnd = std::abs(i0 - iHand) <= 2;
+    if (atEnd || depth < o.minArmGap * H) return pit;
+    pit.armDir = unit(hand - toD(w.at(i0)));
+    const cv::Point2d b = unit(cv::Point2d(0, 1) + pit.armDir);  // opens down the gap
+    const cv::Point2d apex0 = toD(w.at(i0));
+    const double radius = 0.1 * H;
+    const int i1 = argminOn(w, lo, hi, [&](const cv::Point& q) {
+      const cv::Point2d d = toD(q) - apex0;
+      if (dot(d, d) > radius * radius) return 1e18;
+      return dot(toD(q), b);
+    });
+    pit.found = true;
+    pit.index = i1;
+    pit.px = onBoundary(w.at(i1), b);
+    (void)outwardX;
+    return pit;
+  };
+  Pit pa = findPit(iHandA, iHandA + 1, iFootA - 1, -1);
+  Pit pb = findPit(iHandB, iFootB + 1, iHandB - 1, +1);
+  const double armpitEstY = head.y + o.armpitFraction * (sole - head.y);
+  auto reportPit = [&](const Pit& p, Landmark l, const char* side, int iHand) {
+    if (p.found) {
+      setPoint(out, l, p.px, 0.9, true, origIndex(p.index));
+      return;
+    }
+    out->flags |= kFeatureNoArmpitGap;
+    addReason(out, str("No gap between the ", side,
+                       " arm and the torso, so that armpit is estimated: hold the arms about "
+                       "40 degrees away from the body (the capture pose)."));
+    // Estimate: at the proportional height, on the torso's side of the hand column.
+    const double x = 0.5 * (pr.cx + w.at(iHand).x);
+    setPoint(out, l, {x, armpitEstY}, est, false, -1);
+  };
+  reportPit(pa, pitA, sideA, iHandA);
+  reportPit(pb, pitB, sideB, iHandB);
+
+  // Crotch: apex of the gap between the legs.
+  bool crotchFound = false;
+  int iCrotch = -1;
+  if (legsApart) {
+    iCrotch = argminOn(w, iFootA + 1, iFootB - 1, [](const cv::Point& q) { return q.y; });
+    const double depth = std::min(w.at(iFootA).y, w.at(iFootB).y) - w.at(iCrotch).y;
+    if (depth >= o.minCrotchGap * H) {
+      // No one's crotch is this low (the inseam is 0.43..0.5 of the stature): a hem.
+      const bool low = sole - w.at(iCrotch).y < o.minCrotchHeight * H;
+      if (low || flatHem(pr.mask, w.at(iCrotch) + cv::Point(0, 1), pr.height, o.hemRatio)) {
+        out->flags |= kFeatureNoCrotchGap;
+        addReason(out, str("The gap between the legs ends in a flat hem at row ", w.at(iCrotch).y,
+                           " (a skirt or a long coat?), so the crotch is hidden and estimated "
+                           "from body proportions: the hip and knee joints will be less "
+                           "accurate; trousers or shorts give the best model."));
+      } else {
+        crotchFound = true;
+      }
+    }
+  }
+  if (crotchFound) {
+    setPoint(out, Landmark::kCrotch, onBoundary(w.at(iCrotch), {0, 1}), 0.9, true,
+             origIndex(iCrotch));
+  } else {
+    if (!(out->flags & kFeatureNoCrotchGap)) {
+      out->flags |= kFeatureNoCrotchGap;
+      addReason(out,
+                "No gap between the legs, so the crotch is estimated from body proportions: "
+                "stand with the feet apart (about shoulder width).");
+    }
+    const double x = legsApart ? 0.5 * (w.at(iFootA).x + w.at(iFootB).x) : pr.cx;
+    setPoint(out, Landmark::kCrotch, {x, head.y + o.crotchFraction * (sole - head.y)}, est, false,
+             -1);
+  }
+
+  // Neck: the narrowest row between the head and the shoulders.
+  const double pitY = 0.5 * (out->point(pitA).pixel.y + out->point(pitB).pixel.y);
+  const int y0 = head.y + static_cast<int>(0.06 * H);
+  const int y1 = static_cast<int>(pitY - 0.03 * H);
+  int neckRow = static_cast<int>(head.y + o.neckFraction * (sole - head.y));
+  int bestWidth = 1 << 30;
+  for (int y = y0; y <= y1; ++y) {
+    const int wdt = runWidthAt(pr.mask, y, head.x);
+    if (wdt < bestWidth) {
+      bestWidth = wdt;
+      neckRow = y;
+    }
+  }
+  // The neck's base: down from the narrowest row while the width stays near the minimum
+  // (the H-Anim head and neck segments end where the shoulders begin).
+  if (bestWidth < (1 << 30)) {
+    const int grow = std::max(2, static_cast<int>(std::lround(0.15 * bestWidth)));
+    while (neckRow + 1 <= y1 && runWidthAt(pr.mask, neckRow + 1, head.x) <= bestWidth + grow) {
+      ++neckRow;
+    }
+  }
+
+  PartLimits& lim = out->limits;
+  lim.headTopY = out->point(Landmark::kHeadTop).pixel.y;
+  lim.neckY = neckRow + 0.5;
+  lim.armpitY = pitY;
+  lim.crotchY = out->point(Landmark::kCrotch).pixel.y;
+  lim.soleY = sole + 0.5;
+
+  // Parts: rows first, then the arms cut off through their armpits, then the legs split.
+  labelByRows(pr.mask, lim, BodyPart::kTorso, pr.box, &out->labels);
+  // Legs: below the lines from the crotch up and out to the hips (the thighs reach above the
+  // crotch on the outside, up to the hip joints), split at the crotch's column. Under a
+  // skirt or coat (crotch estimated) the split is level, as the garment hides the thighs.
+  const cv::Point2d crotchPx = out->point(Landmark::kCrotch).pixel;
+  const double slope = crotchFound ? o.legCutSlope : 0.0;
+  const double legSplitY =
+      crotchFound || !legsApart ? crotchPx.y : head.y + o.hiddenLegTop * (sole - head.y);
+  const int legTop = std::max(0, static_cast<int>(std::floor(legSplitY - o.legRise * H)));
+  for (int y = std::max(legTop, pr.box.y); y < pr.box.br().y; ++y) {
+    const uint8_t* m = pr.mask.ptr<uint8_t>(y);
+    uint8_t* l = out->labels.ptr<uint8_t>(y);
+    for (int x = pr.box.x; x < pr.box.br().x; ++x) {
+      if (!m[x]) continue;
+      const double off = std::max(0.0, std::abs(x - crotchPx.x) - o.legCutOffset * H);
+      if (y < legSplitY - std::min(o.legRise * H, slope * off)) continue;
+      l[x] = static_cast<uint8_t>(x < crotchPx.x ? legA : legB);
+    }
+  }
+  // The arms are cut off below the neck, so the head never joins them.
+  cv::Mat cut = pr.mask.clone();
+  if (lim.neckY > 0) cut.rowRange(0, std::min(cut.rows, static_cast<int>(lim.neckY))).setTo(0);
+  cv::Point2d roots[2], tops[2];
+  auto cutArm = [&](const Pit& p, int iHand, cv::Point2d* root, cv::Point2d* top) {
+    if (!p.found) return;
+    // From the armpit up to the top of the shoulder, between straight up and the
+    // continuation of the arm's inner edge: the deltoid belongs to the arm, as the H-Anim
+    // upper-arm segment has it.
+    const cv::Point2d across = unit(cv::Point2d(0, -1) - p.armDir);
+    cv::Point2d q = p.px;
+    const double step = 0.5;
+    cv::Point last(static_cast<int>(std::lround(q.x)), static_cast<int>(std::lround(q.y)));
+    for (double s = 0; s < 0.4 * H; s += step) {
+      q = p.px + s * across;
+      const cv::Point c(static_cast<int>(std::lround(q.x)), static_cast<int>(std::lround(q.y)));
+      if (c.x < 0 || c.y < 0 || c.x >= cut.cols || c.y >= cut.rows) break;
+      if (s > 2 && !pr.mask.at<uint8_t>(c)) break;
+      last = c;
+    }
+    cv::line(cut, cv::Point(static_cast<int>(std::lround(p.px.x)),
+                            static_cast<int>(std::lround(p.px.y))),
+             last, cv::Scalar(0), 1, cv::LINE_8);
+    *root = 0.5 * (p.px + toD(last));
+    *top = toD(last);
+    (void)iHand;
+  };
+  cutArm(pa, iHandA, &roots[0], &tops[0]);
+  cutArm(pb, iHandB, &roots[1], &tops[1]);
+  std::vector<std::pair<cv::Point, BodyPart>> seeds;
+  if (pa.found) seeds.push_back({w.at(iHandA), armA});
+  if (pb.found) seeds.push_back({w.at(iHandB), armB});
+  labelComponents(cut, seeds, pr.box, &out->labels);
+  if (!pa.found || !pb.found) {
+    // No gap: the arm lies on the torso; label the columns beyond the armpit estimate.
+    auto columns = [&](const Pit& p, Landmark pit, BodyPart arm, bool imageLeft) {
+      if (p.found) return;
+      const double x = out->point(pit).pixel.x;
+      for (int y = static_cast<int>(lim.neckY); y < static_cast<int>(lim.crotchY); ++y) {
+        if (y < 0 || y >= pr.mask.rows) continue;
+        const uint8_t* m = pr.mask.ptr<uint8_t>(y);
+        uint8_t* l = out->labels.ptr<uint8_t>(y);
+        for (int c = pr.box.x; c < pr.box.br().x; ++c) {
+          if (m[c] && (imageLeft ? c < x : c > x)) l[c] = static_cast<uint8_t>(arm);
+        }
+      }
+    };
+    columns(pa, pitA, armA, true);
+    columns(pb, pitB, armB, false);
+  }
+
+  // Hand tips: the farthest chain point along the arm's principal axis.
+  auto refineHand = [&](const Pit& p, int iHand, int lo, int hi, BodyPart arm, Landmark l) {
+    cv::Point2d centroid = toD(w.at(iHand));
+    const cv::Point2d hint =
+        p.found ? p.armDir : unit(toD(w.at(iHand)) - cv::Point2d(pr.cx, w.at(iHand).y));
+    const cv::Point2d axis = p.found ? partAxis(out->labels, arm, hint, pr.box, &centroid) : hint;
+    const cv::Point2d rough = toD(w.at(iHand));
+    const double radius = 0.08 * H;
+    const int i1 = argminOn(w, lo, hi, [&](const cv::Point& q) {
+      const cv::Point2d d = toD(q) - rough;
+      if (dot(d, d) > radius * radius) return 1e18;
+      return -dot(toD(q), axis);
+    });
+    setPoint(out, l, onBoundary(w.at(i1), axis), p.found ? 0.9 : 0.6, true, origIndex(i1));
+  };
+  refineHand(pa, iHandA, 1, iFootA - 1, armA, handA);
+  refineHand(pb, iHandB, iFootB + 1, n - 1, armB, handB);
+  // The arm's thickness across its axis, from the label image.
+  auto across = [&](cv::Point2d c, cv::Point2d dir, BodyPart arm) {
+    const cv::Point2d nrm(-dir.y, dir.x);
+    int count = 0;
+    for (int sgn : {-1, 1}) {
+      for (double t = sgn > 0 ? 0.0 : 1.0; t < 0.3 * H; t += 1.0) {
+        const cv::Point2d q = c + sgn * t * nrm;
+        const cv::Point qi(static_cast<int>(std::lround(q.x)), static_cast<int>(std::lround(q.y)));
+        if (qi.x < 0 || qi.y < 0 || qi.x >= out->labels.cols || qi.y >= out->labels.rows ||
+            out->labels.at<uint8_t>(qi) != static_cast<uint8_t>(arm)) {
+          break;
+        }
+        ++count;
+      }
+    }
+    return 0.5 * count;
+  };
+  auto armAxis = [&](const Pit& p, const cv::Point2d& root, const cv::Point2d& top, BodyPart arm,
+                     Landmark hand) {
+    ArmAxis a;
+    if (!p.found) return a;
+    a.top = top;
+    a.root = root;
+    a.tip = out->point(hand).pixel;
+    const cv::Point2d d = a.tip - a.root;
+    const double len = std::hypot(d.x, d.y);
+    if (len < 4) return a;
+    for (int k = 0; k < kArmProfile; ++k) {
+      // The last sample sits a little short of the tip, across the hand.
+      const double t = std::clamp(static_cast<double>(k) / (kArmProfile - 1), 0.07, 0.93);
+      a.halfWidthPx[static_cast<size_t>(k)] = across(a.root + t * d, unit(d), arm);
+    }
+    a.valid = true;
+    return a;
+  };
+  const size_t ia = leftIsImageRight ? 1 : 0;  // image-left arm: the subject's right in front
+  out->arms[ia] = armAxis(pa, roots[0], tops[0], armA, handA);
+  out->arms[1 - ia] = armAxis(pb, roots[1], tops[1], armB, handB);
+}
+
+// Left and right views: head top, the near foot's toe and heel; limits from proportions
+// (replaced by transferred ones in detect()).
+void detectSide(const FeatureOptions& o, const Prepared& pr, const Camera* camera,
+                ViewFeatures* out) {
+  const Walk w = canonicalWalk(pr, o);
+  const double H = pr.height;
+  const cv::Point head = w.at(0);
+  const bool headCut = head.y <= 0;
+  setPoint(out, Landmark::kHeadTop, onBoundary(head, {0, -1}), headCut ? o.estimatedConfidence : 0.95,
+           !headCut, w.orig[0]);
+  const double sole = pr.box.br().y - 1;
+  // Forward (the subject's +Z) in the image: from the camera, or from the role.
+  double fwdX = out->role == ViewRole::kLeft ? -1.0 : 1.0;
+  if (camera) {
+    const Eigen::Vector3d c0(0, 0.1, 0), c1(0, 0.1, 0.2);
+    const auto p0 = camera->project(c0), p1 = camera->project(c1);
+    if (p0.inFront && p1.inFront) fwdX = p1.pixel.x() > p0.pixel.x() ? 1.0 : -1.0;
+  }
+  const Landmark toe = out->role == ViewRole::kLeft ? Landmark::kLeftFoot : Landmark::kRightFoot;
+  const Landmark heel = out->role == ViewRole::kLeft ? Landmark::kLeftHeel : Landmark::kRightHeel;
+  const int bandTop = static_cast<int>(std::floor(sole - o.footBand * H));
+  // Toe: lowest-forward, heel: lowest-backward (the studio's "z - 3y" rule seen from the side).
+  auto extreme = [&](double sx) {
+    return argminOn(w, 0, w.n() - 1, [&](const cv::Point& q) {
+      if (q.y < bandTop) return 1e18;
+      return -(sx * q.x + 3.0 * q.y);
+    });
+  };
+  const int iToe = extreme(fwdX), iHeel = extreme(-fwdX);
+  const bool feetCut = sole >= pr.mask.rows - 1;
+  const double conf = feetCut ? o.estimatedConfidence : 0.85;
+  setPoint(out, toe, onBoundary(w.at(iToe), {fwdX, 1}), conf, !feetCut,
+           w.orig[static_cast<size_t>(w.wrap(iToe))]);
+  setPoint(out, heel, onBoundary(w.at(iHeel), {-fwdX, 1}), conf, !feetCut,
+           w.orig[static_cast<size_t>(w.wrap(iHeel))]);
+  PartLimits& lim = out->limits;
+  lim.headTopY = out->point(Landmark::kHeadTop).pixel.y;
+  lim.soleY = sole + 0.5;
+  const double h = lim.soleY - lim.headTopY;
+  lim.neckY = lim.headTopY + o.neckFraction * h;
+  lim.armpitY = lim.headTopY + o.armpitFraction * h;
+  lim.crotchY = lim.headTopY + o.crotchFraction * h;
+}
+
+// Side views by rows; the near leg from the thighs' top (the hip joints, above the crotch).
+void labelSide(const Prepared& pr, double legRise, ViewFeatures* out) {
+  out->labels.setTo(0);
+  const BodyPart leg = out->role == ViewRole::kLeft ? BodyPart::kLeftLeg : BodyPart::kRightLeg;
+  PartLimits lim = out->limits;
+  lim.crotchY = std::max(lim.armpitY, lim.crotchY - legRise * pr.height);
+  labelByRows(pr.mask, lim, leg, pr.box, &out->labels);
+}
+
+void finishStatus(ViewFeatures* out) {
+  if (out->status == FeatureStatus::kNoPerson || out->status == FeatureStatus::kBadInput) return;
+  bool all = true;
+  for (Landmark l : out->reported) all = all && out->point(l).found;
+  const uint32_t doubts = kFeatureNoArmpitGap | kFeatureNoCrotchGap | kFeatureCutByBorder |
+                          kFeatureNoReference | kFeatureImplausibleShape;
+  out->status = all && !(out->flags & doubts) ? FeatureStatus::kOk : FeatureStatus::kPartial;
+  if (out->reason.empty()) out->reason = "ok";
+}
+
+bool isSide(ViewRole r) { return r == ViewRole::kLeft || r == ViewRole::kRight; }
+
+// The subject's vertical axis in the world, from the body's column in two views: each column
+// (through the head top) spans a plane through its camera; the axis is where they meet.
+struct BodyAxis {
+  Eigen::Vector3d point, dir;
+};
+
+Result<BodyAxis> bodyAxis(const ViewFeatures& a, const Camera& camA, const ViewFeatures& b,
+                          const Camera& camB) {
+  auto columnPlane = [](const Camera& cam, const ViewFeatures& f, Eigen::Vector3d* n,
+                        double* d) -> bool {
+    const double x = f.point(Landmark::kHeadTop).pixel.x;
+    const double y = 0.5 * (f.limits.headTopY + f.limits.soleY);
+    const auto r0 = cam.ray({x, y});
+    const auto r1 = cam.ray({x, y + 50});
+    Eigen::Vector3d normal = r0.direction.cross(r1.direction);
+    if (normal.norm() < 1e-12) return false;
+    *n = normal.normalized();
+    *d = n->dot(r0.origin);
+    return true;
+  };
+  Eigen::Vector3d n0, n1;
+  double d0 = 0, d1 = 0;
+  if (!columnPlane(camA, a, &n0, &d0) || !columnPlane(camB, b, &n1, &d1)) {
+    return failedPrecondition("the body's column gives a degenerate plane");
+  }
+  Eigen::Vector3d dir = n0.cross(n1);
+  if (dir.norm() < 0.2) return failedPrecondition("the two views are nearly parallel");
+  dir.normalize();
+  if (dir.y() < 0) dir = -dir;
+  Eigen::Matrix3d A;
+  A.row(0) = n0.transpose();
+  A.row(1) = n1.transpose();
+  A.row(2) = dir.transpose();
+  return BodyAxis{A.colPivHouseholderQr().solve(Eigen::Vector3d(d0, d1, 0)), dir};
+}
+
+// A pixel of `cam` lifted onto the plane that contains the axis and faces that camera.
+std::optional<Eigen::Vector3d> liftToAxisPlane(const Camera& cam, const BodyAxis& axis,
+                                               const cv::Point2d& px) {
+  Eigen::Vector3d n = cam.viewDirection();
+  n -= n.dot(axis.dir) * axis.dir;
+  if (n.norm() < 1e-9) return std::nullopt;
+  n.normalize();
+  const auto ray = cam.ray({px.x, px.y});
+  const double den = n.dot(ray.direction);
+  if (std::abs(den) < 1e-9) return std::nullopt;
+  const double s = n.dot(axis.point - ray.origin) / den;
+  if (s <= 0) return std::nullopt;
+  return Eigen::Vector3d(ray.origin + s * ray.direction);
+}
+
+std::optional<cv::Point2d> projectTo(const Camera& cam, const Eigen::Vector3d& x) {
+  const auto p = cam.project(x);
+  if (!p.inFront) return std::nullopt;
+  return cv::Point2d(p.pixel.x(), p.pixel.y());
+}
+
+// Pixels per metre of `cam` at world point x.
+double pixelsPerMetre(const Camera& cam, const Eigen::Vector3d& x) {
+  const double z = cam.toCamera(x).z();
+  return z > 1e-6 ? cam.K(1, 1) / z : 0.0;
+}
+
+// The side view's near arm: the front view's arm lifted onto the body's frontal plane and
+// projected into the side view, as a tube from the shoulder's top to the hand tip whose radius
+// follows the arm's thickness profile (seen from the front; the arm is about as deep as wide).
+void labelNearArm(const ViewFeatures& from, const Camera& fromCam, const BodyAxis& axis,
+                  const Camera& toCam, const cv::Mat& mask, double depthRatio,
+                  ViewFeatures* to) {
+  const bool left = to->role == ViewRole::kLeft;
+  const ArmAxis& arm = from.arms[left ? 0 : 1];
+  if (!arm.valid) return;
+  const auto top3 = liftToAxisPlane(fromCam, axis, arm.top);
+  const auto r3 = liftToAxisPlane(fromCam, axis, arm.root);
+  const auto t3 = liftToAxisPlane(fromCam, axis, arm.tip);
+  if (!top3 || !r3 || !t3) return;
+  const Eigen::Vector3d mid = 0.5 * (*r3 + *t3);
+  const double fromPpm = pixelsPerMetre(fromCam, mid);
+  const auto top = projectTo(toCam, *top3);
+  const auto root = projectTo(toCam, *r3);
+  const auto tip = projectTo(toCam, *t3);
+  if (!top || !root || !tip || fromPpm <= 0) return;
+  const double scale = depthRatio * pixelsPerMetre(toCam, mid) / fromPpm;
+  double rmax = 0;
+  for (double r : arm.halfWidthPx) rmax = std::max(rmax, r * scale);
+  const BodyPart part = left ? BodyPart::kLeftArm : BodyPart::kRightArm;
+  // Parameter along the tube: 0 at the top, sr at the root, 1 at the tip.
+  const cv::Point2d d = *tip - *top;
+  const double len2 = std::max(dot(d, d), 1e-9);
+  const double sr = std::clamp(dot(*root - *top, d) / len2, 0.0, 0.99);
+  auto radiusAt = [&](double s) {
+    if (s <= sr) return arm.halfWidthPx[0] * scale;
+    const double u = (s - sr) / (1.0 - sr) * (kArmProfile - 1);
+    const int k = std::min(kArmProfile - 2, static_cast<int>(u));
+    const double f = u - k;
+    return scale * ((1 - f) * arm.halfWidthPx[static_cast<size_t>(k)] +
+                    f * arm.halfWidthPx[static_cast<size_t>(k + 1)]);
+  };
+  const cv::Rect box = cv::Rect(cv::Point(static_cast<int>(std::min(top->x, tip->x) - rmax - 1),
+                                          static_cast<int>(std::min(top->y, tip->y) - rmax - 1)),
+                                cv::Point(static_cast<int>(std::max(top->x, tip->x) + rmax + 2),
+                                          static_cast<int>(std::max(top->y, tip->y) + rmax + 2))) &
+                       cv::Rect(0, 0, mask.cols, mask.rows);
+  for (int y = box.y; y < box.br().y; ++y) {
+    const uint8_t* m = mask.ptr<uint8_t>(y);
+    uint8_t* l = to->labels.ptr<uint8_t>(y);
+    for (int x = box.x; x < box.br().x; ++x) {
+      if (!m[x]) continue;
+      const cv::Point2d q(x - top->x, y - top->y);
+      const double s = dot(q, d) / len2;
+      if (s < 0 || s > 1) continue;
+      const cv::Point2d e = q - s * d;
+      const double r = radiusAt(s);
+      if (dot(e, e) <= r * r) l[x] = static_cast<uint8_t>(part);
+    }
+  }
+}
+
+}  // namespace
+
+void FeatureDetector::detectView(const ViewSilhouette& view, ViewFeatures* out) const {
+  Prepared pr;
+  if (!prepare(view, out, &pr)) return;
+  out->status = FeatureStatus::kPartial;
+  if (isSide(view.role)) {
+    detectSide(options_, pr, view.camera, out);
+    out->flags |= kFeatureNoReference;
+    addReason(out,
+              "Side view without a front or back view: the part limits are estimated from "
+              "body proportions (give the front view and the calibration to align them).");
+    labelSide(pr, 0.5 * options_.legRise, out);
+  } else {
+    detectFrontBack(options_, pr, out);
+  }
+  finishLabels(pr.chain, pr.box, out);
+  finishStatus(out);
+}
+
+void FeatureDetector::detect(const std::vector<ViewSilhouette>& views,
+                             std::vector<ViewFeatures>* out) const {
+  out->assign(views.size(), ViewFeatures{});
+  std::vector<Prepared> prepared(views.size());
+  std::vector<bool> ok(views.size(), false);
+  // Front and back first: they are the reference for the side views.
+  int reference = -1;
+  for (size_t i = 0; i < views.size(); ++i) {
+    if (isSide(views[i].role)) continue;
+    ViewFeatures& f = (*out)[i];
+    ok[i] = prepare(views[i], &f, &prepared[i]);
+    if (!ok[i]) continue;
+    f.status = FeatureStatus::kPartial;
+    detectFrontBack(options_, prepared[i], &f);
+    finishLabels(prepared[i].chain, prepared[i].box, &f);
+    finishStatus(&f);
+    // The best reference: a front view with its armpits and crotch seen, then a back view.
+    const bool good = f.point(Landmark::kCrotch).found && f.point(Landmark::kLeftArmpit).found &&
+                      f.point(Landmark::kRightArmpit).found;
+    auto rank = [&](int k) {
+      if (k < 0) return -1;
+      const ViewFeatures& g = (*out)[static_cast<size_t>(k)];
+      const bool gg = g.point(Landmark::kCrotch).found && g.point(Landmark::kLeftArmpit).found &&
+                      g.point(Landmark::kRightArmpit).found;
+      return (gg ? 2 : 0) + (g.role == ViewRole::kFront ? 1 : 0);
+    };
+    if (views[i].camera && rank(static_cast<int>(i)) > rank(reference)) reference = static_cast<int>(i);
+    (void)good;
+  }
+  for (size_t i = 0; i < views.size(); ++i) {
+    if (!isSide(views[i].role)) continue;
+    ViewFeatures& f = (*out)[i];
+    ok[i] = prepare(views[i], &f, &prepared[i]);
+    if (!ok[i]) continue;
+    f.status = FeatureStatus::kPartial;
+    detectSide(options_, prepared[i], views[i].camera, &f);
+    bool aligned = false;
+    if (reference >= 0 && views[i].camera) {
+      const auto& ref = (*out)[static_cast<size_t>(reference)];
+      auto lim = transferLimits(ref, *views[static_cast<size_t>(reference)].camera, f,
+                                *views[i].camera);
+      if (lim.isOk()) {
+        f.limits.neckY = lim->neckY;
+        f.limits.armpitY = lim->armpitY;
+        f.limits.crotchY = lim->crotchY;
+        aligned = true;
+      }
+    }
+    if (!aligned) {
+      f.flags |= kFeatureNoReference;
+      addReason(&f,
+                "Side view without a usable front or back view (with calibration): the part "
+                "limits are estimated from body proportions.");
+    }
+    labelSide(prepared[i], 0.5 * options_.legRise, &f);
+    if (aligned) {
+      const auto& ref = (*out)[static_cast<size_t>(reference)];
+      const Camera& refCam = *views[static_cast<size_t>(reference)].camera;
+      if (auto axis = bodyAxis(ref, refCam, f, *views[i].camera); axis.isOk()) {
+        labelNearArm(ref, refCam, *axis, *views[i].camera, prepared[i].mask,
+                     options_.armDepthRatio, &f);
+      }
+    }
+    finishLabels(prepared[i].chain, prepared[i].box, &f);
+    finishStatus(&f);
+  }
+}
+
+
+Result<PartLimits> transferLimits(const ViewFeatures& from, const Camera& fromCamera,
+                                  const ViewFeatures& to, const Camera& toCamera) {
+  auto axis = bodyAxis(from, fromCamera, to, toCamera);
+  if (!axis.isOk()) return failedPrecondition(str("transferLimits: ", axis.status().message()));
+  // A row of `from` at the body's column -> its point on the axis plane -> row in `to`.
+  const double x = from.point(Landmark::kHeadTop).pixel.x;
+  auto transfer = [&](double row, double* out) -> bool {
+    const auto p = liftToAxisPlane(fromCamera, *axis, {x, row});
+    if (!p) return false;
+    const auto q = projectTo(toCamera, *p);
+    if (!q) return false;
+    *out = q->y;
+    return true;
+  };
+  PartLimits lim = to.limits;
+  if (!transfer(from.limits.neckY, &lim.neckY) || !transfer(from.limits.armpitY, &lim.armpitY) ||
+      !transfer(from.limits.crotchY, &lim.crotchY)) {
+    return failedPrecondition("transferLimits: a limit does not project into the side view");
+  }
+  return lim;
+}
+
+cv::Vec3b partColour(BodyPart part) {
+  static const cv::Vec3b palette[kBodyPartCount] = {
+      {0, 0, 0},       {60, 200, 255}, {200, 120, 40}, {60, 60, 220},
+      {60, 200, 60},   {200, 60, 200}, {40, 160, 160}, {200, 200, 60},
+  };
+  return palette[static_cast<int>(part) % kBodyPartCount];
+}
+
+void drawFeatures(const ViewFeatures& f, const std::vector<cv::Point>& chain, cv::Mat* bgr) {
+  MC_CHECK(bgr && bgr->type() == CV_8UC3, "drawFeatures: needs a BGR image");
+  // Parts, blended.
+  if (!f.labels.empty() && f.labels.size() == bgr->size()) {
+    for (int y = 0; y < bgr->rows; ++y) {
+      const uint8_t* l = f.labels.ptr<uint8_t>(y);
+      cv::Vec3b* p = bgr->ptr<cv::Vec3b>(y);
+      for (int x = 0; x < bgr->cols; ++x) {
+        if (!l[x]) continue;
+        const cv::Vec3b c = partColour(static_cast<BodyPart>(l[x]));
+        for (int k = 0; k < 3; ++k) p[x][k] = static_cast<uint8_t>((p[x][k] + c[k]) / 2);
+      }
+    }
+  }
+  // Limits.
+  const double rows[] = {f.limits.headTopY, f.limits.neckY, f.limits.armpitY, f.limits.crotchY,
+                         f.limits.soleY};
+  if (f.status == FeatureStatus::kOk || f.status == FeatureStatus::kPartial) {
+    for (double r : rows) {
+      const int y = static_cast<int>(std::lround(r));
+      cv::line(*bgr, {0, y}, {bgr->cols - 1, y}, cv::Scalar(160, 160, 160), 1, cv::LINE_4);
+    }
+  }
+  // The border chain in part colours.
+  for (const ChainSpan& s : f.spans) {
+    const cv::Vec3b c = partColour(s.part);
+    for (int i = s.begin; i < s.end && i < static_cast<int>(chain.size()); ++i) {
+      const cv::Point& p = chain[static_cast<size_t>(i)];
+      if (p.x >= 0 && p.y >= 0 && p.x < bgr->cols && p.y < bgr->rows) {
+        bgr->at<cv::Vec3b>(p) = s.part == BodyPart::kNone ? cv::Vec3b(255, 255, 255) : c;
+      }
+    }
+  }
+  for (Landmark l : f.reported) {
+    const FeaturePoint& p = f.point(l);
+    if (p.confidence <= 0) continue;
+    const cv::Point c(static_cast<int>(std::lround(p.pixel.x)),
+                      static_cast<int>(std::lround(p.pixel.y)));
+    const cv::Scalar colour = p.found ? cv::Scalar(255, 0, 255) : cv::Scalar(0, 165, 255);
+    cv::circle(*bgr, c, 3, colour, p.found ? cv::FILLED : 1, cv::LINE_AA);
+    cv::putText(*bgr, toString(l), c + cv::Point(5, -4), cv::FONT_HERSHEY_PLAIN, 0.8, colour, 1,
+                cv::LINE_AA);
+  }
+  cv::putText(*bgr, str(f.view, " (", toString(f.role), "): ", toString(f.status)), {6, 16},
+              cv::FONT_HERSHEY_PLAIN, 1.0, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+}
+
+}  // namespace modelcap

@@ -1,0 +1,461 @@
+// The feature detector (paper section 2.3) against the studio's ground truth, its invariants,
+// left/right consistency between front and back, and every bad input a user can give it.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "modelcap/evaluation/metrics.hpp"
+#include "modelcap/evaluation/segmentation_eval.hpp"
+#include "modelcap/features/features.hpp"
+#include "modelcap/segment/chain.hpp"
+#include "modelcap/segment/segmenter.hpp"
+#include "modelcap/studio/studio.hpp"
+#include "modelcap/studio/studio_capture.hpp"
+
+namespace modelcap {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string outDir() {
+  const fs::path dir = fs::path(MODELCAP_BIN_DIR).parent_path() / "tests" / "features_png";
+  fs::create_directories(dir);
+  return dir.string();
+}
+
+// One rendered, segmented frame set of a studio subject, with its truth.
+struct Scene {
+  std::unique_ptr<Studio> studio;
+  StudioFrame frame;
+  std::vector<Segmentation> segs;
+  std::vector<ViewSilhouette> views;
+  std::vector<ViewFeatures> features;
+};
+
+const Scene& scene(uint64_t seed, const std::string& realism = "clean",
+                   const std::string& motion = "") {
+  static std::map<std::string, std::unique_ptr<Scene>> cache;
+  const std::string key = std::to_string(seed) + realism + motion;
+  auto& s = cache[key];
+  if (s) return *s;
+  s = std::make_unique<Scene>();
+  StudioOptions o;
+  o.subjectSeed = seed;
+  o.realism = realism;
+  o.motion = motion;
+  auto st = Studio::create(o);
+  MC_CHECK(st.isOk(), st.status().toString());
+  s->studio = std::move(*st);
+  MC_CHECK(s->studio->frame(0, &s->frame).isOk(), "studio frame");
+  const auto& cams = s->studio->cameras();
+  s->segs.resize(cams.size());
+  for (size_t v = 0; v < cams.size(); ++v) {
+    Segmenter seg;
+    seg.segment(s->frame.views[v].render.colour, &s->segs[v]);
+    ViewSilhouette vs;
+    vs.view = cams[v].name;
+    vs.role = viewRoleOf(cams[v]);
+    vs.camera = &cams[v];
+    vs.mask = s->segs[v].mask;
+    vs.chain = s->segs[v].chain;
+    vs.hasPerson = s->segs[v].hasPerson();
+    s->views.push_back(vs);
+  }
+  FeatureDetector().detect(s->views, &s->features);
+  return *s;
+}
+
+// The truth of a landmark in view v (pixel, and whether the camera sees it).
+std::pair<cv::Point2d, bool> truthOf(const Scene& s, size_t v, Landmark l) {
+  const auto& lms = s.studio->subject().landmarks;
+  for (size_t i = 0; i < lms.size(); ++i) {
+    if (lms[i].name != toString(l)) continue;
+    const ViewPoint& p = s.frame.views[v].landmarks[i];
+    return {{p.pixel.x(), p.pixel.y()}, p.inImage && (p.visible || !p.onMask)};
+  }
+  return {{0, 0}, false};
+}
+
+double errorOf(const Scene& s, size_t v, Landmark l) {
+  const auto [t, seen] = truthOf(s, v, l);
+  if (!seen) return -1;
+  const cv::Point2d p = s.features[v].point(l).pixel;
+  return std::hypot(p.x - t.x, p.y - t.y);
+}
+
+TEST(ViewRole, FromTheCalibrationOfTheOrthogonalRig) {
+  auto rig = makeRig("orthogonal4", 640, 480);
+  ASSERT_TRUE(rig.isOk());
+  const ViewRole expect[] = {ViewRole::kFront, ViewRole::kLeft, ViewRole::kBack, ViewRole::kRight};
+  for (size_t i = 0; i < 4; ++i) {
+    double angle = 99;
+    EXPECT_EQ(viewRoleOf((*rig)[i], &angle), expect[i]) << (*rig)[i].name;
+    EXPECT_LT(angle, 1.0);
+  }
+  EXPECT_EQ(*parseViewRole("back"), ViewRole::kBack);
+  auto bad = parseViewRole("top");
+  ASSERT_FALSE(bad.isOk());
+  EXPECT_NE(bad.status().message().find("front, back, left or right"), std::string::npos);
+  EXPECT_EQ(parseLandmark("l_armpit"), Landmark::kLeftArmpit);
+  EXPECT_FALSE(parseLandmark("nose").has_value());
+}
+
+TEST(Options, ValidateNamesTheField) {
+  FeatureOptions o;
+  EXPECT_TRUE(o.validate().isOk());
+  o.hemRatio = 1.5;
+  EXPECT_NE(o.validate().message().find("hem_ratio"), std::string::npos);
+  o = {};
+  o.neckFraction = 0.4;
+  EXPECT_NE(o.validate().message().find("neck_fraction"), std::string::npos);
+}
+
+// Landmarks of several subjects against the truth, within the mean targets.
+TEST(Studio, LandmarksMatchTheTruth) {
+  double extSum = 0, keySum = 0;
+  int extN = 0, keyN = 0;
+  for (uint64_t seed : {1, 2, 3, 4, 5, 6}) {
+    const Scene& s = scene(seed);
+    for (size_t v = 0; v < s.views.size(); ++v) {
+      const ViewFeatures& f = s.features[v];
+      for (Landmark l : f.reported) {
+        const double e = errorOf(s, v, l);
+        if (e < 0) continue;
+        const bool key =
+            l == Landmark::kLeftArmpit || l == Landmark::kRightArmpit || l == Landmark::kCrotch;
+        EXPECT_LT(e, key ? 8.0 : 6.0) << "subject " << seed << " " << f.view << " " << toString(l);
+        (key ? keySum : extSum) += e;
+        ++(key ? keyN : extN);
+      }
+    }
+  }
+  ASSERT_GT(extN, 50);
+  ASSERT_GT(keyN, 20);
+  std::printf("[features] extremities mean %.2f px (%d), armpits+crotch mean %.2f px (%d)\n",
+              extSum / extN, extN, keySum / keyN, keyN);
+  EXPECT_LE(extSum / extN, 2.0);
+  EXPECT_LE(keySum / keyN, 3.0);
+}
+
+TEST(Studio, PartsMatchTheTruth) {
+  for (uint64_t seed : {1, 2, 3}) {
+    const Scene& s = scene(seed);
+    std::vector<std::string> segOf;
+    for (const auto& row : partLabelTable(s.studio->subject().skeleton)) {
+      if (segOf.size() <= static_cast<size_t>(row.id)) segOf.resize(static_cast<size_t>(row.id) + 1);
+      segOf[static_cast<size_t>(row.id)] = row.segment;
+    }
+    for (size_t v = 0; v < s.views.size(); ++v) {
+      const auto [pl, a] = truthOf(s, v, Landmark::kLeftArmpit);
+      const auto [pr, b] = truthOf(s, v, Landmark::kRightArmpit);
+      (void)a;
+      (void)b;
+      const cv::Mat truth =
+          truthParts(s.frame.views[v].render.labels, segOf, 0.5 * (pl.y + pr.y));
+      cv::Mat both;
+      cv::bitwise_and(s.segs[v].mask != 0, s.frame.views[v].render.mask != 0, both);
+      int n = 0;
+      const double acc = labelAgreement(s.features[v].labels, truth, both, &n);
+      std::printf("[features] subject %llu %-6s part accuracy %.2f %% of %d px\n",
+                  static_cast<unsigned long long>(seed), s.features[v].view.c_str(), 100 * acc, n);
+      // Measured over 24 subjects: front 97.1 %, back 96.6 %, sides 88 % (the near arm lies on
+      // the torso there and the far leg behind the near one is not told apart).
+      const bool side = s.features[v].role == ViewRole::kLeft || s.features[v].role == ViewRole::kRight;
+      EXPECT_GT(acc, side ? 0.84 : 0.95) << "subject " << seed << " " << s.features[v].view;
+      cv::Mat img = s.frame.views[v].render.colour.clone();
+      drawFeatures(s.features[v], s.segs[v].chain, &img);
+      cv::imwrite(outDir() + "/subject" + std::to_string(seed) + "_" + s.features[v].view + ".png",
+                  img);
+    }
+  }
+}
+
+// Every pixel of the person has a part, nothing outside; the spans cover the chain once.
+TEST(Studio, LabelsAndSpansAreConsistent) {
+  const Scene& s = scene(2);
+  for (size_t v = 0; v < s.views.size(); ++v) {
+    const ViewFeatures& f = s.features[v];
+    ASSERT_EQ(f.labels.size(), s.segs[v].mask.size());
+    int area = 0;
+    for (int p = 1; p < kBodyPartCount; ++p) area += f.partArea[static_cast<size_t>(p)];
+    EXPECT_EQ(area, cv::countNonZero(f.labels));
+    EXPECT_EQ(cv::countNonZero(f.labels & (s.segs[v].mask == 0)), 0);
+    ASSERT_FALSE(f.spans.empty());
+    EXPECT_EQ(f.spans.front().begin, 0);
+    EXPECT_EQ(f.spans.back().end, static_cast<int>(s.segs[v].chain.size()));
+    for (size_t i = 0; i < f.spans.size(); ++i) {
+      EXPECT_LT(f.spans[i].begin, f.spans[i].end);
+      EXPECT_NE(f.spans[i].part, BodyPart::kNone);
+      if (i) EXPECT_EQ(f.spans[i].begin, f.spans[i - 1].end);
+    }
+    for (Landmark l : f.reported) {
+      const FeaturePoint& p = f.point(l);
+      if (p.chainIndex >= 0) {
+        const cv::Point c = s.segs[v].chain[static_cast<size_t>(p.chainIndex)];
+        EXPECT_LT(std::hypot(c.x - p.pixel.x, c.y - p.pixel.y), 1.0) << toString(l);
+      }
+    }
+  }
+}
+
+// The subject's left is on the image's right in the front view and on its left in the back
+// view: mirrored, the back view's points land on the front view's.
+TEST(Studio, LeftAndRightAgreeBetweenFrontAndMirroredBack) {
+  for (uint64_t seed : {1, 4}) {
+    const Scene& s = scene(seed);
+    const ViewFeatures& front = s.features[0];
+    const ViewFeatures& back = s.features[2];
+    ASSERT_EQ(front.role, ViewRole::kFront);
+    ASSERT_EQ(back.role, ViewRole::kBack);
+    const double w = front.labels.cols - 1;
+    EXPECT_GT(front.point(Landmark::kLeftHandTip).pixel.x, front.point(Landmark::kRightHandTip).pixel.x);
+    EXPECT_LT(back.point(Landmark::kLeftHandTip).pixel.x, back.point(Landmark::kRightHandTip).pixel.x);
+    for (Landmark l : {Landmark::kLeftHandTip, Landmark::kRightHandTip, Landmark::kLeftArmpit,
+                       Landmark::kRightArmpit}) {
+      EXPECT_NEAR(w - back.point(l).pixel.x, front.point(l).pixel.x, 6.0) << toString(l);
+      EXPECT_NEAR(back.point(l).pixel.y, front.point(l).pixel.y, 6.0) << toString(l);
+    }
+    // The left arm's pixels lie on the image's right in the front view, left in the back.
+    auto meanX = [](const ViewFeatures& f, BodyPart p) {
+      const cv::Moments m = cv::moments(f.labels == static_cast<uint8_t>(p), true);
+      return m.m10 / std::max(m.m00, 1.0);
+    };
+    EXPECT_GT(meanX(front, BodyPart::kLeftArm), meanX(front, BodyPart::kRightArm));
+    EXPECT_LT(meanX(back, BodyPart::kLeftArm), meanX(back, BodyPart::kRightArm));
+    EXPECT_GT(meanX(front, BodyPart::kLeftLeg), meanX(front, BodyPart::kRightLeg));
+    EXPECT_LT(meanX(back, BodyPart::kLeftLeg), meanX(back, BodyPart::kRightLeg));
+  }
+}
+
+// Side views: the part limits are the rows where the front view's body heights project.
+TEST(Studio, SideViewLimitsAgreeWithTheFrontView) {
+  const Scene& s = scene(3);
+  for (size_t v : {size_t{1}, size_t{3}}) {
+    const ViewFeatures& f = s.features[v];
+    ASSERT_TRUE(f.role == ViewRole::kLeft || f.role == ViewRole::kRight);
+    EXPECT_FALSE(f.flags & kFeatureNoReference) << f.reason;
+    const auto [pl, a] = truthOf(s, v, Landmark::kLeftArmpit);
+    const auto [pr, b] = truthOf(s, v, Landmark::kRightArmpit);
+    const auto [pc, c] = truthOf(s, v, Landmark::kCrotch);
+    (void)a;
+    (void)b;
+    (void)c;
+    EXPECT_NEAR(f.limits.armpitY, 0.5 * (pl.y + pr.y), 3.0) << f.view;
+    EXPECT_NEAR(f.limits.crotchY, pc.y, 3.0) << f.view;
+    EXPECT_LT(f.limits.headTopY, f.limits.neckY);
+    EXPECT_LT(f.limits.neckY, f.limits.armpitY);
+    EXPECT_LT(f.limits.armpitY, f.limits.crotchY);
+    EXPECT_LT(f.limits.crotchY, f.limits.soleY);
+  }
+  // Alone, a side view falls back to proportions and says so.
+  ViewFeatures alone;
+  FeatureDetector().detectView(s.views[1], &alone);
+  EXPECT_TRUE(alone.flags & kFeatureNoReference);
+  EXPECT_EQ(alone.status, FeatureStatus::kPartial);
+  EXPECT_NE(alone.reason.find("proportions"), std::string::npos);
+}
+
+TEST(Studio, SameInputSameOutput) {
+  const Scene& s = scene(5);
+  std::vector<ViewFeatures> again;
+  FeatureDetector().detect(s.views, &again);
+  for (size_t v = 0; v < again.size(); ++v) {
+    EXPECT_EQ(cv::countNonZero(again[v].labels != s.features[v].labels), 0);
+    for (int k = 0; k < kLandmarkCount; ++k) {
+      EXPECT_EQ(again[v].points[static_cast<size_t>(k)].pixel,
+                s.features[v].points[static_cast<size_t>(k)].pixel);
+    }
+  }
+}
+
+// ---- bad input: a synthetic person drawn from thick strokes ----------------------------
+
+struct Figure {
+  double armAngleDeg = 40;  // from the body's side; 0 = arms on the torso
+  int feetGapPx = 60;       // between the feet; 0 = legs together
+  int dx = 0, dy = 0;       // shift
+};
+
+cv::Mat drawFigure(const Figure& g, cv::Size size = {640, 480}) {
+  cv::Mat m = cv::Mat::zeros(size, CV_8U);
+  const cv::Point o(320 + g.dx, g.dy);
+  const auto P = [&](int x, int y) { return o + cv::Point(x, y); };
+  cv::ellipse(m, P(0, 175), {16, 20}, 0, 0, 360, 255, cv::FILLED);          // head
+  cv::rectangle(m, P(-7, 190), P(7, 205), 255, cv::FILLED);                  // neck
+  cv::fillConvexPoly(m, std::vector<cv::Point>{P(-38, 205), P(38, 205), P(30, 320), P(-30, 320)},
+                     255);                                                   // torso
+  const double a = g.armAngleDeg * M_PI / 180.0;
+  for (int side : {-1, 1}) {
+    const cv::Point sh = P(side * 33, 214);
+    const cv::Point hand = sh + cv::Point(static_cast<int>(side * std::sin(a) * 125),
+                                          static_cast<int>(std::cos(a) * 125));
+    cv::line(m, sh, hand, 255, 16);                                          // arm
+    const int hip = side * 16, foot = side * g.feetGapPx / 2 + side * 10;
+    cv::line(m, P(hip, 318), P(foot, 460), 255, 22);                         // leg
+  }
+  return m;
+}
+
+ViewSilhouette silhouetteOf(const cv::Mat& mask, ViewRole role = ViewRole::kFront) {
+  ViewSilhouette v;
+  v.view = toString(role);
+  v.role = role;
+  v.mask = mask;
+  return v;
+}
+
+TEST(BadInput, TheCapturePoseFigureIsOk) {
+  ViewFeatures f;
+  FeatureDetector().detectView(silhouetteOf(drawFigure({})), &f);
+  EXPECT_EQ(f.status, FeatureStatus::kOk) << f.reason;
+  EXPECT_EQ(f.reason, "ok");
+  for (Landmark l : f.reported) EXPECT_TRUE(f.point(l).found) << toString(l);
+}
+
+TEST(BadInput, ArmsDownGiveAnEstimatedArmpitAndAReason) {
+  Figure g;
+  g.armAngleDeg = 0;
+  ViewFeatures f;
+  FeatureDetector().detectView(silhouetteOf(drawFigure(g)), &f);
+  EXPECT_EQ(f.status, FeatureStatus::kPartial);
+  EXPECT_TRUE(f.flags & kFeatureNoArmpitGap) << f.reason;
+  EXPECT_FALSE(f.point(Landmark::kLeftArmpit).found);
+  EXPECT_GT(f.point(Landmark::kLeftArmpit).confidence, 0);
+  EXPECT_LT(f.point(Landmark::kLeftArmpit).confidence, 0.5);
+  EXPECT_NE(f.reason.find("40 degrees"), std::string::npos) << f.reason;
+}
+
+TEST(BadInput, LegsTogetherGiveAnEstimatedCrotchAndAReason) {
+  Figure g;
+  g.feetGapPx = -30;  // the strokes overlap: one leg blob
+  ViewFeatures f;
+  FeatureDetector().detectView(silhouetteOf(drawFigure(g)), &f);
+  EXPECT_EQ(f.status, FeatureStatus::kPartial);
+  EXPECT_TRUE(f.flags & kFeatureNoCrotchGap) << f.reason;
+  EXPECT_FALSE(f.point(Landmark::kCrotch).found);
+  EXPECT_NE(f.reason.find("feet apart"), std::string::npos) << f.reason;
+}
+
+TEST(BadInput, APersonCutByTheBorderIsFlagged) {
+  Figure g;
+  g.dy = -170;  // the head leaves the top of the image
+  ViewFeatures f;
+  FeatureDetector().detectView(silhouetteOf(drawFigure(g)), &f);
+  EXPECT_TRUE(f.flags & kFeatureCutByBorder) << f.reason;
+  EXPECT_EQ(f.status, FeatureStatus::kPartial);
+  EXPECT_FALSE(f.point(Landmark::kHeadTop).found);
+  EXPECT_NE(f.reason.find("border"), std::string::npos);
+}
+
+TEST(BadInput, NoPersonEmptyMaskAndGarbage) {
+  FeatureDetector d;
+  ViewFeatures f;
+  ViewSilhouette none = silhouetteOf(cv::Mat::zeros(480, 640, CV_8U));
+  none.hasPerson = false;
+  none.segmenterReason = "nothing large enough in front of the key";
+  d.detectView(none, &f);
+  EXPECT_EQ(f.status, FeatureStatus::kNoPerson);
+  EXPECT_NE(f.reason.find("nothing large enough"), std::string::npos);
+
+  d.detectView(silhouetteOf(cv::Mat::zeros(480, 640, CV_8U)), &f);
+  EXPECT_EQ(f.status, FeatureStatus::kNoPerson);
+
+  d.detectView(silhouetteOf(cv::Mat()), &f);
+  EXPECT_EQ(f.status, FeatureStatus::kBadInput);
+
+  d.detectView(silhouetteOf(cv::Mat::zeros(480, 640, CV_32F)), &f);
+  EXPECT_EQ(f.status, FeatureStatus::kBadInput);
+
+  // A tiny blob: too small to be a person.
+  cv::Mat small = cv::Mat::zeros(480, 640, CV_8U);
+  cv::rectangle(small, {300, 300}, {310, 320}, 255, cv::FILLED);
+  d.detectView(silhouetteOf(small), &f);
+  EXPECT_EQ(f.status, FeatureStatus::kNoPerson);
+  EXPECT_NE(f.reason.find("too small"), std::string::npos);
+
+  // A box, a disc, random blobs: no person shape, never a crash, a reason.
+  cv::Mat box = cv::Mat::zeros(480, 640, CV_8U);
+  cv::rectangle(box, {200, 100}, {440, 400}, 255, cv::FILLED);
+  d.detectView(silhouetteOf(box), &f);
+  EXPECT_EQ(f.status, FeatureStatus::kPartial);
+  EXPECT_NE(f.reason, "ok");
+  cv::Mat disc = cv::Mat::zeros(480, 640, CV_8U);
+  cv::circle(disc, {320, 240}, 150, 255, cv::FILLED);
+  d.detectView(silhouetteOf(disc), &f);
+  EXPECT_EQ(f.status, FeatureStatus::kPartial);
+  cv::RNG rng(7);
+  for (int k = 0; k < 200; ++k) {
+    cv::Mat noise = cv::Mat::zeros(240, 320, CV_8U);
+    for (int i = 0; i < 12; ++i) {
+      cv::circle(noise, {rng.uniform(0, 320), rng.uniform(0, 240)}, rng.uniform(2, 60), 255,
+                 cv::FILLED);
+    }
+    d.detectView(silhouetteOf(noise, k % 2 ? ViewRole::kBack : ViewRole::kLeft), &f);
+    EXPECT_TRUE(f.status == FeatureStatus::kPartial || f.status == FeatureStatus::kOk ||
+                f.status == FeatureStatus::kNoPerson)
+        << toString(f.status);
+    EXPECT_FALSE(f.reason.empty());
+  }
+}
+
+TEST(BadInput, AChainThatDoesNotBelongToTheMask) {
+  ViewSilhouette v = silhouetteOf(drawFigure({}));
+  v.chain = {{5, 5}, {6, 5}, {6, 6}};
+  ViewFeatures f;
+  FeatureDetector().detectView(v, &f);
+  EXPECT_EQ(f.status, FeatureStatus::kBadInput);
+  EXPECT_NE(f.reason.find("do not belong together"), std::string::npos) << f.reason;
+  v.chain = {{320, 300}, {330, 300}};
+  FeatureDetector().detectView(v, &f);
+  EXPECT_EQ(f.status, FeatureStatus::kBadInput);
+}
+
+TEST(BadInput, SeveralBlobsArePassedOn) {
+  ViewSilhouette v = silhouetteOf(drawFigure({}));
+  v.severalBlobs = true;
+  ViewFeatures f;
+  FeatureDetector().detectView(v, &f);
+  EXPECT_TRUE(f.flags & kFeatureSeveralBlobs);
+  EXPECT_NE(f.reason.find("largest"), std::string::npos);
+}
+
+// The evaluation over a capture folder written by the studio: the report holds every table
+// and the numbers are those of a working pipeline.
+TEST(Evaluation, CaptureFolderReport) {
+  const std::string dir = (fs::path(outDir()) / "eval_capture").string();
+  fs::remove_all(dir);
+  StudioOptions o;
+  o.subjectSeed = 7;
+  auto st = Studio::create(o);
+  ASSERT_TRUE(st.isOk());
+  ASSERT_TRUE(writeStudioCapture(**st, dir).isOk());
+  SegmentationEvalOptions eo;
+  eo.overlayDir = dir + "_overlays";
+  auto r = evaluateCapture(dir, eo);
+  ASSERT_TRUE(r.isOk()) << r.status().toString();
+  ASSERT_EQ(r->size(), 4u);
+  for (const auto& e : *r) {
+    EXPECT_TRUE(e.hasTruth);
+    EXPECT_GT(e.iou, 0.98) << e.view;
+    EXPECT_GT(e.partAccuracy, 0.85) << e.view;
+    EXPECT_TRUE(fs::exists(eo.overlayDir + "/eval_capture_" + e.view + "_000000.png"));
+  }
+  const std::string text = formatEvaluation(*r);
+  std::printf("%s\n", text.c_str());
+  for (const char* k : {"Segmentation", "Landmarks", "Parts", "Targets", "head_top", "crotch"}) {
+    EXPECT_NE(text.find(k), std::string::npos) << k;
+  }
+  EXPECT_NE(evaluationJsonLines(*r).find("\"part_accuracy\""), std::string::npos);
+
+  // Not a capture folder: a clear error.
+  auto bad = evaluateCapture(outDir() + "/no_such_capture", eo);
+  ASSERT_FALSE(bad.isOk());
+  EXPECT_NE(bad.status().message().find("no_such_capture"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace modelcap
