@@ -451,6 +451,21 @@ TEST(Evaluation, CaptureFolderReport) {
   }
   EXPECT_NE(evaluationJsonLines(*r).find("\"part_accuracy\""), std::string::npos);
 
+  // A capture made outside the studio has no ground truth: detection only.
+  const std::string plain = dir + "_plain";
+  fs::remove_all(plain);
+  fs::copy(dir, plain, fs::copy_options::recursive);
+  fs::remove_all(plain + "/groundtruth");
+  auto p = evaluateCapture(plain, SegmentationEvalOptions{});
+  ASSERT_TRUE(p.isOk()) << p.status().toString();
+  ASSERT_EQ(p->size(), 4u);
+  for (const auto& e : *p) {
+    EXPECT_FALSE(e.hasTruth);
+    EXPECT_EQ(e.featureStatus, FeatureStatus::kOk) << e.reason;
+  }
+  EXPECT_NE(formatEvaluation(*p).find("(no ground truth)"), std::string::npos);
+  EXPECT_FALSE(evaluationMeetsTargets(*p));
+
   // Not a capture folder: a clear error.
   auto bad = evaluateCapture(outDir() + "/no_such_capture", eo);
   ASSERT_FALSE(bad.isOk());
