@@ -6,6 +6,9 @@ if(TARGET modelcap_feature_detector)
   modelcap_test(NAME test_feature_detector_graph SOURCES test_feature_detector_graph.cpp
     DEPS modelcap_feature_detector modelcap_studio)
 endif()
+if(TARGET modelcap_launch AND TARGET modelcap-feature-detector AND TARGET modelcap-camera)
+  modelcap_test(NAME test_segment_launch SOURCES test_segment_launch.cpp DEPS modelcap_launch)
+endif()
 
 # The segment pipeline under lock-step replay of the still sample bag: camera images and
 # calibrations in, silhouettes and features recorded and compared with the golden bag.
