@@ -321,6 +321,44 @@ Summary summarise(const std::vector<ViewEvaluation>& rs) {
   return s;
 }
 
+// The targets at 640x480, each with its measured value.
+struct TargetCheck {
+  std::string what;
+  bool ok = false;
+  std::string value;
+};
+
+std::vector<TargetCheck> targetChecks(const Summary& sum) {
+  std::vector<TargetCheck> out;
+  if (sum.iouClean.n) {
+    out.push_back({"IoU >= 0.99, clean realism (mean)", sum.iouClean.mean() >= 0.99,
+                   fixed(sum.iouClean.mean(), 4)});
+  }
+  if (sum.iouNoisy.n) {
+    out.push_back({"IoU >= 0.98, studio/harsh realism (mean)", sum.iouNoisy.mean() >= 0.98,
+                   fixed(sum.iouNoisy.mean(), 4)});
+  }
+  Acc ext, key;
+  for (int k = 0; k < kLandmarkCount; ++k) {
+    const Acc& a = sum.lm[static_cast<size_t>(k)];
+    Acc& into = isExtremity(static_cast<Landmark>(k)) ? ext : key;
+    into.sum += a.sum;
+    into.n += a.n;
+  }
+  if (ext.n) {
+    out.push_back({"extremities <= 2 px (mean)", ext.mean() <= 2.0, fixed(ext.mean(), 2) + " px"});
+  }
+  if (key.n) {
+    out.push_back({"armpits and crotch <= 3 px (mean)", key.mean() <= 3.0,
+                   fixed(key.mean(), 2) + " px"});
+  }
+  if (sum.partPixels) {
+    const double acc = sum.partHits / sum.partPixels;
+    out.push_back({"part-label accuracy >= 97 %", acc >= 0.97, fixed(100 * acc, 2) + " %"});
+  }
+  return out;
+}
+
 }  // namespace
 
 std::string formatEvaluation(const std::vector<ViewEvaluation>& rs) {
@@ -439,28 +477,7 @@ std::string formatEvaluation(const std::vector<ViewEvaluation>& rs) {
     auto line = [&](const std::string& what, bool ok, const std::string& value) {
       o << "  " << pad(what, 46) << pad(value, 14) << (ok ? "ok" : "FAIL") << "\n";
     };
-    if (sum.iouClean.n) {
-      line("IoU >= 0.99, clean realism (mean)", sum.iouClean.mean() >= 0.99,
-           fixed(sum.iouClean.mean(), 4));
-    }
-    if (sum.iouNoisy.n) {
-      line("IoU >= 0.98, studio/harsh realism (mean)", sum.iouNoisy.mean() >= 0.98,
-           fixed(sum.iouNoisy.mean(), 4));
-    }
-    Acc ext, key;
-    for (int k = 0; k < kLandmarkCount; ++k) {
-      const Acc& a = sum.lm[static_cast<size_t>(k)];
-      Acc& into = isExtremity(static_cast<Landmark>(k)) ? ext : key;
-      into.sum += a.sum;
-      into.n += a.n;
-      into.max = std::max(into.max, a.max);
-    }
-    if (ext.n) line("extremities <= 2 px (mean)", ext.mean() <= 2.0, fixed(ext.mean(), 2) + " px");
-    if (key.n) line("armpits and crotch <= 3 px (mean)", key.mean() <= 3.0, fixed(key.mean(), 2) + " px");
-    if (sum.partPixels) {
-      const double acc = sum.partHits / sum.partPixels;
-      line("part-label accuracy >= 97 %", acc >= 0.97, fixed(100 * acc, 2) + " %");
-    }
+    for (const auto& t : targetChecks(sum)) line(t.what, t.ok, t.value);
   }
   return o.str();
 }
@@ -468,18 +485,9 @@ std::string formatEvaluation(const std::vector<ViewEvaluation>& rs) {
 bool evaluationMeetsTargets(const std::vector<ViewEvaluation>& rs) {
   const Summary s = summarise(rs);
   if (!s.truthViews) return false;
-  if (s.iouClean.n && s.iouClean.mean() < 0.99) return false;
-  if (s.iouNoisy.n && s.iouNoisy.mean() < 0.98) return false;
-  Acc ext, key;
-  for (int k = 0; k < kLandmarkCount; ++k) {
-    const Acc& a = s.lm[static_cast<size_t>(k)];
-    Acc& into = isExtremity(static_cast<Landmark>(k)) ? ext : key;
-    into.sum += a.sum;
-    into.n += a.n;
+  for (const auto& t : targetChecks(s)) {
+    if (!t.ok) return false;
   }
-  if (ext.n && ext.mean() > 2.0) return false;
-  if (key.n && key.mean() > 3.0) return false;
-  if (s.partPixels && s.partHits / s.partPixels < 0.97) return false;
   return true;
 }
 
