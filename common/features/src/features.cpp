@@ -556,6 +556,8 @@ Status FeatureOptions::validate() const {
                  frac(legCutSlope, "leg_cut_slope", -0.01, 20.0),
                  frac(armDepthRatio, "arm_depth_ratio", 0.2, 5.0),
                  frac(legCutOffset, "leg_cut_offset", -0.01, 0.2),
+                 frac(handLength, "hand_length", 0.0, 0.5),
+                 frac(handBreadth, "hand_breadth", 0.0, 0.5),
                  frac(legRise, "leg_rise", -0.01, 0.3),
                  frac(hiddenLegTop, "hidden_leg_top", 0.0, 1.0),
                  frac(neckFraction, "neck_fraction", 0.0, 0.5),
@@ -1044,7 +1046,7 @@ double pixelsPerMetre(const Camera& cam, const Eigen::Vector3d& x) {
 // follows the arm's thickness profile (seen from the front; the arm is about as deep as wide).
 void labelNearArm(const ViewFeatures& from, const Camera& fromCam, const BodyAxis& axis,
                   const Camera& toCam, const cv::Mat& mask, double depthRatio,
-                  ViewFeatures* to) {
+                  double handLength, double handBreadth, ViewFeatures* to) {
   const bool left = to->role == ViewRole::kLeft;
   const ArmAxis& arm = from.arms[left ? 0 : 1];
   if (!arm.valid) return;
@@ -1061,18 +1063,27 @@ void labelNearArm(const ViewFeatures& from, const Camera& fromCam, const BodyAxi
   const double scale = depthRatio * pixelsPerMetre(toCam, mid) / fromPpm;
   double rmax = 0;
   for (double r : arm.halfWidthPx) rmax = std::max(rmax, r * scale);
+  rmax = std::max(rmax, 0.5 * handBreadth * (to->limits.soleY - to->limits.headTopY));
   const BodyPart part = left ? BodyPart::kLeftArm : BodyPart::kRightArm;
   // Parameter along the tube: 0 at the top, sr at the root, 1 at the tip.
   const cv::Point2d d = *tip - *top;
   const double len2 = std::max(dot(d, d), 1e-9);
   const double sr = std::clamp(dot(*root - *top, d) / len2, 0.0, 0.99);
+  // The hand is flat with the palm towards the body: the front sees its thickness, the side
+  // its breadth. Hand length and breadth from the stature (anthropometric ratios).
+  const double frontHeight = from.limits.soleY - from.limits.headTopY;
+  const double armLen = std::hypot(arm.tip.x - arm.root.x, arm.tip.y - arm.root.y);
+  const double handFrom =
+      armLen > 0 ? std::max(sr, 1.0 - handLength * frontHeight / armLen * (1.0 - sr)) : 1.0;
+  const double palm = 0.5 * handBreadth * (to->limits.soleY - to->limits.headTopY);
   auto radiusAt = [&](double s) {
     if (s <= sr) return arm.halfWidthPx[0] * scale;
     const double u = (s - sr) / (1.0 - sr) * (kArmProfile - 1);
     const int k = std::min(kArmProfile - 2, static_cast<int>(u));
     const double f = u - k;
-    return scale * ((1 - f) * arm.halfWidthPx[static_cast<size_t>(k)] +
-                    f * arm.halfWidthPx[static_cast<size_t>(k + 1)]);
+    const double r = scale * ((1 - f) * arm.halfWidthPx[static_cast<size_t>(k)] +
+                              f * arm.halfWidthPx[static_cast<size_t>(k + 1)]);
+    return s >= handFrom ? std::max(r, palm) : r;
   };
   const cv::Rect box = cv::Rect(cv::Point(static_cast<int>(std::min(top->x, tip->x) - rmax - 1),
                                           static_cast<int>(std::min(top->y, tip->y) - rmax - 1)),
@@ -1174,7 +1185,7 @@ void FeatureDetector::detect(const std::vector<ViewSilhouette>& views,
       const Camera& refCam = *views[static_cast<size_t>(reference)].camera;
       if (auto axis = bodyAxis(ref, refCam, f, *views[i].camera); axis.isOk()) {
         labelNearArm(ref, refCam, *axis, *views[i].camera, prepared[i].mask,
-                     options_.armDepthRatio, &f);
+                     options_.armDepthRatio, options_.handLength, options_.handBreadth, &f);
       }
     }
     finishLabels(prepared[i].chain, prepared[i].box, &f);

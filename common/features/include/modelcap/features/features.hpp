@@ -182,6 +182,10 @@ struct FeatureOptions {
   // Side views: the arm's depth (front to back) over its width seen from the front; arms
   // are elliptical in section, deeper than wide.
   double armDepthRatio = 1.25;
+  // Side views: the hand's length and breadth as fractions of the stature (a flat hand, palm
+  // towards the body, shows its breadth to the side cameras).
+  double handLength = 0.108;
+  double handBreadth = 0.05;
   // Proportions used when a point is not seen (fractions of the height from the head top).
   double armpitFraction = 0.245;
   double crotchFraction = 0.53;
