@@ -14,3 +14,4 @@ add_bag_replay_test(NAME ReplayChain.TwentyRunsIdenticalUnderLoad
   EXPECT ${CMAKE_CURRENT_SOURCE_DIR}/data/chain_golden.mcap
   RECORD /mid /out REPEAT 20 LOAD TIMEOUT 900)
 modelcap_bench(NAME bench_replay SOURCES bench_replay.cpp DEPS modelcap_bagtools modelcap_bag modelcap_graph)
+modelcap_test(NAME test_diff SOURCES test_diff.cpp DEPS modelcap_replay modelcap_bag modelcap_graph modelcap_msgs)

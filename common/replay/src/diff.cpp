@@ -1,3 +1,5 @@
+#include <algorithm>
+#include <map>
 #include <google/protobuf/util/field_comparator.h>
 #include <google/protobuf/text_format.h>
 #include <google/protobuf/util/message_differencer.h>
@@ -74,8 +76,18 @@ class FirstDifference : public pb::util::MessageDifferencer::Reporter {
   }
   static std::string valueAt(const pb::Message& root,
                              const std::vector<pb::util::MessageDifferencer::SpecificField>& path) {
+    // The differencer hands over the innermost messages it compares (an element of a
+    // repeated field, say), not always the top-level ones: walk the path from the deepest
+    // element that belongs to `root`'s type.
+    size_t from = 0;
+    for (size_t i = path.size(); i-- > 0;) {
+      if (path[i].field && path[i].field->containing_type() == root.GetDescriptor()) {
+        from = i;
+        break;
+      }
+    }
     const pb::Message* m = &root;
-    for (size_t i = 0; i + 1 < path.size(); ++i) {
+    for (size_t i = from; i + 1 < path.size(); ++i) {
       const auto& f = path[i];
       const pb::Reflection* r = m->GetReflection();
       m = f.field->is_repeated() ? &r->GetRepeatedMessage(*m, f.field, f.index)
@@ -137,6 +149,21 @@ Result<std::optional<std::string>> diffBags(const std::string& expected, const s
   if (!a) return a.status();
   auto b = readAll(actual);
   if (!b) return b.status();
+  // Per topic, in recorded order: a lock-step step that publishes on several topics hands
+  // them to the recorder in arrival order, which the graph does not fix across publishers;
+  // within one topic the order is the publisher's.
+  auto byTopic = [](const Item& l, const Item& r) { return l.topic < r.topic; };
+  std::stable_sort(a->begin(), a->end(), byTopic);
+  std::stable_sort(b->begin(), b->end(), byTopic);
+  std::map<std::string, std::pair<size_t, size_t>> counts;
+  for (const Item& x : *a) ++counts[x.topic].first;
+  for (const Item& y : *b) ++counts[y.topic].second;
+  for (const auto& [topic, c] : counts) {
+    if (c.first != c.second) {
+      return std::optional<std::string>(str("topic ", topic, ": expected ", c.first,
+                                            " messages, got ", c.second));
+    }
+  }
   DynamicTypes types;
   std::map<std::string, uint64_t> indexOnTopic;
   const size_t n = std::min(a->size(), b->size());

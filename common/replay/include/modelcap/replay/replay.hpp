@@ -20,7 +20,9 @@ struct DiffOptions {
   bool compareTimes = true;
 };
 
-// Compares two bags message by message in log-time order (equal times in file order).
+// Compares two bags topic by topic: the message count per topic, then each topic's messages
+// in log-time order (equal times in file order). The order across topics is not compared
+// (the outputs of one lock-step step reach a recorder from several publishers in any order).
 // Returns nullopt when they match, else the first difference in words: topic, index,
 // field, both values.
 Result<std::optional<std::string>> diffBags(const std::string& expected, const std::string& actual,
