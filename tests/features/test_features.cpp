@@ -329,6 +329,15 @@ TEST(BadInput, ArmsDownGiveAnEstimatedArmpitAndAReason) {
   EXPECT_NE(f.reason.find("40 degrees"), std::string::npos) << f.reason;
 }
 
+TEST(BadInput, RaisedArmsAreSaidToBeRaised) {
+  Figure g;
+  g.armAngleDeg = 150;  // hands above the shoulders
+  ViewFeatures f;
+  FeatureDetector().detectView(silhouetteOf(drawFigure(g)), &f);
+  EXPECT_EQ(f.status, FeatureStatus::kPartial);
+  EXPECT_NE(f.reason.find("raised"), std::string::npos) << f.reason;
+}
+
 TEST(BadInput, LegsTogetherGiveAnEstimatedCrotchAndAReason) {
   Figure g;
   g.feetGapPx = -30;  // the strokes overlap: one leg blob

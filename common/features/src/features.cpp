@@ -711,9 +711,16 @@ void detectFrontBack(const FeatureOptions& o, const Prepared& pr, ViewFeatures* 
       return;
     }
     out->flags |= kFeatureNoArmpitGap;
-    addReason(out, str("No gap between the ", side,
-                       " arm and the torso, so that armpit is estimated: hold the arms about "
-                       "40 degrees away from the body (the capture pose)."));
+    if (w.at(iHand).y < armpitEstY) {
+      addReason(out, str("The ", side,
+                         " arm is raised (its hand is above the armpits), so that armpit is "
+                         "estimated: for the avatar hold the arms about 40 degrees away from "
+                         "the body, hands below the shoulders (the capture pose)."));
+    } else {
+      addReason(out, str("No gap between the ", side,
+                         " arm and the torso, so that armpit is estimated: hold the arms about "
+                         "40 degrees away from the body (the capture pose)."));
+    }
     // Estimate: at the proportional height, on the torso's side of the hand column.
     const double x = 0.5 * (pr.cx + w.at(iHand).x);
     setPoint(out, l, {x, armpitEstY}, est, false, -1);
