@@ -1271,8 +1271,14 @@ void drawFeatures(const ViewFeatures& f, const std::vector<cv::Point>& chain, cv
                       static_cast<int>(std::lround(p.pixel.y)));
     const cv::Scalar colour = p.found ? cv::Scalar(255, 0, 255) : cv::Scalar(0, 165, 255);
     cv::circle(*bgr, c, 3, colour, p.found ? cv::FILLED : 1, cv::LINE_AA);
-    cv::putText(*bgr, toString(l), c + cv::Point(5, -4), cv::FONT_HERSHEY_PLAIN, 0.8, colour, 1,
-                cv::LINE_AA);
+    // Names of points left of the head go to their left, so pairs (armpits) do not overlap.
+    const double mid = f.point(Landmark::kHeadTop).pixel.x;
+    int base = 0;
+    const cv::Size ts = cv::getTextSize(toString(l), cv::FONT_HERSHEY_PLAIN, 0.8, 1, &base);
+    const cv::Point at = l != Landmark::kHeadTop && p.pixel.x < mid
+                             ? c + cv::Point(-5 - ts.width, -4)
+                             : c + cv::Point(5, -4);
+    cv::putText(*bgr, toString(l), at, cv::FONT_HERSHEY_PLAIN, 0.8, colour, 1, cv::LINE_AA);
   }
   cv::putText(*bgr, str(f.view, " (", toString(f.role), "): ", toString(f.status)), {6, 16},
               cv::FONT_HERSHEY_PLAIN, 1.0, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
