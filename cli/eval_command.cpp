@@ -28,6 +28,10 @@ int runEval(const EvalArgs& a) {
   o.firstFrame = a.first;
   o.maxFrames = a.frames;
   o.overlayDir = a.overlays;
+  if (a.frames == 0 || a.frames < -1) {
+    return fail(str("--frames ", a.frames, ": give a number of frames (1 or more) or -1 for all"));
+  }
+  if (a.first < 0) return fail(str("--first ", a.first, ": frames count from 0"));
   if (auto s = o.features.validate(); !s.isOk()) return fail(s.message());
   if (auto s = o.segmenter.validate(); !s.isOk()) return fail(s.message());
   std::vector<ViewEvaluation> all;
@@ -37,11 +41,7 @@ int runEval(const EvalArgs& a) {
       if (tty) std::fprintf(stderr, "\r%s: %d/%d views", dir.c_str(), done, total);
     });
     if (tty) std::fprintf(stderr, "\n");
-    if (!r.isOk()) {
-      return fail(str(r.status().message(),
-                      " (a capture folder holds calibration.yaml and <view>/000000.png...; see "
-                      "docs/capture-folder.md)"));
-    }
+    if (!r.isOk()) return fail(r.status().message());
     all.insert(all.end(), r->begin(), r->end());
   }
   if (a.json) {
