@@ -8,3 +8,6 @@ target_link_libraries(modelcap PRIVATE modelcap_studio modelcap_camera_node mode
 # modelcap eval segmentation
 target_sources(modelcap PRIVATE eval_command.cpp)
 target_link_libraries(modelcap PRIVATE modelcap_evaluation)
+# Every message type built in (all_messages.cpp), so `topic pub`/`echo` know all of
+# modelcap.msgs even before a publisher registers one.
+target_sources(modelcap PRIVATE all_messages.cpp)

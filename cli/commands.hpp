@@ -34,6 +34,9 @@ std::string absoluteName(const std::string& name);
 // under `group` (e.g. "/_modelcap_cli"), quiet, no /log, stopped by Ctrl-C.
 NodeOptions toolNode(const Globals& g, const std::string& group, const std::string& role);
 
+// References every msgs/ file so all message types are built in (all_messages.cpp).
+int builtInMessageFiles();
+
 // Prints "modelcap: <message>" on stderr and returns exit code 1.
 int fail(const std::string& message);
 

@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.fallthrough();
   Globals g;
+  (void)builtInMessageFiles();  // every modelcap.msgs type known to topic pub/echo
   Runner run;
   app.add_option("--master", g.master,
                  "Master address (default: $MODELCAP_MASTER or tcp://127.0.0.1:11411)");

@@ -557,6 +557,15 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::detectSet(
       items.push_back(std::move(item));
       continue;
     }
+    if (sil.mask_png().empty() || sil.chain_code().empty()) {
+      item.done = failedView(
+          view, *role, FeatureStatus::kBadInput,
+          str("bad input: the silhouette says a person was found but carries no ",
+              sil.mask_png().empty() ? "mask (mask_png)" : "border chain (chain_code)",
+              "; is the publisher a modelcap segmenter?"));
+      items.push_back(std::move(item));
+      continue;
+    }
     auto mask = decodeSilhouetteMask(sil);
     if (!mask) {
       item.done = failedView(view, *role, FeatureStatus::kBadInput,
