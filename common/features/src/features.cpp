@@ -559,6 +559,7 @@ Status FeatureOptions::validate() const {
                  frac(handLength, "hand_length", 0.0, 0.5),
                  frac(handBreadth, "hand_breadth", 0.0, 0.5),
                  frac(legRise, "leg_rise", -0.01, 0.3),
+                 frac(legRiseBack, "leg_rise_back", -0.01, 0.3),
                  frac(hiddenLegTop, "hidden_leg_top", 0.0, 1.0),
                  frac(neckFraction, "neck_fraction", 0.0, 0.5),
                  frac(armpitFraction, "armpit_fraction", 0.0, 1.0),
@@ -801,14 +802,16 @@ void detectFrontBack(const FeatureOptions& o, const Prepared& pr, ViewFeatures* 
   const double slope = crotchFound ? o.legCutSlope : 0.0;
   const double legSplitY =
       crotchFound || !legsApart ? crotchPx.y : head.y + o.hiddenLegTop * (sole - head.y);
-  const int legTop = std::max(0, static_cast<int>(std::floor(legSplitY - o.legRise * H)));
+  // Seen from behind, the buttocks belong to the pelvis: the thighs begin lower there.
+  const double rise = (back ? o.legRiseBack : o.legRise) * H;
+  const int legTop = std::max(0, static_cast<int>(std::floor(legSplitY - rise)));
   for (int y = std::max(legTop, pr.box.y); y < pr.box.br().y; ++y) {
     const uint8_t* m = pr.mask.ptr<uint8_t>(y);
     uint8_t* l = out->labels.ptr<uint8_t>(y);
     for (int x = pr.box.x; x < pr.box.br().x; ++x) {
       if (!m[x]) continue;
       const double off = std::max(0.0, std::abs(x - crotchPx.x) - o.legCutOffset * H);
-      if (y < legSplitY - std::min(o.legRise * H, slope * off)) continue;
+      if (y < legSplitY - std::min(rise, slope * off)) continue;
       l[x] = static_cast<uint8_t>(x < crotchPx.x ? legA : legB);
     }
   }

@@ -176,6 +176,7 @@ struct FeatureOptions {
   double legCutSlope = 3.0;
   double legCutOffset = 0.025;
   double legRise = 0.065;
+  double legRiseBack = 0.035;  // the same in back views (the buttocks are the pelvis's)
   // Under a garment that hides the crotch (skirt, coat) the legs begin at the hips' estimated
   // level, this fraction of the height below the head top.
   double hiddenLegTop = 0.50;
