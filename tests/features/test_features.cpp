@@ -104,6 +104,23 @@ TEST(ViewRole, FromTheCalibrationOfTheOrthogonalRig) {
   EXPECT_FALSE(parseLandmark("nose").has_value());
 }
 
+TEST(ViewRole, AnObliqueCameraIsFlagged) {
+  auto rig = makeRig("ring8", 640, 480);
+  ASSERT_TRUE(rig.isOk());
+  // ring8: cam01 is 45 degrees between front and a side.
+  ViewSilhouette v;
+  v.view = (*rig)[1].name;
+  v.camera = &(*rig)[1];
+  v.role = viewRoleOf((*rig)[1]);
+  v.mask = cv::Mat::zeros(480, 640, CV_8U);
+  cv::ellipse(v.mask, {320, 300}, {40, 150}, 0, 0, 360, 255, cv::FILLED);
+  ViewFeatures f;
+  FeatureDetector().detectView(v, &f);
+  EXPECT_TRUE(f.flags & kFeatureObliqueView) << f.reason;
+  EXPECT_NE(f.reason.find("45 degrees"), std::string::npos) << f.reason;
+  EXPECT_EQ(f.status, FeatureStatus::kPartial);
+}
+
 TEST(Options, ValidateNamesTheField) {
   FeatureOptions o;
   EXPECT_TRUE(o.validate().isOk());
@@ -190,7 +207,9 @@ TEST(Studio, LabelsAndSpansAreConsistent) {
     for (size_t i = 0; i < f.spans.size(); ++i) {
       EXPECT_LT(f.spans[i].begin, f.spans[i].end);
       EXPECT_NE(f.spans[i].part, BodyPart::kNone);
-      if (i) EXPECT_EQ(f.spans[i].begin, f.spans[i - 1].end);
+      if (i) {
+        EXPECT_EQ(f.spans[i].begin, f.spans[i - 1].end);
+      }
     }
     for (Landmark l : f.reported) {
       const FeaturePoint& p = f.point(l);

@@ -285,6 +285,17 @@ bool prepare(const ViewSilhouette& v, ViewFeatures* out, Prepared* pr) {
               "The person touches the image border, so features there may be cut off: "
               "frame the whole body with a margin.");
   }
+  if (v.camera) {
+    double angle = 0;
+    const ViewRole nearest = viewRoleOf(*v.camera, &angle);
+    if (angle > kMaxRoleAngleDeg) {
+      out->flags |= kFeatureObliqueView;
+      addReason(out, str("The camera looks ", static_cast<int>(std::lround(angle)),
+                         " degrees away from the nearest orthogonal view (", toString(nearest),
+                         "): the features assume front, back, left and right views of a "
+                         "subject facing the front camera, so they may be wrong here."));
+    }
+  }
   if (v.severalBlobs) {
     out->flags |= kFeatureSeveralBlobs;
     addReason(out,
@@ -981,7 +992,7 @@ void finishStatus(ViewFeatures* out) {
   bool all = true;
   for (Landmark l : out->reported) all = all && out->point(l).found;
   const uint32_t doubts = kFeatureNoArmpitGap | kFeatureNoCrotchGap | kFeatureCutByBorder |
-                          kFeatureNoReference | kFeatureImplausibleShape;
+                          kFeatureNoReference | kFeatureImplausibleShape | kFeatureObliqueView;
   out->status = all && !(out->flags & doubts) ? FeatureStatus::kOk : FeatureStatus::kPartial;
   if (out->reason.empty()) out->reason = "ok";
 }

@@ -21,9 +21,9 @@ static_assert(uint32_t{kFeatureSeveralBlobs} == uint32_t{msgs::BodyFeatures::FLA
 static_assert(uint32_t{kFeatureNoReference} == uint32_t{msgs::BodyFeatures::FLAG_NO_REFERENCE});
 static_assert(uint32_t{kFeatureImplausibleShape} ==
               uint32_t{msgs::BodyFeatures::FLAG_IMPLAUSIBLE_SHAPE});
+static_assert(uint32_t{kFeatureObliqueView} == uint32_t{msgs::BodyFeatures::FLAG_OBLIQUE_VIEW});
 static_assert(static_cast<int>(BodyPart::kRightLeg) == msgs::BodyFeatures::PART_RIGHT_LEG);
 
-constexpr double kMaxRoleAngleDeg = 30.0;  // viewRoleOf: beyond this the rig is not orthogonal
 constexpr size_t kDoneMemory = 64;         // detected sets remembered to spot late silhouettes
 
 std::string setName(uint64_t seq, int64_t stampNs) {
@@ -527,17 +527,7 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::detectSet(
                                                "/calibration): role taken from the view name, "
                                                "views not aligned."));
     }
-    if (roleSource == "calibration") {
-      double angle = 0;
-      (void)viewRoleOf(*cam.camera, &angle);
-      if (angle > kMaxRoleAngleDeg) {
-        item.notes = addSentence(
-            item.notes, str("Camera ", view, " looks ", static_cast<int>(std::lround(angle)),
-                            " degrees away from the ", toString(*role),
-                            " direction: the rig is not orthogonal; set roles= if the role is "
-                            "wrong."));
-      }
-    }
+    // An oblique camera (far from every orthogonal role) is reported by the detector itself.
 
     const msgs::Silhouette::Status st = sil.status();
     const std::string why = sil.reason().empty() ? "no reason given" : sil.reason();

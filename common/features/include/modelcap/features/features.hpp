@@ -103,7 +103,9 @@ enum FeatureFlag : uint32_t {
   kFeatureSeveralBlobs = 1u << 3,
   kFeatureNoReference = 1u << 4,
   kFeatureImplausibleShape = 1u << 5,
+  kFeatureObliqueView = 1u << 6,  // the camera is > kMaxRoleAngleDeg from its role
 };
+inline constexpr double kMaxRoleAngleDeg = 30.0;
 
 // Rows of the horizontal limits between the parts (paper eq. 3), pixels.
 struct PartLimits {
