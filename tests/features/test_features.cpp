@@ -179,7 +179,7 @@ TEST(Studio, PartsMatchTheTruth) {
       const double acc = labelAgreement(s.features[v].labels, truth, both, &n);
       std::printf("[features] subject %llu %-6s part accuracy %.2f %% of %d px\n",
                   static_cast<unsigned long long>(seed), s.features[v].view.c_str(), 100 * acc, n);
-      // Measured over 24 subjects: front 97.1 %, back 96.6 %, sides 88 % (the near arm lies on
+      // Measured over 24 subjects: front 97.1 %, back 97.4 %, sides 90.6 % (the near arm lies on
       // the torso there and the far leg behind the near one is not told apart).
       const bool side = s.features[v].role == ViewRole::kLeft || s.features[v].role == ViewRole::kRight;
       EXPECT_GT(acc, side ? 0.84 : 0.95) << "subject " << seed << " " << s.features[v].view;

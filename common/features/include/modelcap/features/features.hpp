@@ -182,9 +182,9 @@ struct FeatureOptions {
   // Under a garment that hides the crotch (skirt, coat) the legs begin at the hips' estimated
   // level, this fraction of the height below the head top.
   double hiddenLegTop = 0.50;
-  // Side views: the arm's depth (front to back) over its width seen from the front; arms
-  // are elliptical in section, deeper than wide.
-  double armDepthRatio = 1.25;
+  // Side views: the arm's depth (front to back) over its width seen from the front (1: as
+  // deep as wide, which fits best; the hand is handled apart, below).
+  double armDepthRatio = 1.0;
   // Side views: the hand's length and breadth as fractions of the stature (a flat hand, palm
   // towards the body, shows its breadth to the side cameras).
   double handLength = 0.108;
