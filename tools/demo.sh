@@ -32,6 +32,12 @@ for _ in $(seq 200); do
   "$bin/modelcap" topic list 2>/dev/null | grep -q '^/chatter$' && break
   sleep 0.05
 done
+# Without a publisher, topic echo would wait for one forever: stop here instead.
+"$bin/modelcap" topic list 2>/dev/null | grep -q '^/chatter$' || {
+  echo "the demo graph did not come up (no /chatter after 10 s); launch log:"
+  cat "$work/launch.log"
+  exit 1
+}
 
 say "modelcap node list";           "$bin/modelcap" node list
 say "modelcap topic list -v";       "$bin/modelcap" topic list -v
