@@ -16,10 +16,14 @@
 namespace modelcap {
 namespace fs = std::filesystem;
 
+std::string frameFileName(int frame, const std::string& ext) {
+  char name[16];
+  std::snprintf(name, sizeof name, "%06d", frame);
+  return name + ext;
+}
+
 std::string captureImagePath(const std::string& dir, const std::string& view, int frame) {
-  char name[32];
-  std::snprintf(name, sizeof name, "%06d.png", frame);
-  return (fs::path(dir) / view / name).string();
+  return (fs::path(dir) / view / frameFileName(frame, ".png")).string();
 }
 
 int CaptureFolder::viewIndex(const std::string& name) const {

@@ -25,11 +25,6 @@ Json mat(const Eigen::Matrix3d& m) {
     for (int c = 0; c < 3; ++c) a.push_back(m(r, c));
   return a;
 }
-std::string frameName(int frame, const char* ext) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%06d%s", frame, ext);
-  return b;
-}
 Json viewPoint(const std::string& name, const Eigen::Vector3d& world, const ViewPoint& p,
                bool surface) {
   Json j;
@@ -120,6 +115,13 @@ std::string viewLandmarksJson(const Studio& studio, const StudioFrame& f, int vi
   return j.dump(1) + "\n";
 }
 
+std::string groundTruthPath(const std::string& dir, const std::string& view,
+                            const std::string& layer, int frame) {
+  return (fs::path(dir) / "groundtruth" / view / layer /
+          frameFileName(frame, layer == "landmarks" ? ".json" : ".png"))
+      .string();
+}
+
 Status writeStudioCapture(Studio& studio, const std::string& dir,
                           const std::function<void(int, int)>& progress) {
   auto writer = CaptureWriter::create(dir, studio.cameras());
@@ -169,11 +171,9 @@ Status writeStudioCapture(Studio& studio, const std::string& dir,
       const std::string& name = studio.cameras()[v].name;
       const StudioView& view = f.views[v];
       MC_RETURN_IF_ERROR(writer->write(static_cast<int>(v), i, view.render.colour));
-      MC_RETURN_IF_ERROR(
-          writePng((gt / name / "mask" / frameName(i, ".png")).string(), view.render.mask));
-      MC_RETURN_IF_ERROR(
-          writePng((gt / name / "labels" / frameName(i, ".png")).string(), view.render.labels));
-      MC_RETURN_IF_ERROR(writeFileAtomic((gt / name / "landmarks" / frameName(i, ".json")).string(),
+      MC_RETURN_IF_ERROR(writePng(groundTruthPath(dir, name, "mask", i), view.render.mask));
+      MC_RETURN_IF_ERROR(writePng(groundTruthPath(dir, name, "labels", i), view.render.labels));
+      MC_RETURN_IF_ERROR(writeFileAtomic(groundTruthPath(dir, name, "landmarks", i),
                                          viewLandmarksJson(studio, f, static_cast<int>(v))));
     }
     if (progress) progress(i + 1, studio.frames());
@@ -222,7 +222,7 @@ Result<cv::Mat> makeContactSheet(const std::string& dir, const SheetOptions& opt
     if (!img) return img.status();
     if (options.layer == "mask" || options.layer == "labels") {
       const std::string path =
-          (gt / cam.name / options.layer / frameName(options.frame, ".png")).string();
+          groundTruthPath(dir, cam.name, options.layer, options.frame);
       cv::Mat layer = cv::imread(path, cv::IMREAD_GRAYSCALE);
       if (layer.empty() || layer.size() != img->size())
         return notFound(str(path, ": missing or unreadable"));
@@ -243,7 +243,7 @@ Result<cv::Mat> makeContactSheet(const std::string& dir, const SheetOptions& opt
                          (px[1].get<double>() + 0.5) * s - 0.5);
     };
     const std::string maskPath =
-        (gt / cam.name / "mask" / frameName(options.frame, ".png")).string();
+        groundTruthPath(dir, cam.name, "mask", options.frame);
     if (options.drawMaskOutline && fs::exists(maskPath)) {
       cv::Mat mask = cv::imread(maskPath, cv::IMREAD_GRAYSCALE);
       if (!mask.empty()) {
@@ -255,7 +255,7 @@ Result<cv::Mat> makeContactSheet(const std::string& dir, const SheetOptions& opt
       }
     }
     const std::string lmPath =
-        (gt / cam.name / "landmarks" / frameName(options.frame, ".json")).string();
+        groundTruthPath(dir, cam.name, "landmarks", options.frame);
     if (auto text = readFile(lmPath)) {
       try {
         Json lm = Json::parse(*text);

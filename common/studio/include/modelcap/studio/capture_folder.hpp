@@ -16,6 +16,8 @@
 
 namespace modelcap {
 
+// "<frame:06d><ext>", the file name of a frame in every per-frame folder.
+std::string frameFileName(int frame, const std::string& ext);
 // "<dir>/<view>/<frame:06d>.png"
 std::string captureImagePath(const std::string& dir, const std::string& view, int frame);
 

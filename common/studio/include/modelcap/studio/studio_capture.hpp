@@ -17,6 +17,11 @@ namespace modelcap {
 Status writeStudioCapture(Studio& studio, const std::string& dir,
                           const std::function<void(int, int)>& progress = {});
 
+// "<dir>/groundtruth/<view>/<layer>/<frame:06d>.<png|json>" for layer "mask", "labels"
+// (PNG) or "landmarks" (JSON): where writeStudioCapture puts a view's per-frame truth.
+std::string groundTruthPath(const std::string& dir, const std::string& view,
+                            const std::string& layer, int frame);
+
 // JSON texts of the ground truth (also used by the camera node's tests).
 std::string skeletonJson(const Skeleton& skeleton);
 std::string labelsJson(const Skeleton& skeleton);
