@@ -57,24 +57,42 @@ BoundaryError boundaryError(const cv::Mat& estimate, const cv::Mat& truth) {
   return e;
 }
 
-double labelAgreement(const cv::Mat& estimate, const cv::Mat& truth, const cv::Mat& where,
-                      int* pixels) {
+int LabelCounts::pixels() const {
+  int n = 0;
+  for (int t : truth) n += t;
+  return n;
+}
+
+double LabelCounts::accuracy() const {
+  int h = 0;
+  for (int k : hit) h += k;
+  const int n = pixels();
+  return n ? static_cast<double>(h) / n : 1.0;
+}
+
+LabelCounts countLabels(const cv::Mat& estimate, const cv::Mat& truth, const cv::Mat& where) {
   MC_CHECK(estimate.size() == truth.size() && truth.size() == where.size() &&
                estimate.type() == CV_8U && truth.type() == CV_8U && where.type() == CV_8U,
-           "labelAgreement: needs three CV_8U images of one size");
-  int n = 0, same = 0;
+           "countLabels: needs three CV_8U images of one size");
+  LabelCounts c;
   for (int y = 0; y < where.rows; ++y) {
     const uint8_t* w = where.ptr<uint8_t>(y);
     const uint8_t* a = estimate.ptr<uint8_t>(y);
     const uint8_t* b = truth.ptr<uint8_t>(y);
     for (int x = 0; x < where.cols; ++x) {
       if (!w[x]) continue;
-      ++n;
-      same += a[x] == b[x];
+      ++c.truth[b[x]];
+      c.hit[b[x]] += a[x] == b[x];
     }
   }
-  if (pixels) *pixels = n;
-  return n ? static_cast<double>(same) / n : 1.0;
+  return c;
+}
+
+double labelAgreement(const cv::Mat& estimate, const cv::Mat& truth, const cv::Mat& where,
+                      int* pixels) {
+  const LabelCounts c = countLabels(estimate, truth, where);
+  if (pixels) *pixels = c.pixels();
+  return c.accuracy();
 }
 
 }  // namespace modelcap

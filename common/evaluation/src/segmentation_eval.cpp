@@ -11,6 +11,7 @@
 
 #include "modelcap/core/strings.hpp"
 #include "modelcap/studio/capture_folder.hpp"
+#include "modelcap/studio/studio_capture.hpp"
 
 namespace modelcap {
 namespace {
@@ -44,23 +45,16 @@ struct Truth {
   std::map<std::string, std::pair<cv::Point2d, bool>> landmarks;  // name -> pixel, seen
 };
 
-std::string frameName(int frame) {
-  char b[16];
-  std::snprintf(b, sizeof b, "%06d", frame);
-  return b;
-}
-
 Result<Truth> readTruth(const std::string& dir, const std::string& view, int frame,
                         cv::Size size) {
   Truth t;
-  const std::string base = str(dir, "/groundtruth/", view, "/");
-  auto mask = readGrey(str(base, "mask/", frameName(frame), ".png"), size);
+  auto mask = readGrey(groundTruthPath(dir, view, "mask", frame), size);
   if (!mask.isOk()) return mask.status();
-  auto labels = readGrey(str(base, "labels/", frameName(frame), ".png"), size);
+  auto labels = readGrey(groundTruthPath(dir, view, "labels", frame), size);
   if (!labels.isOk()) return labels.status();
   t.mask = *mask;
   t.labels = *labels;
-  const std::string lmPath = str(base, "landmarks/", frameName(frame), ".json");
+  const std::string lmPath = groundTruthPath(dir, view, "landmarks", frame);
   auto j = readJson(lmPath);
   if (!j.isOk()) return j.status();
   try {
@@ -122,9 +116,10 @@ Result<std::vector<ViewEvaluation>> evaluateCapture(const std::string& dir,
   oo.views = options.views;
   auto folder = openCaptureFolder(dir, oo);
   if (!folder.isOk()) return folder.status();
-  const std::string captureName = fs::path(dir).lexically_normal().filename().string().empty()
-                                      ? fs::path(dir).lexically_normal().parent_path().filename().string()
-                                      : fs::path(dir).lexically_normal().filename().string();
+  // The folder's name ("cap" for "cap", "cap/" or "./cap/.").
+  fs::path norm = fs::path(dir).lexically_normal();
+  if (norm.filename().empty()) norm = norm.parent_path();
+  const std::string captureName = norm.filename().string();
   const bool hasTruth = fs::exists(dir + "/groundtruth/labels.json");
   std::vector<std::string> segmentOfId;
   std::string realism;
@@ -231,14 +226,12 @@ Result<std::vector<ViewEvaluation>> evaluateCapture(const std::string& dir,
         if (!ft.labels.empty()) {
           cv::Mat both;
           cv::bitwise_and(est != 0, truth->mask != 0, both);
-          e.partAccuracy = labelAgreement(ft.labels, tp, both, &e.partPixels);
-          for (int y = 0; y < tp.rows; ++y) {
-            for (int x = 0; x < tp.cols; ++x) {
-              if (!both.at<uint8_t>(y, x)) continue;
-              const int t = tp.at<uint8_t>(y, x);
-              ++e.partTruth[static_cast<size_t>(t)];
-              e.partHit[static_cast<size_t>(t)] += ft.labels.at<uint8_t>(y, x) == t;
-            }
+          const LabelCounts c = countLabels(ft.labels, tp, both);
+          e.partAccuracy = c.accuracy();
+          e.partPixels = c.pixels();
+          for (size_t k = 0; k < kBodyPartCount; ++k) {
+            e.partTruth[k] = c.truth[k];
+            e.partHit[k] = c.hit[k];
           }
         }
       }
@@ -246,11 +239,11 @@ Result<std::vector<ViewEvaluation>> evaluateCapture(const std::string& dir,
         cv::Mat img = images[static_cast<size_t>(v)].clone();
         drawFeatures(ft, seg.chain, &img);
         const std::string path =
-            str(options.overlayDir, "/", captureName, "_", cam.name, "_", frameName(f), ".png");
+            str(options.overlayDir, "/", captureName, "_", cam.name, "_", frameFileName(f, ".png"));
         if (auto s = writePng(path, img); !s.isOk()) return s;
         if (!ft.labels.empty()) {
           const std::string parts = str(options.overlayDir, "/", captureName, "_", cam.name, "_",
-                                        frameName(f), "_parts.png");
+                                        frameFileName(f, "_parts.png"));
           if (auto s = writePng(parts, ft.labels); !s.isOk()) return s;
         }
       }

@@ -692,7 +692,7 @@ void detectFrontBack(const FeatureOptions& o, const Prepared& pr, ViewFeatures* 
     int index = -1;
     cv::Point2d armDir;
   };
-  auto findPit = [&](int iHand, int lo, int hi, double outwardX) {
+  auto findPit = [&](int iHand, int lo, int hi) {
     Pit pit;
     const int i0 = argminOn(w, lo, hi, [](const cv::Point& q) { return q.y; });
     const cv::Point2d hand = toD(w.at(iHand));
@@ -711,11 +711,10 @@ void detectFrontBack(const FeatureOptions& o, const Prepared& pr, ViewFeatures* 
     pit.found = true;
     pit.index = i1;
     pit.px = onBoundary(w.at(i1), b);
-    (void)outwardX;
     return pit;
   };
-  Pit pa = findPit(iHandA, iHandA + 1, iFootA - 1, -1);
-  Pit pb = findPit(iHandB, iFootB + 1, iHandB - 1, +1);
+  Pit pa = findPit(iHandA, iHandA + 1, iFootA - 1);
+  Pit pb = findPit(iHandB, iFootB + 1, iHandB - 1);
   const double armpitEstY = head.y + o.armpitFraction * (sole - head.y);
   auto reportPit = [&](const Pit& p, Landmark l, const char* side, int iHand) {
     if (p.found) {
@@ -830,7 +829,7 @@ void detectFrontBack(const FeatureOptions& o, const Prepared& pr, ViewFeatures* 
   cv::Mat cut = pr.mask.clone();
   if (lim.neckY > 0) cut.rowRange(0, std::min(cut.rows, static_cast<int>(lim.neckY))).setTo(0);
   cv::Point2d roots[2], tops[2];
-  auto cutArm = [&](const Pit& p, int iHand, cv::Point2d* root, cv::Point2d* top) {
+  auto cutArm = [&](const Pit& p, cv::Point2d* root, cv::Point2d* top) {
     if (!p.found) return;
     // From the armpit up to the top of the shoulder, between straight up and the
     // continuation of the arm's inner edge: the deltoid belongs to the arm, as the H-Anim
@@ -851,10 +850,9 @@ void detectFrontBack(const FeatureOptions& o, const Prepared& pr, ViewFeatures* 
              last, cv::Scalar(0), 1, cv::LINE_8);
     *root = 0.5 * (p.px + toD(last));
     *top = toD(last);
-    (void)iHand;
   };
-  cutArm(pa, iHandA, &roots[0], &tops[0]);
-  cutArm(pb, iHandB, &roots[1], &tops[1]);
+  cutArm(pa, &roots[0], &tops[0]);
+  cutArm(pb, &roots[1], &tops[1]);
   std::vector<std::pair<cv::Point, BodyPart>> seeds;
   if (pa.found) seeds.push_back({w.at(iHandA), armA});
   if (pb.found) seeds.push_back({w.at(iHandB), armB});
@@ -1056,6 +1054,28 @@ std::optional<cv::Point2d> projectTo(const Camera& cam, const Eigen::Vector3d& x
   return cv::Point2d(p.pixel.x(), p.pixel.y());
 }
 
+// `to`'s limits with the neck, armpit and crotch rows of `from`: each row at the body's
+// column is lifted onto the axis plane and projected into `to`.
+Result<PartLimits> limitsOnAxis(const BodyAxis& axis, const ViewFeatures& from,
+                                const Camera& fromCamera, const ViewFeatures& to,
+                                const Camera& toCamera) {
+  const double x = from.point(Landmark::kHeadTop).pixel.x;
+  auto transfer = [&](double row, double* out) -> bool {
+    const auto p = liftToAxisPlane(fromCamera, axis, {x, row});
+    if (!p) return false;
+    const auto q = projectTo(toCamera, *p);
+    if (!q) return false;
+    *out = q->y;
+    return true;
+  };
+  PartLimits lim = to.limits;
+  if (!transfer(from.limits.neckY, &lim.neckY) || !transfer(from.limits.armpitY, &lim.armpitY) ||
+      !transfer(from.limits.crotchY, &lim.crotchY)) {
+    return failedPrecondition("transferLimits: a limit does not project into the side view");
+  }
+  return lim;
+}
+
 // Pixels per metre of `cam` at world point x.
 double pixelsPerMetre(const Camera& cam, const Eigen::Vector3d& x) {
   const double z = cam.toCamera(x).z();
@@ -1129,112 +1149,87 @@ void labelNearArm(const ViewFeatures& from, const Camera& fromCam, const BodyAxi
 }  // namespace
 
 void FeatureDetector::detectView(const ViewSilhouette& view, ViewFeatures* out) const {
-  Prepared pr;
-  if (!prepare(view, out, &pr)) return;
-  out->status = FeatureStatus::kPartial;
-  if (isSide(view.role)) {
-    detectSide(options_, pr, view.camera, out);
-    out->flags |= kFeatureNoReference;
-    addReason(out,
-              "Side view without a front or back view: the part limits are estimated from "
-              "body proportions (give the front view and the calibration to align them).");
-    labelSide(pr, 0.5 * options_.legRise, out);
-  } else {
-    detectFrontBack(options_, pr, out);
-  }
-  finishLabels(pr.chain, pr.box, out);
-  finishStatus(out);
+  std::vector<ViewFeatures> one;
+  detect({view}, &one);
+  *out = std::move(one.front());
 }
+
+namespace {
+
+// A front/back view whose armpits and crotch were seen: the best reference for side views.
+bool seesKeyPoints(const ViewFeatures& f) {
+  return f.point(Landmark::kCrotch).found && f.point(Landmark::kLeftArmpit).found &&
+         f.point(Landmark::kRightArmpit).found;
+}
+
+}  // namespace
 
 void FeatureDetector::detect(const std::vector<ViewSilhouette>& views,
                              std::vector<ViewFeatures>* out) const {
   out->assign(views.size(), ViewFeatures{});
   std::vector<Prepared> prepared(views.size());
-  std::vector<bool> ok(views.size(), false);
-  // Front and back first: they are the reference for the side views.
+  // Front and back first: they are the reference for the side views (the best: a front view
+  // with its armpits and crotch seen, then a back view).
   int reference = -1;
+  auto rank = [&](int k) {
+    if (k < 0) return -1;
+    const ViewFeatures& g = (*out)[static_cast<size_t>(k)];
+    return (seesKeyPoints(g) ? 2 : 0) + (g.role == ViewRole::kFront ? 1 : 0);
+  };
   for (size_t i = 0; i < views.size(); ++i) {
     if (isSide(views[i].role)) continue;
     ViewFeatures& f = (*out)[i];
-    ok[i] = prepare(views[i], &f, &prepared[i]);
-    if (!ok[i]) continue;
+    if (!prepare(views[i], &f, &prepared[i])) continue;
     f.status = FeatureStatus::kPartial;
     detectFrontBack(options_, prepared[i], &f);
     finishLabels(prepared[i].chain, prepared[i].box, &f);
     finishStatus(&f);
-    // The best reference: a front view with its armpits and crotch seen, then a back view.
-    const bool good = f.point(Landmark::kCrotch).found && f.point(Landmark::kLeftArmpit).found &&
-                      f.point(Landmark::kRightArmpit).found;
-    auto rank = [&](int k) {
-      if (k < 0) return -1;
-      const ViewFeatures& g = (*out)[static_cast<size_t>(k)];
-      const bool gg = g.point(Landmark::kCrotch).found && g.point(Landmark::kLeftArmpit).found &&
-                      g.point(Landmark::kRightArmpit).found;
-      return (gg ? 2 : 0) + (g.role == ViewRole::kFront ? 1 : 0);
-    };
-    if (views[i].camera && rank(static_cast<int>(i)) > rank(reference)) reference = static_cast<int>(i);
-    (void)good;
+    if (views[i].camera && rank(static_cast<int>(i)) > rank(reference)) {
+      reference = static_cast<int>(i);
+    }
   }
   for (size_t i = 0; i < views.size(); ++i) {
     if (!isSide(views[i].role)) continue;
     ViewFeatures& f = (*out)[i];
-    ok[i] = prepare(views[i], &f, &prepared[i]);
-    if (!ok[i]) continue;
+    if (!prepare(views[i], &f, &prepared[i])) continue;
     f.status = FeatureStatus::kPartial;
     detectSide(options_, prepared[i], views[i].camera, &f);
-    bool aligned = false;
+    // The limits and the near arm from the reference view, through the body's axis.
+    std::optional<BodyAxis> axis;
     if (reference >= 0 && views[i].camera) {
-      const auto& ref = (*out)[static_cast<size_t>(reference)];
-      auto lim = transferLimits(ref, *views[static_cast<size_t>(reference)].camera, f,
-                                *views[i].camera);
-      if (lim.isOk()) {
-        f.limits.neckY = lim->neckY;
-        f.limits.armpitY = lim->armpitY;
-        f.limits.crotchY = lim->crotchY;
-        aligned = true;
+      const ViewFeatures& ref = (*out)[static_cast<size_t>(reference)];
+      const Camera& refCam = *views[static_cast<size_t>(reference)].camera;
+      if (auto a = bodyAxis(ref, refCam, f, *views[i].camera); a.isOk()) {
+        if (auto lim = limitsOnAxis(*a, ref, refCam, f, *views[i].camera); lim.isOk()) {
+          f.limits = *lim;
+          axis = *a;
+        }
       }
     }
-    if (!aligned) {
+    if (!axis) {
       f.flags |= kFeatureNoReference;
       addReason(&f,
                 "Side view without a usable front or back view (with calibration): the part "
-                "limits are estimated from body proportions.");
+                "limits are estimated from body proportions (give the front view and the "
+                "calibrations to align them).");
     }
     labelSide(prepared[i], 0.5 * options_.legRise, &f);
-    if (aligned) {
-      const auto& ref = (*out)[static_cast<size_t>(reference)];
-      const Camera& refCam = *views[static_cast<size_t>(reference)].camera;
-      if (auto axis = bodyAxis(ref, refCam, f, *views[i].camera); axis.isOk()) {
-        labelNearArm(ref, refCam, *axis, *views[i].camera, prepared[i].mask,
-                     options_.armDepthRatio, options_.handLength, options_.handBreadth, &f);
-      }
+    if (axis) {
+      labelNearArm((*out)[static_cast<size_t>(reference)],
+                   *views[static_cast<size_t>(reference)].camera, *axis, *views[i].camera,
+                   prepared[i].mask, options_.armDepthRatio, options_.handLength,
+                   options_.handBreadth, &f);
     }
     finishLabels(prepared[i].chain, prepared[i].box, &f);
     finishStatus(&f);
   }
 }
 
-
 Result<PartLimits> transferLimits(const ViewFeatures& from, const Camera& fromCamera,
                                   const ViewFeatures& to, const Camera& toCamera) {
   auto axis = bodyAxis(from, fromCamera, to, toCamera);
   if (!axis.isOk()) return failedPrecondition(str("transferLimits: ", axis.status().message()));
-  // A row of `from` at the body's column -> its point on the axis plane -> row in `to`.
-  const double x = from.point(Landmark::kHeadTop).pixel.x;
-  auto transfer = [&](double row, double* out) -> bool {
-    const auto p = liftToAxisPlane(fromCamera, *axis, {x, row});
-    if (!p) return false;
-    const auto q = projectTo(toCamera, *p);
-    if (!q) return false;
-    *out = q->y;
-    return true;
-  };
-  PartLimits lim = to.limits;
-  if (!transfer(from.limits.neckY, &lim.neckY) || !transfer(from.limits.armpitY, &lim.armpitY) ||
-      !transfer(from.limits.crotchY, &lim.crotchY)) {
-    return failedPrecondition("transferLimits: a limit does not project into the side view");
-  }
-  return lim;
+  return limitsOnAxis(*axis, from, fromCamera, to, toCamera);
 }
 
 cv::Vec3b partColour(BodyPart part) {

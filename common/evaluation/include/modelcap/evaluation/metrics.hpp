@@ -2,6 +2,7 @@
 // good"): mask overlap, boundary distance, part-label agreement.
 #pragma once
 
+#include <array>
 #include <opencv2/core.hpp>
 
 namespace modelcap {
@@ -20,8 +21,17 @@ struct BoundaryError {
 };
 BoundaryError boundaryError(const cv::Mat& estimate, const cv::Mat& truth);
 
-// Fraction of the pixels set in `where` (CV_8U) whose labels agree (CV_8U, same size);
-// `pixels` gets their count. 1 when there are none.
+// Per true label, over the pixels set in `where` (CV_8U): how many there are and how many
+// of them the estimate labels the same (labels CV_8U, all three images one size).
+struct LabelCounts {
+  std::array<int, 256> truth{}, hit{};
+  int pixels() const;
+  double accuracy() const;  // hits over pixels; 1 when there are none
+};
+LabelCounts countLabels(const cv::Mat& estimate, const cv::Mat& truth, const cv::Mat& where);
+
+// Fraction of the pixels set in `where` whose labels agree (countLabels(...).accuracy());
+// `pixels` gets their count.
 double labelAgreement(const cv::Mat& estimate, const cv::Mat& truth, const cv::Mat& where,
                       int* pixels = nullptr);
 
