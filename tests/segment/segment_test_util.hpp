@@ -60,10 +60,6 @@ inline Eigen::Vector3d enclosedHolePoint(float dx = 0.0f) {
   return {-0.225 + dx, 1.24, 0.0};
 }
 
-// Mask measures: the ones `modelcap eval segmentation` reports (common/evaluation).
-inline double iou(const cv::Mat& a, const cv::Mat& b) { return maskIou(a, b); }
-inline cv::Mat boundaryOf(const cv::Mat& mask) { return maskBoundary(mask); }
-
 inline std::string outDir() {
   const std::filesystem::path dir =
       std::filesystem::path(MODELCAP_BIN_DIR).parent_path() / "tests" / "segment_png";

@@ -68,7 +68,7 @@ SceneResult checkScene(const std::string& name, const RenderMesh& mesh,
   SceneResult res;
   EXPECT_EQ(seg->status, SegmentStatus::kOk) << name << ": " << seg->reason;
   if (seg->mask.empty()) return res;
-  res.iou = iou(seg->mask, r.mask);
+  res.iou = maskIou(seg->mask, r.mask);
   res.be = boundaryError(seg->mask, r.mask);
   std::printf("[segment] %-22s IoU %.4f  boundary mean %.3f px max %.2f px  area %d/%d  %s\n",
               name.c_str(), res.iou, res.be.mean, res.be.max, seg->area, cv::countNonZero(r.mask),
@@ -200,7 +200,7 @@ TEST(Segment, CutByTheBorderIsFlagged) {
   EXPECT_TRUE(seg.flags & kFlagTouchesBorder) << seg.reason;
   EXPECT_NE(seg.reason.find("right"), std::string::npos) << seg.reason;
   checkChain(seg);
-  EXPECT_GE(iou(seg.mask, r.mask), 0.99);  // the 2-3 px gap between the legs stays open
+  EXPECT_GE(maskIou(seg.mask, r.mask), 0.99);  // the 2-3 px gap between the legs stays open
   cv::imwrite(outDir() + "/cut_by_border.png", overlay(r.colour, seg.mask, r.mask, seg.chain));
 }
 
@@ -304,7 +304,7 @@ TEST(Segment, GivenAndPlateKeyModes) {
   Segmenter sg(g);
   Segmentation a;
   sg.segment(r.colour, &a);
-  EXPECT_GE(iou(a.mask, r.mask), 0.98);
+  EXPECT_GE(maskIou(a.mask, r.mask), 0.98);
   SegmenterOptions p;
   p.keyMode = KeyMode::kPlate;
   Segmenter sp(p);
@@ -313,7 +313,7 @@ TEST(Segment, GivenAndPlateKeyModes) {
   EXPECT_EQ(b.status, SegmentStatus::kBadKey);
   ASSERT_TRUE(sp.setCleanPlate(plate.colour).isOk());
   sp.segment(r.colour, &b);
-  EXPECT_GE(iou(b.mask, r.mask), 0.98);
+  EXPECT_GE(maskIou(b.mask, r.mask), 0.98);
 }
 
 TEST(Segment, CleanPlateDifferenceWithoutBlueScreen) {
@@ -331,7 +331,7 @@ TEST(Segment, CleanPlateDifferenceWithoutBlueScreen) {
   Segmentation seg;
   s.segment(frame->colour, &seg);
   ASSERT_EQ(seg.status, SegmentStatus::kOk) << seg.reason;
-  const double v = iou(seg.mask, frame->mask);
+  const double v = maskIou(seg.mask, frame->mask);
   std::printf("[segment] plate difference       IoU %.4f\n", v);
   EXPECT_GE(v, 0.97);
   cv::imwrite(outDir() + "/plate_difference.png",
@@ -350,7 +350,7 @@ TEST(Segment, DespillRemovesBlueFromTheRim) {
   ASSERT_EQ(seg.status, SegmentStatus::kOk);
   ASSERT_FALSE(seg.despilled.empty());
   ASSERT_FALSE(seg.alpha.empty());
-  const cv::Mat rim = boundaryOf(seg.mask);
+  const cv::Mat rim = maskBoundary(seg.mask);
   double before = 0, after = 0;
   int n = 0;
   for (int y = 0; y < rim.rows; ++y) {
@@ -431,8 +431,8 @@ TEST(Segment, GreenScreenAfterBlueRetunesTheKey) {
   Segmentation a, b;
   s.segment(blue->colour, &a);
   s.segment(green->colour, &b);
-  EXPECT_GE(iou(a.mask, blue->mask), 0.99);
-  EXPECT_GE(iou(b.mask, green->mask), 0.99);
+  EXPECT_GE(maskIou(a.mask, blue->mask), 0.99);
+  EXPECT_GE(maskIou(b.mask, green->mask), 0.99);
   EXPECT_NEAR(b.keyColour[1], 180, 6);
   EXPECT_EQ(s.currentKey(), b.keyColour);
 }

@@ -48,7 +48,7 @@ TEST_P(HumanViews, MatchesTruth) {
   Segmentation seg;
   s.segment(r->colour, &seg);
   ASSERT_EQ(seg.status, SegmentStatus::kOk) << seg.reason;
-  const double v = iou(seg.mask, r->mask);
+  const double v = maskIou(seg.mask, r->mask);
   const BoundaryError be = boundaryError(seg.mask, r->mask);
   std::printf("[segment] human %-6s %-6s IoU %.4f  boundary mean %.3f px max %.2f px  %s\n",
               cam.name.c_str(), preset.c_str(), v, be.mean, be.max, seg.reason.c_str());
@@ -59,7 +59,7 @@ TEST_P(HumanViews, MatchesTruth) {
   ASSERT_TRUE(back.has_value());
   EXPECT_EQ(*back, seg.chain);
   // Every chain point is a mask pixel on the rim.
-  const cv::Mat rim = boundaryOf(seg.mask);
+  const cv::Mat rim = maskBoundary(seg.mask);
   for (const cv::Point& p : seg.chain) ASSERT_EQ(rim.at<uint8_t>(p), 255);
   EXPECT_EQ(seg.area, cv::countNonZero(seg.mask));
   const std::string name = "human_" + cam.name + "_" + preset;

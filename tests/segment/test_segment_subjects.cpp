@@ -48,7 +48,7 @@ TEST_P(Subjects, MatchTruth) {
     Segmentation out;
     seg.segment(r->colour, &out);
     ASSERT_EQ(out.status, SegmentStatus::kOk) << out.reason;
-    const double v = iou(out.mask, r->mask);
+    const double v = maskIou(out.mask, r->mask);
     const BoundaryError be = boundaryError(out.mask, r->mask);
     std::printf(
         "[segment] subject %llu %-6s %-6s IoU %.4f  boundary mean %.3f px max %.2f px  %s | %s\n",

@@ -68,7 +68,7 @@ TEST(SegmenterNode, RawImageGivesSilhouette) {
   EXPECT_NEAR(s.key_b(), 190, 3);
   auto mask = decodeSilhouetteMask(s);
   ASSERT_TRUE(mask.isOk()) << mask.status().toString();
-  EXPECT_GE(iou(*mask, r.mask), 0.98);
+  EXPECT_GE(maskIou(*mask, r.mask), 0.98);
   EXPECT_EQ(static_cast<int>(s.area()), cv::countNonZero(*mask));
   EXPECT_EQ(cv::Rect(s.bbox_x(), s.bbox_y(), s.bbox_width(), s.bbox_height()),
             cv::boundingRect(*mask));
@@ -92,7 +92,7 @@ TEST(SegmenterNode, EncodingsAndStep) {
     ASSERT_EQ(out.silhouette.status(), msgs::Silhouette::STATUS_OK) << enc;
     auto mask = decodeSilhouetteMask(out.silhouette);
     ASSERT_TRUE(mask.isOk());
-    EXPECT_GE(iou(*mask, r.mask), enc == "png" ? 0.98 : 0.96) << enc;
+    EXPECT_GE(maskIou(*mask, r.mask), enc == "png" ? 0.98 : 0.96) << enc;
   }
   cv::Mat rgb;
   cv::cvtColor(r.colour, rgb, cv::COLOR_BGR2RGB);
@@ -106,7 +106,7 @@ TEST(SegmenterNode, EncodingsAndStep) {
   p.set_width(static_cast<uint32_t>(r.colour.cols));
   const auto out = logic.process("front", p);
   ASSERT_EQ(out.silhouette.status(), msgs::Silhouette::STATUS_OK) << out.silhouette.reason();
-  EXPECT_GE(iou(*decodeSilhouetteMask(out.silhouette), r.mask), 0.98);
+  EXPECT_GE(maskIou(*decodeSilhouetteMask(out.silhouette), r.mask), 0.98);
 }
 
 TEST(SegmenterNode, EveryBadInputGivesAStatusAndTheNextFrameWorks) {
@@ -245,7 +245,7 @@ TEST(SegmenterNode, PlatePerView) {
   const auto out = logic->process("front", rawImage(frame->colour, "front", 1));
   ASSERT_EQ(out.silhouette.status(), msgs::Silhouette::STATUS_OK) << out.silhouette.reason();
   EXPECT_EQ(out.silhouette.key_mode(), "plate_difference");
-  EXPECT_GE(iou(*decodeSilhouetteMask(out.silhouette), frame->mask), 0.97);
+  EXPECT_GE(maskIou(*decodeSilhouetteMask(out.silhouette), frame->mask), 0.97);
   o.views = {"front", "left"};  // no plate_left.png
   EXPECT_FALSE(SegmenterLogic::create(o).isOk());
 }
