@@ -191,6 +191,37 @@ TEST(Segment, TwoPeopleRaiseSeveralBlobs) {
   cv::imwrite(outDir() + "/two_people.png", overlay(r.colour, seg.mask, cv::Mat(), seg.chain));
 }
 
+TEST(Segment, KeyColouredBeltIsBridged) {
+  // A belt in the key's colour cuts the person in two: the pieces are joined, the belt filled.
+  RenderMesh m = blockPerson();
+  appendMesh(m, colouredBox({-0.19f, 0.92f, -0.11f}, {0.19f, 0.97f, 0.11f}, {190, 80, 30}));
+  Segmentation seg;
+  const auto r = checkScene("key_belt", m, RealismOptions::studio(7), &seg);
+  EXPECT_GE(r.iou, 0.98) << seg.reason;
+  EXPECT_TRUE(seg.flags & kFlagJoinedPieces) << seg.reason;
+  EXPECT_FALSE(seg.flags & kFlagSeveralBlobs) << seg.reason;
+  EXPECT_NE(seg.reason.find("pieces"), std::string::npos) << seg.reason;
+  // The open gap under the hanging arm is not bridged.
+  EXPECT_EQ(seg.mask.at<uint8_t>(pixelOf(frontCamera(), openGapPoint())), 0);
+  // Without joining, only one piece is the person.
+  SegmenterOptions never;
+  never.joinGapFraction = 0;
+  Segmentation cut;
+  const auto rc = checkScene("key_belt_unjoined", m, RealismOptions::studio(7), &cut, never);
+  EXPECT_LT(rc.iou, 0.9);
+  EXPECT_FALSE(cut.flags & kFlagJoinedPieces);
+}
+
+TEST(Segment, TwoPeopleSideBySideAreNotJoined) {
+  RenderMesh two = blockPerson(-0.45f);
+  appendMesh(two, blockPerson(0.45f));
+  Segmentation seg;
+  Segmenter s;
+  s.segment(renderScene(two, RealismOptions::clean()).colour, &seg);
+  EXPECT_FALSE(seg.flags & kFlagJoinedPieces) << seg.reason;
+  EXPECT_TRUE(seg.flags & kFlagSeveralBlobs) << seg.reason;
+}
+
 TEST(Segment, CutByTheBorderIsFlagged) {
   Segmentation seg;
   const RenderOutput r = renderScene(blockPerson(1.35f), RealismOptions::studio(5));
@@ -259,6 +290,10 @@ TEST(Segment, OptionsValidate) {
   o = {};
   o.minAreaFraction = 0.9;
   EXPECT_FALSE(o.validate().isOk());
+  o = {};
+  o.joinGapFraction = 0.5;
+  EXPECT_FALSE(o.validate().isOk());
+  EXPECT_NE(o.validate().message().find("joinGapFraction"), std::string::npos);
 }
 
 // Enclosed holes on a drawn image: a small key-coloured one is filled, a large one stays, a

@@ -569,6 +569,12 @@ Status FeatureOptions::validate() const {
                  frac(legCutOffset, "leg_cut_offset", -0.01, 0.2),
                  frac(handLength, "hand_length", 0.0, 0.5),
                  frac(handBreadth, "hand_breadth", 0.0, 0.5),
+                 frac(farFootBand, "far_foot_band", 0.0, 0.3),
+                 frac(hipHeight, "hip_height", 0.0, 1.0),
+                 frac(armCapRatio, "arm_cap_ratio", -0.01, 2.0),
+                 frac(handForward, "hand_forward", -0.1, 0.1),
+                 frac(farFootMargin, "far_foot_margin", -0.01, 0.1),
+                 frac(farFootLift, "far_foot_lift", 0.0, 0.1),
                  frac(legRise, "leg_rise", -0.01, 0.3),
                  frac(legRiseBack, "leg_rise_back", -0.01, 0.3),
                  frac(hiddenLegTop, "hidden_leg_top", 0.0, 1.0),
@@ -813,7 +819,9 @@ void detectFrontBack(const FeatureOptions& o, const Prepared& pr, ViewFeatures* 
   const double legSplitY =
       crotchFound || !legsApart ? crotchPx.y : head.y + o.hiddenLegTop * (sole - head.y);
   // Seen from behind, the buttocks belong to the pelvis: the thighs begin lower there.
-  const double rise = (back ? o.legRiseBack : o.legRise) * H;
+  // Seen from the front, they reach at least up to the hip joints' height.
+  const double rise = back ? o.legRiseBack * H
+                           : std::max(o.legRise * H, legSplitY - (sole - o.hipHeight * H));
   const int legTop = std::max(0, static_cast<int>(std::floor(legSplitY - rise)));
   for (int y = std::max(legTop, pr.box.y); y < pr.box.br().y; ++y) {
     const uint8_t* m = pr.mask.ptr<uint8_t>(y);
@@ -976,13 +984,105 @@ void detectSide(const FeatureOptions& o, const Prepared& pr, const Camera* camer
   lim.crotchY = lim.headTopY + o.crotchFraction * h;
 }
 
-// Side views by rows; the near leg from the thighs' top (the hip joints, above the crotch).
-void labelSide(const Prepared& pr, double legRise, ViewFeatures* out) {
+// The far foot of a side view. Seen from the side and above, it stands higher in the image
+// than the near one, so it shows where it reaches beyond the near foot's toe or heel (lifted
+// off the sole line), above the near foot with background between them, and, continuing its
+// sole line, where it meets the near foot's instep before the near shin covers it.
+void labelFarFoot(const Prepared& pr, const FeatureOptions& o, ViewFeatures* out) {
+  const bool left = out->role == ViewRole::kLeft;
+  const uint8_t far = static_cast<uint8_t>(left ? BodyPart::kRightLeg : BodyPart::kLeftLeg);
+  const double toeX = out->point(left ? Landmark::kLeftFoot : Landmark::kRightFoot).pixel.x;
+  const double heelX = out->point(left ? Landmark::kLeftHeel : Landmark::kRightHeel).pixel.x;
+  const double lo = std::min(toeX, heelX) - o.farFootMargin * pr.height;
+  const double hi = std::max(toeX, heelX) + o.farFootMargin * pr.height;
+  const int sole = pr.box.br().y - 1;
+  const int top = std::max(pr.box.y, static_cast<int>(std::floor(sole - o.farFootBand * pr.height)));
+  const int lift = std::max(2, static_cast<int>(std::lround(o.farFootLift * pr.height)));
+  auto on = [&](int y, int x) { return pr.mask.at<uint8_t>(y, x) != 0; };
+  // Per column: -1 while unknown, the row of the far foot's sole where it was seen, or
+  // kShin where a run goes on up out of the band (the near shin covers the far foot there).
+  constexpr int kShin = -2;
+  std::vector<int> farSole(static_cast<size_t>(pr.box.width), -1);
+  for (int x = pr.box.x; x < pr.box.br().x; ++x) {
+    const bool beyond = x < lo || x > hi;
+    int y = sole;
+    bool lowest = true;
+    while (y >= top) {
+      while (y >= top && !on(y, x)) --y;
+      if (y < top) break;
+      const int bottom = y;
+      while (y >= top && on(y, x)) --y;
+      if (y < top) {
+        if (lowest) farSole[static_cast<size_t>(x - pr.box.x)] = kShin;
+        break;
+      }
+      if (beyond ? bottom <= sole - lift : !lowest) {
+        for (int r = y + 1; r <= bottom; ++r) out->labels.at<uint8_t>(r, x) = far;
+        farSole[static_cast<size_t>(x - pr.box.x)] = bottom;
+      }
+      lowest = false;
+    }
+  }
+  // The far sole line through the columns where it was seen, continued towards the shin.
+  double sx = 0, sy = 0, sxx = 0, sxy = 0, k = 0;
+  int nearest = -1;  // the seen column next to the shin
+  const int shinX = static_cast<int>(std::lround(0.5 * (toeX + heelX)));
+  for (int x = pr.box.x; x < pr.box.br().x; ++x) {
+    const int v = farSole[static_cast<size_t>(x - pr.box.x)];
+    if (v < 0) continue;
+    sx += x, sy += v, sxx += double(x) * x, sxy += double(x) * v, k += 1;
+    if (nearest < 0 || std::abs(x - shinX) < std::abs(nearest - shinX)) nearest = x;
+  }
+  if (k < 3 || sxx * k - sx * sx < 1e-9) return;
+  const double slope = (sxy * k - sx * sy) / (sxx * k - sx * sx);
+  const double base = (sy - slope * sx) / k;
+  const int step = nearest < shinX ? 1 : -1;
+  for (int x = nearest + step; x >= pr.box.x && x < pr.box.br().x; x += step) {
+    if (farSole[static_cast<size_t>(x - pr.box.x)] == kShin) break;
+    const int y1 = static_cast<int>(std::floor(base + slope * x));
+    for (int y = std::max(top, pr.box.y); y <= std::min(y1, sole); ++y) {
+      if (on(y, x)) out->labels.at<uint8_t>(y, x) = far;
+    }
+  }
+}
+
+// Side views by rows; the near leg from the thighs' top (the hip joints, above the crotch);
+// the far foot where it shows.
+// The thigh's top rises from the buttock (the pelvis's, as in back views) at the back to the
+// hip's front, as in front views.
+void labelSide(const Prepared& pr, const FeatureOptions& o0, ViewFeatures* out) {
+  const FeatureOptions& o = o0;
   out->labels.setTo(0);
-  const BodyPart leg = out->role == ViewRole::kLeft ? BodyPart::kLeftLeg : BodyPart::kRightLeg;
+  const bool left = out->role == ViewRole::kLeft;
+  const BodyPart leg = left ? BodyPart::kLeftLeg : BodyPart::kRightLeg;
   PartLimits lim = out->limits;
-  lim.crotchY = std::max(lim.armpitY, lim.crotchY - legRise * pr.height);
+  const double H = pr.height;
+  const double crotchY = lim.crotchY;
+  lim.crotchY = std::max(lim.armpitY, crotchY - std::max(o.legRise, o.legRiseBack) * H);
   labelByRows(pr.mask, lim, leg, pr.box, &out->labels);
+  // Forward on the image: from the heel to the toe.
+  const double fwd = out->point(left ? Landmark::kLeftFoot : Landmark::kRightFoot).pixel.x -
+                     out->point(left ? Landmark::kLeftHeel : Landmark::kRightHeel).pixel.x;
+  const int row = std::clamp(static_cast<int>(crotchY), pr.box.y, pr.box.br().y - 1);
+  int x0 = -1, x1 = -1;  // the body's extent at the crotch row
+  for (int x = pr.box.x; x < pr.box.br().x; ++x) {
+    if (!pr.mask.at<uint8_t>(row, x)) continue;
+    if (x0 < 0) x0 = x;
+    x1 = x;
+  }
+  if (x0 < 0 || x1 <= x0) return;
+  for (int y = std::max(pr.box.y, static_cast<int>(lim.crotchY)); y < std::min(crotchY, double(pr.box.br().y)); ++y) {
+    const uint8_t* m = pr.mask.ptr<uint8_t>(y);
+    uint8_t* l = out->labels.ptr<uint8_t>(y);
+    for (int x = pr.box.x; x < pr.box.br().x; ++x) {
+      if (!m[x]) continue;
+      const double f = std::clamp((x - x0) / double(x1 - x0), 0.0, 1.0);  // 0 at image left
+      const double front = fwd > 0 ? f : 1.0 - f;
+      const double rise = (o.legRiseBack + (o.legRise - o.legRiseBack) * front) * H;
+      if (y < crotchY - rise) l[x] = static_cast<uint8_t>(BodyPart::kTorso);
+    }
+  }
+  labelFarFoot(pr, o, out);
 }
 
 void finishStatus(ViewFeatures* out) {
@@ -1085,9 +1185,11 @@ double pixelsPerMetre(const Camera& cam, const Eigen::Vector3d& x) {
 // The side view's near arm: the front view's arm lifted onto the body's frontal plane and
 // projected into the side view, as a tube from the shoulder's top to the hand tip whose radius
 // follows the arm's thickness profile (seen from the front; the arm is about as deep as wide).
+// Its top is the deltoid's dome; the relaxed arm hangs with the hand a little forward of the
+// shoulder; the hand shows its breadth and narrows to the finger tips.
 void labelNearArm(const ViewFeatures& from, const Camera& fromCam, const BodyAxis& axis,
-                  const Camera& toCam, const cv::Mat& mask, double depthRatio,
-                  double handLength, double handBreadth, ViewFeatures* to) {
+                  const Camera& toCam, const cv::Mat& mask, const FeatureOptions& o,
+                  ViewFeatures* to) {
   const bool left = to->role == ViewRole::kLeft;
   const ArmAxis& arm = from.arms[left ? 0 : 1];
   if (!arm.valid) return;
@@ -1099,24 +1201,28 @@ void labelNearArm(const ViewFeatures& from, const Camera& fromCam, const BodyAxi
   const double fromPpm = pixelsPerMetre(fromCam, mid);
   const auto top = projectTo(toCam, *top3);
   const auto root = projectTo(toCam, *r3);
-  const auto tip = projectTo(toCam, *t3);
+  auto tip = projectTo(toCam, *t3);
   if (!top || !root || !tip || fromPpm <= 0) return;
-  const double scale = depthRatio * pixelsPerMetre(toCam, mid) / fromPpm;
-  double rmax = 0;
+  const double stature = to->limits.soleY - to->limits.headTopY;
+  // Forward on the image: from the heel to the toe.
+  const double fwd = to->point(left ? Landmark::kLeftFoot : Landmark::kRightFoot).pixel.x -
+                     to->point(left ? Landmark::kLeftHeel : Landmark::kRightHeel).pixel.x;
+  tip->x += (fwd >= 0 ? 1.0 : -1.0) * o.handForward * stature;
+  const double scale = o.armDepthRatio * pixelsPerMetre(toCam, mid) / fromPpm;
+  const double palm = 0.5 * o.handBreadth * stature;
+  double rmax = palm;
   for (double r : arm.halfWidthPx) rmax = std::max(rmax, r * scale);
-  rmax = std::max(rmax, 0.5 * handBreadth * (to->limits.soleY - to->limits.headTopY));
   const BodyPart part = left ? BodyPart::kLeftArm : BodyPart::kRightArm;
   // Parameter along the tube: 0 at the top, sr at the root, 1 at the tip.
   const cv::Point2d d = *tip - *top;
   const double len2 = std::max(dot(d, d), 1e-9);
   const double sr = std::clamp(dot(*root - *top, d) / len2, 0.0, 0.99);
   // The hand is flat with the palm towards the body: the front sees its thickness, the side
-  // its breadth. Hand length and breadth from the stature (anthropometric ratios).
+  // its breadth. Hand length and breadth from the stature.
   const double frontHeight = from.limits.soleY - from.limits.headTopY;
   const double armLen = std::hypot(arm.tip.x - arm.root.x, arm.tip.y - arm.root.y);
   const double handFrom =
-      armLen > 0 ? std::max(sr, 1.0 - handLength * frontHeight / armLen * (1.0 - sr)) : 1.0;
-  const double palm = 0.5 * handBreadth * (to->limits.soleY - to->limits.headTopY);
+      armLen > 0 ? std::max(sr, 1.0 - o.handLength * frontHeight / armLen * (1.0 - sr)) : 1.0;
   auto radiusAt = [&](double s) {
     if (s <= sr) return arm.halfWidthPx[0] * scale;
     const double u = (s - sr) / (1.0 - sr) * (kArmProfile - 1);
@@ -1124,12 +1230,19 @@ void labelNearArm(const ViewFeatures& from, const Camera& fromCam, const BodyAxi
     const double f = u - k;
     const double r = scale * ((1 - f) * arm.halfWidthPx[static_cast<size_t>(k)] +
                               f * arm.halfWidthPx[static_cast<size_t>(k + 1)]);
-    return s >= handFrom ? std::max(r, palm) : r;
+    if (s < handFrom) return r;
+    // The palm's breadth over the hand's first half, then an elliptic taper to the tips.
+    const double h = (s - handFrom) / std::max(1e-9, 1.0 - handFrom);
+    if (h < 0.5) return std::max(r, palm);
+    const double v = 2.0 * h - 1.0;
+    return palm * std::sqrt(std::max(0.0, 1.0 - v * v));
   };
-  const cv::Rect box = cv::Rect(cv::Point(static_cast<int>(std::min(top->x, tip->x) - rmax - 1),
-                                          static_cast<int>(std::min(top->y, tip->y) - rmax - 1)),
-                                cv::Point(static_cast<int>(std::max(top->x, tip->x) + rmax + 2),
-                                          static_cast<int>(std::max(top->y, tip->y) + rmax + 2))) &
+  const double cap = o.armCapRatio * radiusAt(0);
+  const double reach = std::max(rmax, cap);
+  const cv::Rect box = cv::Rect(cv::Point(static_cast<int>(std::min(top->x, tip->x) - reach - 1),
+                                          static_cast<int>(std::min(top->y, tip->y) - reach - 1)),
+                                cv::Point(static_cast<int>(std::max(top->x, tip->x) + reach + 2),
+                                          static_cast<int>(std::max(top->y, tip->y) + reach + 2))) &
                        cv::Rect(0, 0, mask.cols, mask.rows);
   for (int y = box.y; y < box.br().y; ++y) {
     const uint8_t* m = mask.ptr<uint8_t>(y);
@@ -1138,7 +1251,11 @@ void labelNearArm(const ViewFeatures& from, const Camera& fromCam, const BodyAxi
       if (!m[x]) continue;
       const cv::Point2d q(x - top->x, y - top->y);
       const double s = dot(q, d) / len2;
-      if (s < 0 || s > 1) continue;
+      if (s > 1) continue;
+      if (s < 0) {  // above the top: the dome
+        if (dot(q, q) <= cap * cap) l[x] = static_cast<uint8_t>(part);
+        continue;
+      }
       const cv::Point2d e = q - s * d;
       const double r = radiusAt(s);
       if (dot(e, e) <= r * r) l[x] = static_cast<uint8_t>(part);
@@ -1213,12 +1330,11 @@ void FeatureDetector::detect(const std::vector<ViewSilhouette>& views,
                 "limits are estimated from body proportions (give the front view and the "
                 "calibrations to align them).");
     }
-    labelSide(prepared[i], 0.5 * options_.legRise, &f);
+    labelSide(prepared[i], options_, &f);
     if (axis) {
       labelNearArm((*out)[static_cast<size_t>(reference)],
                    *views[static_cast<size_t>(reference)].camera, *axis, *views[i].camera,
-                   prepared[i].mask, options_.armDepthRatio, options_.handLength,
-                   options_.handBreadth, &f);
+                   prepared[i].mask, options_, &f);
     }
     finishLabels(prepared[i].chain, prepared[i].box, &f);
     finishStatus(&f);

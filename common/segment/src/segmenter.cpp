@@ -85,6 +85,9 @@ Status SegmenterOptions::validate() const {
     return invalidArgument("segmenter: need 1 <= minBlobAreaPx <= minPersonAreaPx");
   }
   if (!in01(secondBlobFraction)) return invalidArgument("segmenter: secondBlobFraction in [0, 1]");
+  if (!(joinGapFraction >= 0 && joinGapFraction <= 0.3)) {
+    return invalidArgument("segmenter: joinGapFraction in [0, 0.3] (0: never join pieces)");
+  }
   if (maxFilledHoleAreaPx < 0) return invalidArgument("segmenter: maxFilledHoleAreaPx >= 0");
   if (!in01(holeKeyFraction)) return invalidArgument("segmenter: holeKeyFraction in [0, 1]");
   if (!in01(minAreaFraction) || !in01(maxAreaFraction) || minAreaFraction >= maxAreaFraction) {
@@ -457,23 +460,87 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   }
   std::vector<std::string> reasons;
   const double personApprox = blobs[0].area;
+  // Pieces of the person: blobs one above the other, a thin band apart (a belt or stripes in
+  // the key's colour cut the person across), are joined to the largest, piece by piece.
+  std::vector<char> joined(blobs.size(), 0);
+  std::vector<cv::Rect> rects(blobs.size());
+  for (size_t i = 0; i < blobs.size(); ++i) rects[i] = cv::boundingRect(m.contours[blobs[i].index]);
+  joined[0] = 1;
+  cv::Rect pr = rects[0];
+  int pieces = 1;
+  const size_t joinable = std::min<size_t>(blobs.size(), 254);  // pieces are told apart in 8 bits
+  for (bool grown = true; grown && o.joinGapFraction > 0;) {
+    grown = false;
+    for (size_t i = 1; i < joinable; ++i) {
+      if (joined[i]) continue;
+      const cv::Rect& r = rects[i];
+      const int overlap = std::min(r.br().x, pr.br().x) - std::max(r.x, pr.x);
+      const int gap = std::max(r.y - pr.br().y, pr.y - r.br().y);
+      if (overlap < 0.5 * std::min(r.width, pr.width) ||
+          gap > o.joinGapFraction * (pr | r).height) {
+        continue;
+      }
+      joined[i] = 1;
+      pr |= r;
+      ++pieces;
+      grown = true;
+    }
+  }
   int others = 0;
   for (size_t i = 1; i < blobs.size(); ++i) {
-    if (blobs[i].area >= o.secondBlobFraction * personApprox) ++others;
+    if (!joined[i] && blobs[i].area >= o.secondBlobFraction * personApprox) ++others;
   }
 
   // 4. The person's box: candidate pixels inside its outer border, clean-up.
   const int pad = o.morphRadiusPx + 2;
   const cv::Rect imageRect({0, 0}, bgr.size());
-  const cv::Rect pr = cv::boundingRect(m.contours[blobs[0].index]);
   const cv::Rect roi =
       cv::Rect(pr.x - pad, pr.y - pad, pr.width + 2 * pad, pr.height + 2 * pad) & imageRect;
   m.roiMask.create(roi.size(), CV_8U);
   m.roiMask.setTo(0);
-  cv::drawContours(m.roiMask, m.contours, blobs[0].index, cv::Scalar(255), cv::FILLED, cv::LINE_8,
-                   cv::noArray(), 0, -roi.tl());
+  for (size_t i = 0; i < blobs.size(); ++i) {
+    if (!joined[i]) continue;
+    // Blob i is drawn as value i + 1 (at most 255 pieces are told apart).
+    const int value = static_cast<int>(i + 1);
+    cv::drawContours(m.roiMask, m.contours, blobs[i].index, cv::Scalar(value), cv::FILLED,
+                     cv::LINE_8, cv::noArray(), 0, -roi.tl());
+  }
   cv::compare(m.cls(roi), 0, m.tmp, cv::CMP_GT);
   cv::bitwise_and(m.roiMask, m.tmp, m.roiMask);
+  if (pieces > 1) {
+    // Bridge the bands: down each column, a short run of background between two pieces.
+    const int maxGap = static_cast<int>(std::ceil(o.joinGapFraction * pr.height));
+    constexpr int kSideMargin = 3;
+    auto pieceRect = [&](uint8_t v) { return v ? rects[v - 1u] : cv::Rect(); };
+    int bridged = 0;
+    for (int x = 0; x < m.roiMask.cols; ++x) {
+      int lastY = -1;
+      uint8_t lastPiece = 0;
+      for (int y = 0; y < m.roiMask.rows; ++y) {
+        const uint8_t v = m.roiMask.at<uint8_t>(y, x);
+        if (!v) continue;
+        // Only where both pieces are, a few pixels in from the sides of either: not across
+        // the gap under an arm.
+        const cv::Rect a = pieceRect(lastPiece), b = pieceRect(v);
+        const bool inside = x + roi.x >= std::max(a.x, b.x) + kSideMargin &&
+                            x + roi.x < std::min(a.br().x, b.br().x) - kSideMargin;
+        if (lastPiece && v != lastPiece && y - lastY - 1 <= maxGap && inside) {
+          for (int r = lastY + 1; r < y; ++r) m.roiMask.at<uint8_t>(r, x) = 255;
+          bridged += y - lastY - 1;
+        }
+        lastY = y;
+        lastPiece = v;
+      }
+    }
+    if (bridged > 0) {
+      out->flags |= kFlagJoinedPieces;
+      reasons.push_back(str("the person was in ", pieces,
+                            " pieces, cut across by bands of the key's colour (a belt or stripes "
+                            "the colour of the screen?): joined; avoid clothes in the key's "
+                            "colour"));
+    }
+  }
+  cv::compare(m.roiMask, 0, m.roiMask, cv::CMP_GT);
   if (o.morphRadiusPx > 0) {
     const int k = 2 * o.morphRadiusPx + 1;
     const cv::Mat se = cv::getStructuringElement(cv::MORPH_ELLIPSE, {k, k});
@@ -511,8 +578,21 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
     return;
   }
   cv::Mat dst = out->mask(roi);
-  int outers = 0;
-  for (const cv::Vec4i& hh : m.hierarchy) outers += hh[3] < 0 ? 1 : 0;
+  int outers = 0, dropped = 0;
+  for (int i = 0; i < static_cast<int>(m.contours.size()); ++i) {
+    if (m.hierarchy[i][3] >= 0) continue;
+    ++outers;
+    const double a = cv::contourArea(m.contours[i]) + m.contours[i].size() / 2.0;
+    if (i != outer && a >= o.secondBlobFraction * outerArea) ++dropped;
+  }
+  if (dropped > 0) {
+    // The clean-up cut the person apart (thin links between its pieces, e.g. stripes of the
+    // key's colour across the body): the largest piece is kept.
+    out->flags |= kFlagSeveralBlobs;
+    reasons.push_back(str("the person came apart into ", dropped + 1,
+                          " large pieces (stripes or bands the colour of the screen across the "
+                          "body?): only the largest is kept; avoid clothes in the key's colour"));
+  }
   if (outers == 1) {
     m.roiMask.copyTo(dst);  // one piece: the mask is the person (and islands in its holes)
   } else {
@@ -560,7 +640,7 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   out->bbox = cv::boundingRect(out->chain);
   out->area = cv::countNonZero(dst);
   out->status = SegmentStatus::kOk;
-  out->flags = 0;
+  out->flags &= ~uint32_t{kFlagEmpty};  // keeps the pieces' flags raised above
   std::string sides;
   if (touchesBorder(out->bbox, bgr.size(), &sides)) {
     out->flags |= kFlagTouchesBorder;

@@ -10,6 +10,13 @@
 #include "modelcap/segment/chain.hpp"
 
 namespace modelcap {
+
+// The library's flags travel as they are in Silhouette.flags.
+static_assert(uint32_t{kFlagTouchesBorder} == uint32_t{msgs::Silhouette::FLAG_TOUCHES_BORDER});
+static_assert(uint32_t{kFlagSeveralBlobs} == uint32_t{msgs::Silhouette::FLAG_SEVERAL_BLOBS});
+static_assert(uint32_t{kFlagImplausibleArea} == uint32_t{msgs::Silhouette::FLAG_IMPLAUSIBLE_AREA});
+static_assert(uint32_t{kFlagJoinedPieces} == uint32_t{msgs::Silhouette::FLAG_JOINED_PIECES});
+
 namespace {
 
 constexpr int64_t kMaxPixels = int64_t{1} << 27;  // 134 MP: anything larger is refused
@@ -96,6 +103,9 @@ Result<SegmenterNodeOptions> declareSegmenterParams(ParamSet& p) {
   s.morphClose = p.declare("morph_close", s.morphClose, "also close (fills gaps <= 2r px)");
   s.minPersonAreaPx =
       p.declare("min_person_area_px", s.minPersonAreaPx, "smaller: status no person");
+  s.joinGapFraction = p.declare("join_gap_fraction", s.joinGapFraction,
+                                "pieces one above the other this close (fraction of the height) "
+                                "are joined (a key-coloured belt); 0 = never");
   s.maxFilledHoleAreaPx = p.declare("max_filled_hole_area_px", s.maxFilledHoleAreaPx,
                                     "enclosed holes smaller than this are filled");
   s.holeKeyFraction = p.declare("hole_key_fraction", s.holeKeyFraction,

@@ -186,9 +186,23 @@ struct FeatureOptions {
   // deep as wide, which fits best; the hand is handled apart, below).
   double armDepthRatio = 1.0;
   // Side views: the hand's length and breadth as fractions of the stature (a flat hand, palm
-  // towards the body, shows its breadth to the side cameras).
-  double handLength = 0.108;
-  double handBreadth = 0.05;
+  // towards the body, shows its breadth to the side cameras; with the wrist, and a little
+  // more than the anthropometric 0.108 and 0.05, which fits the studio's subjects best).
+  double handLength = 0.13;
+  double handBreadth = 0.065;
+  // Side views: the deltoid's dome above the arm's top, its radius over the arm's there; and
+  // how far forward of the shoulder the relaxed arm's hand hangs (fraction of the stature).
+  double armCapRatio = 0.7;
+  double handForward = 0.01;
+  // Front views: the thighs reach at least up to this height above the sole (the hip joints,
+  // a fraction of the stature), however low the crotch hangs.
+  double hipHeight = 0.54;
+  // Side views: the far foot is looked for this high above the sole; beyond the near foot's
+  // toe and heel (plus the margin) a column's lowest run is the far foot's when lifted this
+  // far off the sole (fractions of the height).
+  double farFootBand = 0.10;
+  double farFootMargin = 0.01;
+  double farFootLift = 0.012;
   // Proportions used when a point is not seen (fractions of the height from the head top).
   double armpitFraction = 0.245;
   double crotchFraction = 0.53;

@@ -53,7 +53,7 @@ struct SegmenterOptions {
 
   // Normalised chroma distance from the key (0 = key, 1 = neutral grey): hysteresis.
   double strongThreshold = 0.5;    // seeds: certainly the subject
-  double weakThreshold = 0.25;     // grown from the seeds
+  double weakThreshold = 0.22;     // grown from the seeds
   double keyLikeThreshold = 0.12;  // below: "looks like the key" (hole test, soft alpha 0)
 
   // kPlateDifference: score = max(chroma distance * plateChromaGain,
@@ -68,7 +68,7 @@ struct SegmenterOptions {
   // between the local subject colour and the local backdrop (see segmenter.cpp); subject
   // when a >= edgeAlphaThreshold. Skipped where the two differ by less than edgeMinContrast
   // (grey levels, Euclidean BGR).
-  int refinePasses = 2;  // each pass can move the rim by 1 px; 0 = off
+  int refinePasses = 4;  // each pass can move the rim by 1 px; 0 = off
   double edgeAlphaThreshold = 0.33;
   double edgeMinContrast = 30.0;
 
@@ -82,6 +82,10 @@ struct SegmenterOptions {
   int minPersonAreaPx = 400;  // no blob this large: status kNoPerson
   // Another seeded blob larger than this fraction of the person raises kFlagSeveralBlobs.
   double secondBlobFraction = 0.15;
+  // Such blobs one above the other, at most this fraction of their joint height apart (a belt
+  // or stripes in the key's colour cut the person across), are pieces of the person: joined,
+  // the bands between them bridged down the columns, and kFlagJoinedPieces raised. 0: never.
+  double joinGapFraction = 0.06;
   int maxFilledHoleAreaPx = 200;  // enclosed holes smaller than this are filled
   // Enclosed holes where fewer than this fraction of the pixels look like the key are filled
   // (the subject's own colour, wrongly keyed), whatever their size.
@@ -111,6 +115,7 @@ enum SegmentFlag : uint32_t {
   kFlagTouchesBorder = 1u << 1,    // the silhouette is cut by the image border
   kFlagSeveralBlobs = 1u << 2,     // other large blobs besides the person
   kFlagImplausibleArea = 1u << 3,  // area fraction outside [minAreaFraction, maxAreaFraction]
+  kFlagJoinedPieces = 1u << 4,     // pieces split by key-coloured bands were joined
 };
 
 // One segmented frame. Pixel coordinates: OpenCV's (x = column, y = row).
