@@ -179,10 +179,22 @@ TEST(Studio, PartsMatchTheTruth) {
       const double acc = labelAgreement(s.features[v].labels, truth, both, &n);
       std::printf("[features] subject %llu %-6s part accuracy %.2f %% of %d px\n",
                   static_cast<unsigned long long>(seed), s.features[v].view.c_str(), 100 * acc, n);
-      // Measured over 24 subjects: front 97.1 %, back 97.4 %, sides 90.6 % (the near arm lies on
-      // the torso there and the far leg behind the near one is not told apart).
+      // Measured over 24 subjects: front 97.3 %, back 97.4 %, sides 95.1 % (the near arm lies on
+      // the torso there and is placed from the front view, the far leg shows only at the foot).
+      // Subjects 1-3: sides 93.7-96.2 %.
       const bool side = s.features[v].role == ViewRole::kLeft || s.features[v].role == ViewRole::kRight;
-      EXPECT_GT(acc, side ? 0.84 : 0.95) << "subject " << seed << " " << s.features[v].view;
+      EXPECT_GT(acc, side ? 0.92 : 0.95) << "subject " << seed << " " << s.features[v].view;
+      if (side) {
+        // The far foot shows in front of or behind the near one: labelled, and mostly right.
+        const BodyPart far = s.features[v].role == ViewRole::kLeft ? BodyPart::kRightLeg
+                                                                   : BodyPart::kLeftLeg;
+        const cv::Mat est = s.features[v].labels == static_cast<uint8_t>(far);
+        const cv::Mat tru = truth == static_cast<uint8_t>(far);
+        const int labelled = cv::countNonZero(est & both);
+        const int right = cv::countNonZero(est & tru & both);
+        EXPECT_GT(labelled, 20) << "subject " << seed << " " << s.features[v].view;
+        EXPECT_GT(right, 0.8 * labelled) << "subject " << seed << " " << s.features[v].view;
+      }
       cv::Mat img = s.frame.views[v].render.colour.clone();
       drawFeatures(s.features[v], s.segs[v].chain, &img);
       cv::imwrite(outDir() + "/subject" + std::to_string(seed) + "_" + s.features[v].view + ".png",
