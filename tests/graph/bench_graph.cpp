@@ -1,15 +1,21 @@
 // Middleware throughput and latency, each beside raw ZeroMQ doing the same in the same run:
-// raw = an XPUB (NODROP, same high-water marks) to a SUB, one frame per message, the
+// raw = an XPUB (NODROP, the same queue bounds) to a SUB, one frame per message, the
 // payload copied into the frame once (as serialization does for modelcap), each side with
 // its own ZeroMQ context (I/O thread) as two processes — or two modelcap nodes — have.
+// Every receiver, raw or modelcap, reads the payload it got (one load per cache line), as
+// a consumer does; modelcap's parse into the typed message is on top of that.
+// Repetitions of raw and modelcap are interleaved at random so that a change of load on a
+// shared machine falls on both sides alike.
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstring>
 #include <future>
 #include <thread>
+#include <vector>
 
 #include <zmq.hpp>
 
@@ -48,6 +54,22 @@ double cpuSeconds() {
   return s(u.ru_utime) + s(u.ru_stime);
 }
 
+// What a consumer does with a payload: reads all of it.
+uint64_t touch(const void* data, size_t size) {
+  const auto* p = static_cast<const volatile uint8_t*>(data);
+  uint64_t sum = 0;
+  for (size_t i = 0; i < size; i += 64) sum += p[i];
+  return sum;
+}
+
+// A modelcap publisher queues at most sendHwm messages, and at most sendBufferBytes of
+// large ones: raw ZeroMQ gets the same bound as its high-water mark.
+int rawSendHwm(size_t size) {
+  const NodeOptions defaults;
+  if (size < 64 * 1024) return defaults.sendHwm;
+  return static_cast<int>(std::clamp<size_t>(defaults.sendBufferBytes / size, 1, defaults.sendHwm));
+}
+
 int countFor(size_t size) { return size <= 1024 ? 200000 : size <= (1u << 20) ? 2000 : 300; }
 
 void setTransport(bool tcp) {
@@ -68,7 +90,7 @@ void modelcapThroughput(benchmark::State& state, size_t size, bool tcp) {
     Node subNode(nodeOpts("bench_sub"));
     std::atomic<int> got{0};
     auto sub = subNode.subscribe<msgs::Blob>(topic, [&](const msgs::Blob& b, const MessageInfo&) {
-      benchmark::DoNotOptimize(b.data().data());
+      benchmark::DoNotOptimize(touch(b.data().data(), b.data().size()));
       ++got;
     });
     Node pubNode(nodeOpts("bench_pub"));
@@ -96,13 +118,13 @@ void rawThroughput(benchmark::State& state, size_t size, bool tcp) {
     zmq::context_t ctx(1), subCtx(1);
     zmq::socket_t pub(ctx, zmq::socket_type::xpub);
     pub.set(zmq::sockopt::xpub_nodrop, 1);
-    pub.set(zmq::sockopt::sndhwm, 1000);
+    pub.set(zmq::sockopt::sndhwm, rawSendHwm(size));
     pub.set(zmq::sockopt::linger, 0);
     std::string ep = tcp ? "tcp://127.0.0.1:*" : "ipc:///tmp/modelcap-bench-raw-" + std::to_string(getpid());
     pub.bind(ep);
     ep = pub.get(zmq::sockopt::last_endpoint);
     zmq::socket_t sub(subCtx, zmq::socket_type::sub);
-    sub.set(zmq::sockopt::rcvhwm, 1000);
+    sub.set(zmq::sockopt::rcvhwm, NodeOptions().recvHwm);
     sub.set(zmq::sockopt::linger, 0);
     sub.set(zmq::sockopt::subscribe, "");
     sub.connect(ep);
@@ -113,7 +135,7 @@ void rawThroughput(benchmark::State& state, size_t size, bool tcp) {
       zmq::message_t m;
       while (got.load() < n) {
         if (sub.recv(m)) {
-          benchmark::DoNotOptimize(m.data());
+          benchmark::DoNotOptimize(touch(m.data(), m.size()));
           ++got;
         }
       }
@@ -158,7 +180,10 @@ void modelcapLatency(benchmark::State& state, size_t size, bool tcp) {
     });
     Node mainNode(nodeOpts("bench_ping"));
     int got = 0;
-    auto sub = mainNode.subscribe<msgs::Blob>(pong, [&](const msgs::Blob&, const MessageInfo&) { ++got; });
+    auto sub = mainNode.subscribe<msgs::Blob>(pong, [&](const msgs::Blob& b, const MessageInfo&) {
+      benchmark::DoNotOptimize(touch(b.data().data(), b.data().size()));
+      ++got;
+    });
     auto out = mainNode.advertise<msgs::Blob>(ping);
     std::thread echo([&] { echoNode.spinUntil([&] { return stop.load(); }, 120000); });
     // Warm up: both directions connected.
@@ -217,6 +242,7 @@ void rawLatency(benchmark::State& state, size_t size, bool tcp) {
       (void)pingPub.send(m, zmq::send_flags::none);
       zmq::message_t r;
       (void)pongSub.recv(r);
+      benchmark::DoNotOptimize(touch(r.data(), r.size()));
     }
     double secs = std::chrono::duration<double>(Clock::now() - t0).count();
     echo.join();
@@ -224,6 +250,8 @@ void rawLatency(benchmark::State& state, size_t size, bool tcp) {
     state.counters["rtt_us"] = secs / n * 1e6;
   }
 }
+
+constexpr int kRepetitions = 5;
 
 struct Size {
   const char* name;
@@ -237,8 +265,8 @@ void registerAll() {
     for (const auto& s : tpSizes) {
       std::string c = std::string("throughput/modelcap/") + tr + "/" + s.name;
       std::string b = std::string("throughput/raw/") + tr + "/" + s.name;
-      benchmark::RegisterBenchmark(b.c_str(), rawThroughput, s.bytes, tcp)->UseManualTime()->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
-      benchmark::RegisterBenchmark(c.c_str(), modelcapThroughput, s.bytes, tcp)->UseManualTime()->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
+      benchmark::RegisterBenchmark(b.c_str(), rawThroughput, s.bytes, tcp)->UseManualTime()->Iterations(1)->Repetitions(kRepetitions)->ReportAggregatesOnly(true);
+      benchmark::RegisterBenchmark(c.c_str(), modelcapThroughput, s.bytes, tcp)->UseManualTime()->Iterations(1)->Repetitions(kRepetitions)->ReportAggregatesOnly(true);
       bench::addRatio({str(tr, " throughput ", s.name), c, b, "bytes_per_second", true,
                        s.bytes >= (1u << 20) ? 0.9 : 0.0});
       bench::addRatio({str(tr, " cpu per message ", s.name, " (us)"), c, b, "cpu_us_per_msg", false});
@@ -247,8 +275,8 @@ void registerAll() {
     for (const auto& s : latSizes) {
       std::string c = std::string("latency/modelcap/") + tr + "/" + s.name;
       std::string b = std::string("latency/raw/") + tr + "/" + s.name;
-      benchmark::RegisterBenchmark(b.c_str(), rawLatency, s.bytes, tcp)->UseManualTime()->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
-      benchmark::RegisterBenchmark(c.c_str(), modelcapLatency, s.bytes, tcp)->UseManualTime()->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
+      benchmark::RegisterBenchmark(b.c_str(), rawLatency, s.bytes, tcp)->UseManualTime()->Iterations(1)->Repetitions(kRepetitions)->ReportAggregatesOnly(true);
+      benchmark::RegisterBenchmark(c.c_str(), modelcapLatency, s.bytes, tcp)->UseManualTime()->Iterations(1)->Repetitions(kRepetitions)->ReportAggregatesOnly(true);
       // Round trip = two one-way trips: the allowance is 1.2x + 10 us each way.
       bench::addRatio({str(tr, " round trip ", s.name, " (us)"), c, b, "rtt_us", false, 1.2, 20.0});
     }
@@ -260,5 +288,12 @@ void registerAll() {
 
 int main(int argc, char** argv) {
   modelcap::registerAll();
-  return modelcap::bench::runAndReport(argc, argv, "graph middleware vs raw ZeroMQ");
+  std::vector<char*> args(argv, argv + argc);
+  std::string interleave = "--benchmark_enable_random_interleaving=true";
+  bool given = false;
+  for (char* a : args) given = given || std::string(a).rfind("--benchmark_enable_random_interleaving", 0) == 0;
+  if (!given) args.insert(args.begin() + 1, interleave.data());
+  int n = static_cast<int>(args.size());
+  args.push_back(nullptr);
+  return modelcap::bench::runAndReport(n, args.data(), "graph middleware vs raw ZeroMQ");
 }

@@ -190,6 +190,81 @@ TEST(InProcess, SlowBestEffortSubscriberSkipsToTheNewest) {
   EXPECT_LT(handled.load(), static_cast<int>(sent / 2));
 }
 
+// Large messages through a send buffer of a few frames: the publisher waits for room
+// instead of queueing them all, and nothing is lost or reordered.
+TEST(InProcess, LargeMessagesThroughASmallSendBufferAllArrive) {
+  MasterThread master;
+  constexpr int kCount = 200;
+  const std::string payload(256 * 1024, 'p');
+  std::promise<void> subscribed;
+  std::atomic<int> received{0};
+  std::atomic<bool> intact{true};
+  std::atomic<uint64_t> gaps{0};
+  std::thread subscriber([&] {
+    Node node(opts("big_sub", master.address()));
+    uint64_t last = 0;
+    auto sub = node.subscribe<msgs::Header>("/big", [&](const msgs::Header& h, const MessageInfo&) {
+      if (h.seq() != last + 1 || h.frame_id() != payload) intact = false;
+      last = h.seq();
+      ++received;
+    });
+    ASSERT_TRUE(sub.isOk());
+    subscribed.set_value();
+    node.spinUntil([&] { return received.load() >= kCount; }, 60000);
+    gaps = sub->counters().gaps;
+  });
+  subscribed.get_future().wait();
+  {
+    NodeOptions o = opts("big_pub", master.address());
+    o.sendBufferBytes = 1u << 20;  // three frames of 256 KiB
+    Node node(o);
+    auto pub = node.advertise<msgs::Header>("/big");
+    ASSERT_TRUE(pub.isOk());
+    msgs::Header h;
+    h.set_frame_id(payload);
+    for (int i = 1; i <= kCount; ++i) {
+      h.set_seq(static_cast<uint64_t>(i));
+      ASSERT_TRUE(pub->publish(h).isOk());
+    }
+  }
+  subscriber.join();
+  EXPECT_EQ(received.load(), kCount);
+  EXPECT_TRUE(intact.load());
+  EXPECT_EQ(gaps.load(), 0u);
+}
+
+// A latched history of large messages stays in flight for good; it never blocks publishing,
+// even when it is larger than the send buffer.
+TEST(InProcess, LatchedLargeMessagesDoNotBlockTheSendBuffer) {
+  MasterThread master;
+  NodeOptions o = opts("big_latch", master.address());
+  o.sendBufferBytes = 512 * 1024;
+  o.sendTimeoutMs = 2000;
+  Node node(o);
+  auto pub = node.advertise<msgs::Header>("/big_latched", QoS::latched(3));
+  ASSERT_TRUE(pub.isOk());
+  msgs::Header h;
+  h.set_frame_id(std::string(256 * 1024, 'l'));
+  for (int i = 1; i <= 6; ++i) {
+    h.set_seq(static_cast<uint64_t>(i));
+    ASSERT_TRUE(pub->publish(h).isOk()) << "message " << i;
+  }
+  std::atomic<bool> done{false};
+  std::vector<uint64_t> got;
+  std::thread late([&] {
+    Node sub(opts("big_late", master.address()));
+    auto s = sub.subscribe<msgs::Header>("/big_latched", [&](const msgs::Header& m, const MessageInfo&) {
+      got.push_back(m.seq());
+    }, QoS::latched(3));
+    ASSERT_TRUE(s.isOk());
+    sub.spinUntil([&] { return got.size() >= 3; }, 20000);
+    done = true;
+  });
+  node.spinUntil([&] { return done.load(); }, 30000);
+  late.join();
+  EXPECT_EQ(got, (std::vector<uint64_t>{4, 5, 6}));
+}
+
 TEST(NodeArgs, ParsesFlagsAndParameters) {
   const char* argv[] = {"modelcap-x", "--name", "seg", "--ns", "/a", "--param", "gain=2",
                         "-r", "in:=/b/in"};

@@ -2,7 +2,9 @@
 #include <gtest/gtest.h>
 #include <zmq.hpp>
 
+#include <chrono>
 #include <cstring>
+#include <thread>
 #include <vector>
 
 #include "../../common/graph/src/frame_pool.hpp"  // internal, header-only
@@ -193,6 +195,30 @@ TEST(FramePool, KeepsAtMostItsLimitOfFreeBuffers) {
   { zmq::message_t m = pool->make(5u << 20); }
   EXPECT_EQ(pool->allocations(), 5u);
   EXPECT_EQ(pool->freeCount(), 2u);
+}
+
+TEST(FramePool, BoundsTheBytesInFlight) {
+  using std::chrono::milliseconds;
+  // 1 MiB frames take buffers of 1 MiB + 1/16: two fit in 3 MiB, three do not.
+  auto pool = internal::FramePool::create(4, 8u << 20, 3u << 20);
+  const size_t big = 1u << 20;
+  std::vector<zmq::message_t> held;
+  held.push_back(pool->make(big));
+  EXPECT_TRUE(pool->waitForRoom(big, 0, milliseconds(0)));
+  held.push_back(pool->make(big));
+  EXPECT_FALSE(pool->waitForRoom(big, 0, milliseconds(0))) << "a third frame exceeds the budget";
+  EXPECT_TRUE(pool->waitForRoom(big, 2, milliseconds(0)))
+      << "frames a latched history keeps do not block the publisher";
+  EXPECT_TRUE(pool->waitForRoom(100, 0, milliseconds(0))) << "small frames are not counted";
+  // ZeroMQ releases a frame from its I/O thread: that wakes a waiting publisher.
+  zmq::message_t sent = std::move(held.back());
+  held.pop_back();
+  std::thread io([m = std::move(sent)]() mutable { m.rebuild(); });
+  EXPECT_TRUE(pool->waitForRoom(big, 0, milliseconds(60000)));
+  io.join();
+  held.clear();
+  EXPECT_EQ(pool->inFlightBytes(), 0u);
+  EXPECT_EQ(pool->allocations(), 2u);
 }
 
 }  // namespace

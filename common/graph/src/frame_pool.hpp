@@ -6,10 +6,18 @@
 // The pool keeps buffers that ZeroMQ has finished with (it calls the free function from
 // its I/O thread once the frame is written to every peer) and gives them back to the next
 // message, so a steady stream touches the same, already mapped pages.
+//
+// That only works while the stream's frames in flight (handed to ZeroMQ, not yet written
+// out) are few: a publisher that runs hundreds of frames ahead of a slower socket has
+// hundreds of fresh buffers in flight, whatever the pool keeps. So the pool also bounds
+// the bytes in flight: a reliable publisher waits for room (back-pressure, as at the
+// high-water mark) before it builds the next large frame.
 #pragma once
 
 #include <zmq.hpp>
 
+#include <chrono>
+#include <condition_variable>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -25,9 +33,11 @@ class FramePool : public std::enable_shared_from_this<FramePool> {
   // Frames below this size are cheap to allocate: ZeroMQ allocates them itself.
   static constexpr size_t kMinPooled = 64 * 1024;
 
-  // `maxFree` buffers and `maxFreeBytes` bytes at most wait for reuse.
-  static std::shared_ptr<FramePool> create(size_t maxFree = 8, size_t maxFreeBytes = 64u << 20) {
-    return std::shared_ptr<FramePool>(new FramePool(maxFree, maxFreeBytes));
+  // `maxFree` buffers and `maxFreeBytes` bytes at most wait for reuse; waitForRoom() keeps
+  // the bytes of pooled frames in flight within `maxInFlightBytes`.
+  static std::shared_ptr<FramePool> create(size_t maxFree = 64, size_t maxFreeBytes = 32u << 20,
+                                           size_t maxInFlightBytes = 32u << 20) {
+    return std::shared_ptr<FramePool>(new FramePool(maxFree, maxFreeBytes, maxInFlightBytes));
   }
 
   ~FramePool() {
@@ -51,7 +61,22 @@ class FramePool : public std::enable_shared_from_this<FramePool> {
     }
   }
 
-  // For tests: buffers waiting for reuse, and buffers ever allocated.
+  // Waits until a frame of `size` bytes fits within the in-flight budget, or until fewer
+  // than `keep` + 1 pooled frames are in flight (frames a latched history holds stay in
+  // flight for good; one frame larger than the budget always goes). False after `timeout`.
+  bool waitForRoom(size_t size, size_t keep, std::chrono::milliseconds timeout) {
+    if (size < kMinPooled) return true;
+    std::unique_lock<std::mutex> lock(mutex_);
+    return released_.wait_for(lock, timeout, [&] {
+      return inFlight_ <= keep || inFlightBytes_ + size <= maxInFlightBytes_;
+    });
+  }
+
+  // For tests: buffers waiting for reuse, buffers ever allocated, bytes in flight.
+  size_t inFlightBytes() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return inFlightBytes_;
+  }
   size_t freeCount() {
     std::lock_guard<std::mutex> lock(mutex_);
     return free_.size();
@@ -69,7 +94,8 @@ class FramePool : public std::enable_shared_from_this<FramePool> {
   };
   static constexpr size_t kHeader = (sizeof(Block) + 63) / 64 * 64;
 
-  FramePool(size_t maxFree, size_t maxFreeBytes) : maxFree_(maxFree), maxFreeBytes_(maxFreeBytes) {}
+  FramePool(size_t maxFree, size_t maxFreeBytes, size_t maxInFlightBytes)
+      : maxFree_(maxFree), maxFreeBytes_(maxFreeBytes), maxInFlightBytes_(maxInFlightBytes) {}
 
   Block* take(size_t size) {
     {
@@ -87,6 +113,8 @@ class FramePool : public std::enable_shared_from_this<FramePool> {
         free_[best] = free_.back();
         free_.pop_back();
         freeBytes_ -= b->capacity;
+        ++inFlight_;
+        inFlightBytes_ += b->capacity;
         return b;
       }
       ++allocations_;
@@ -97,6 +125,9 @@ class FramePool : public std::enable_shared_from_this<FramePool> {
     if (!mem) throw std::bad_alloc();
     Block* b = new (mem) Block();
     b->capacity = capacity;
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++inFlight_;
+    inFlightBytes_ += capacity;
     return b;
   }
 
@@ -112,15 +143,25 @@ class FramePool : public std::enable_shared_from_this<FramePool> {
   }
 
   bool put(Block* b) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (free_.size() >= maxFree_ || freeBytes_ + b->capacity > maxFreeBytes_) return false;
-    free_.push_back(b);
-    freeBytes_ += b->capacity;
-    return true;
+    bool kept = false;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      --inFlight_;
+      inFlightBytes_ -= b->capacity;
+      if (free_.size() < maxFree_ && freeBytes_ + b->capacity <= maxFreeBytes_) {
+        free_.push_back(b);
+        freeBytes_ += b->capacity;
+        kept = true;
+      }
+    }
+    released_.notify_all();
+    return kept;
   }
 
-  const size_t maxFree_, maxFreeBytes_;
+  const size_t maxFree_, maxFreeBytes_, maxInFlightBytes_;
   std::mutex mutex_;
+  std::condition_variable released_;
+  size_t inFlight_ = 0, inFlightBytes_ = 0;
   std::vector<Block*> free_;
   size_t freeBytes_ = 0;
   size_t allocations_ = 0;

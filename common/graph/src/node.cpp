@@ -104,7 +104,8 @@ class PublisherCore {
         opts_(opts),
         log_(std::move(log)),
         id_(randomId()),
-        xpub_(ctx, zmq::socket_type::xpub) {
+        xpub_(ctx, zmq::socket_type::xpub),
+        pool_(FramePool::create(64, opts.sendBufferBytes, opts.sendBufferBytes)) {
     msgs::Envelope constant;  // fields 1-3; seq, time and token follow per message
     constant.set_type(type_.name);
     constant.set_schema_hash(type_.schemaHash);
@@ -173,6 +174,16 @@ class PublisherCore {
     std::lock_guard<std::mutex> lock(socketMutex_);
     if (closed_) return failedPrecondition(str("publisher on ", topic_, " is closed"));
     if (needWait_.load(std::memory_order_acquire)) waitForSubscribers();
+    // Large frames: at most sendBufferBytes in flight, so their buffers are reused warm.
+    using google::protobuf::io::CodedOutputStream;
+    const size_t maxEnvSize = envPrefix_.size() + 1 + 10 + 1 + 10 + 1 + 8;
+    if (qos_.reliability == Reliability::kReliable &&
+        !pool_->waitForRoom(kFrameHeader + maxEnvSize + payloadSize, qos_.latchDepth,
+                            std::chrono::milliseconds(opts_.sendTimeoutMs))) {
+      ++failures_;
+      return timeoutError(str("publish on ", topic_, " waited ", opts_.sendTimeoutMs,
+                              " ms for a slow subscriber; the message was not sent"));
+    }
     // The envelope: its constant fields were serialized once (envPrefix_); the others are
     // appended in field order, so the bytes equal Envelope::SerializeAsString().
     const uint64_t seq = seq_ + 1;
@@ -184,7 +195,6 @@ class PublisherCore {
       ref.set_seq(seq);
       ref.set_topic(topic_);
     }
-    using google::protobuf::io::CodedOutputStream;
     const size_t envSize = envPrefix_.size() + 1 + CodedOutputStream::VarintSize64(seq) +
                            (stamp ? 1 + CodedOutputStream::VarintSize64(stamp) : 0) +
                            (token ? 1 + 8 : 0);
@@ -385,7 +395,7 @@ class PublisherCore {
   uint64_t seq_ = 0;
   bool closed_ = false;
   std::deque<zmq::message_t> history_;
-  std::shared_ptr<FramePool> pool_ = FramePool::create();  // large frames, reused
+  std::shared_ptr<FramePool> pool_;  // large frames, reused
   std::string envPrefix_;  // the serialized constant part of every envelope
   mutable std::mutex expectMutex_;
   std::map<uint64_t, int64_t> expected_;  // subscriber id -> wait deadline (steady ms)

@@ -57,6 +57,9 @@ struct NodeOptions {
   int waitForSubscribersMs = 5000;  // reliable: max wait for a known subscriber to connect
   int sendTimeoutMs = 10000;        // reliable: max back-pressure wait for one message
   int sendHwm = 1000;               // messages queued per subscriber at the publisher
+  size_t sendBufferBytes = 32u << 20;  // reliable: bytes of large messages (64 KiB and up)
+                                    // a publisher has handed to ZeroMQ and not yet written
+                                    // out; beyond it publish waits, as at sendHwm
   int recvHwm = 1000;               // messages queued at the subscriber
   int lingerMs = 800;               // flush time for unsent messages at shutdown
   bool useSimTime = false;          // take now() from /clock instead of the wall clock
