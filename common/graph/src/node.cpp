@@ -240,6 +240,7 @@ class PublisherCore {
     needWait_.store(!expected_.empty(), std::memory_order_release);
   }
   size_t connected() {
+    readSubscriptionsIfIdle();
     std::lock_guard<std::mutex> lock(expectMutex_);
     return std::max(present_.size(), emptySubscriptions_);
   }
@@ -248,6 +249,17 @@ class PublisherCore {
   void processSubscriptions() {
     std::lock_guard<std::mutex> lock(socketMutex_);
     drainLocked();
+  }
+
+  // Only a latched publisher has to answer a subscription at once (with its history), so
+  // only latched publishers are in the node loop's poll set: each socket there costs every
+  // round of the loop a few system calls. The others read their subscriptions when they
+  // wait for subscribers, when asked how many are connected, and with every heartbeat.
+  bool polled() const { return qos_.latchDepth > 0; }
+  // Reads subscriptions unless a publish holds the socket (it may wait for back-pressure).
+  void readSubscriptionsIfIdle() {
+    std::unique_lock<std::mutex> lock(socketMutex_, std::try_to_lock);
+    if (lock.owns_lock()) drainLocked();
   }
 
   void close() {
@@ -913,7 +925,9 @@ class NodeImpl {
       pollGeneration_ = generation_.load();
       auto set = std::make_shared<PollSet>();
       set->subs = subs_;
-      set->pubs = pubs_;
+      for (auto& pub : pubs_) {
+        if (pub->polled()) set->pubs.push_back(pub);
+      }
       set->items.push_back({nullptr, wake_.fd(), ZMQ_POLLIN, 0});
       for (auto& sub : set->subs) set->items.push_back({sub->handle(), 0, ZMQ_POLLIN, 0});
       for (auto& pub : set->pubs) set->items.push_back({pub->handle(), 0, ZMQ_POLLIN, 0});
@@ -1076,7 +1090,10 @@ class NodeImpl {
   void fillHeartbeat(msgs::Heartbeat& hb) {
     hb.set_spinning(spinning_.load());
     std::lock_guard<std::mutex> lock(registryMutex_);
-    for (auto& p : pubs_) p->counters(*hb.add_publishers());
+    for (auto& p : pubs_) {
+      if (!p->polled()) p->readSubscriptionsIfIdle();
+      p->counters(*hb.add_publishers());
+    }
     for (auto& s : subs_) s->counters(*hb.add_subscribers());
   }
 
