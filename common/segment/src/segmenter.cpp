@@ -223,23 +223,28 @@ struct Segmenter::Impl {
           continue;
         }
         int sS[3] = {0, 0, 0}, sK[3] = {0, 0, 0}, nS = 0, nK = 0;
-        const int y0 = y - 3 >= 0 ? y - 3 : y - 1, y1 = std::min(h - 1, y + 3);
-        const int x0 = x - 3 >= 0 ? x - 3 : x - 1, x1 = std::min(w - 1, x + 3);
-        for (int yy = std::max(0, y0); yy <= y1; yy += 2) {
-          const uint8_t* in = inner.ptr<uint8_t>(yy);
-          const uint8_t* ou = outer.ptr<uint8_t>(yy);
-          const uint8_t* c = bgr.ptr<uint8_t>(roi.y + yy) + 3 * roi.x;
-          for (int xx = std::max(0, x0); xx <= x1; xx += 2) {
-            if (in[xx]) {
-              sS[0] += c[3 * xx];
-              sS[1] += c[3 * xx + 1];
-              sS[2] += c[3 * xx + 2];
-              ++nS;
-            } else if (!ou[xx] && !plateMode()) {
-              sK[0] += c[3 * xx];
-              sK[1] += c[3 * xx + 1];
-              sK[2] += c[3 * xx + 2];
-              ++nK;
+        // A 7x7 window, or 11x11 where the rim is slanted or ragged and the smaller one holds
+        // no subject (or no backdrop) sample.
+        for (int r = 3; r <= 5 && (nS == 0 || (nK == 0 && !plateMode())); r += 2) {
+          sS[0] = sS[1] = sS[2] = sK[0] = sK[1] = sK[2] = nS = nK = 0;
+          const int y0 = y - r >= 0 ? y - r : y - 1, y1 = std::min(h - 1, y + r);
+          const int x0 = x - r >= 0 ? x - r : x - 1, x1 = std::min(w - 1, x + r);
+          for (int yy = std::max(0, y0); yy <= y1; yy += 2) {
+            const uint8_t* in = inner.ptr<uint8_t>(yy);
+            const uint8_t* ou = outer.ptr<uint8_t>(yy);
+            const uint8_t* c = bgr.ptr<uint8_t>(roi.y + yy) + 3 * roi.x;
+            for (int xx = std::max(0, x0); xx <= x1; xx += 2) {
+              if (in[xx]) {
+                sS[0] += c[3 * xx];
+                sS[1] += c[3 * xx + 1];
+                sS[2] += c[3 * xx + 2];
+                ++nS;
+              } else if (!ou[xx] && !plateMode()) {
+                sK[0] += c[3 * xx];
+                sK[1] += c[3 * xx + 1];
+                sK[2] += c[3 * xx + 2];
+                ++nK;
+              }
             }
           }
         }
