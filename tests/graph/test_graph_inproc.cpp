@@ -265,6 +265,30 @@ TEST(InProcess, LatchedLargeMessagesDoNotBlockTheSendBuffer) {
   EXPECT_EQ(got, (std::vector<uint64_t>{4, 5, 6}));
 }
 
+// A publisher outside the loop's poll set (not latched) still sees subscribers come and go.
+TEST(InProcess, PublisherCountsSubscribersThatComeAndGo) {
+  MasterThread master;
+  Node pubNode(opts("counted", master.address()));
+  auto pub = pubNode.advertise<msgs::Header>("/counted");
+  ASSERT_TRUE(pub.isOk());
+  EXPECT_EQ(pub->connectedSubscribers(), 0u);
+  std::promise<void> subscribed;
+  std::promise<void> leave;
+  std::thread subscriber([&] {
+    Node node(opts("counter", master.address()));
+    auto sub = node.subscribe<msgs::Header>("/counted", [](const msgs::Header&, const MessageInfo&) {});
+    ASSERT_TRUE(sub.isOk());
+    node.spinUntil([&] { return sub->connectedPublishers() == 1; }, 10000);
+    subscribed.set_value();
+    leave.get_future().wait();
+  });
+  subscribed.get_future().wait();
+  EXPECT_TRUE(pubNode.spinUntil([&] { return pub->connectedSubscribers() == 1; }, 10000));
+  leave.set_value();
+  subscriber.join();
+  EXPECT_TRUE(pubNode.spinUntil([&] { return pub->connectedSubscribers() == 0; }, 10000));
+}
+
 TEST(NodeArgs, ParsesFlagsAndParameters) {
   const char* argv[] = {"modelcap-x", "--name", "seg", "--ns", "/a", "--param", "gain=2",
                         "-r", "in:=/b/in"};
