@@ -200,7 +200,7 @@ TEST(Segment, KeyColouredBeltIsBridged) {
   EXPECT_GE(r.iou, 0.98) << seg.reason;
   EXPECT_TRUE(seg.flags & kFlagJoinedPieces) << seg.reason;
   EXPECT_FALSE(seg.flags & kFlagSeveralBlobs) << seg.reason;
-  EXPECT_NE(seg.reason.find("pieces"), std::string::npos) << seg.reason;
+  EXPECT_NE(seg.reason.find("bands of the key's colour"), std::string::npos) << seg.reason;
   // The open gap under the hanging arm is not bridged.
   EXPECT_EQ(seg.mask.at<uint8_t>(pixelOf(frontCamera(), openGapPoint())), 0);
   // Without joining, only one piece is the person.
@@ -210,6 +210,23 @@ TEST(Segment, KeyColouredBeltIsBridged) {
   const auto rc = checkScene("key_belt_unjoined", m, RealismOptions::studio(7), &cut, never);
   EXPECT_LT(rc.iou, 0.9);
   EXPECT_FALSE(cut.flags & kFlagJoinedPieces);
+}
+
+TEST(Segment, KeyColouredStripesAreFilled) {
+  // Three stripes in the key's colour across the torso and the hanging arm: the person comes
+  // back whole, the gaps under the arm and between the legs stay open.
+  RenderMesh m = blockPerson();
+  for (float y : {1.05f, 1.20f, 1.35f}) {
+    appendMesh(m, colouredBox({-0.185f, y, -0.105f}, {0.185f, y + 0.04f, 0.105f}, {190, 80, 30}));
+    appendMesh(m, colouredBox({0.245f, y, -0.055f}, {0.335f, y + 0.04f, 0.055f}, {190, 80, 30}));
+  }
+  Segmentation seg;
+  const auto r = checkScene("key_stripes", m, RealismOptions::studio(8), &seg);
+  EXPECT_GE(r.iou, 0.98) << seg.reason;
+  EXPECT_TRUE(seg.flags & kFlagJoinedPieces) << seg.reason;
+  EXPECT_FALSE(seg.flags & kFlagSeveralBlobs) << seg.reason;
+  EXPECT_EQ(seg.mask.at<uint8_t>(pixelOf(frontCamera(), openGapPoint())), 0);
+  EXPECT_EQ(seg.mask.at<uint8_t>(pixelOf(frontCamera(), {0.0, 0.5, 0.0})), 0);  // legs' gap
 }
 
 TEST(Segment, TwoPeopleSideBySideAreNotJoined) {

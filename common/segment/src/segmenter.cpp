@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <vector>
 #include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -40,6 +41,81 @@ bool touchesBorder(const cv::Rect& r, cv::Size s, std::string* sides) {
   if (r.y + r.height >= s.height) v.push_back("bottom");
   *sides = join(v, ", ");
   return !v.empty();
+}
+
+}  // namespace
+
+namespace {
+
+// Fills bands of the key's colour across the person (CV_8U 0/255 mask, in place). Candidates
+// are what a vertical closing over maxGap rows adds (background with the person just above
+// and below), taken one connected piece at a time; a piece is filled when it is a band: as
+// wide as it is high at least, about as high all along (between its 20th and 80th
+// percentiles), and open onto the backdrop at both ends. The wedge under an arm or between the
+// feet grows steadily and closes at one end: it stays open. Returns the pixels filled.
+int fillBands(cv::Mat& mask, int maxGap, cv::Mat* added, cv::Mat* labels) {
+  // What a vertical closing adds, by rows with the last person row of each column.
+  added->create(mask.size(), CV_8U);
+  added->setTo(0);
+  std::vector<int> last(static_cast<size_t>(mask.cols), -1);
+  cv::Rect span;  // of the added pixels
+  for (int y = 0; y < mask.rows; ++y) {
+    const uint8_t* m = mask.ptr<uint8_t>(y);
+    for (int x = 0; x < mask.cols; ++x) {
+      if (!m[x]) continue;
+      int& l = last[static_cast<size_t>(x)];
+      const int gap = y - l - 1;
+      if (l >= 0 && gap > 0 && gap <= maxGap) {
+        for (int r = l + 1; r < y; ++r) added->at<uint8_t>(r, x) = 255;
+        span |= cv::Rect(x, l + 1, 1, gap);
+      }
+      l = y;
+    }
+  }
+  if (span.empty()) return 0;
+  // Pieces of it, in the box of what was added only.
+  cv::Mat stats, centroids;
+  const cv::Mat sub = (*added)(span);
+  const int n = cv::connectedComponentsWithStats(sub, *labels, stats, centroids, 8, CV_32S);
+  const cv::Point o = span.tl();
+  int filled = 0;
+  std::vector<int> height;
+  for (int k = 1; k < n; ++k) {
+    // In the labels' (span) coordinates; the mask's are these plus o.
+    const cv::Rect r(stats.at<int>(k, cv::CC_STAT_LEFT), stats.at<int>(k, cv::CC_STAT_TOP),
+                     stats.at<int>(k, cv::CC_STAT_WIDTH), stats.at<int>(k, cv::CC_STAT_HEIGHT));
+    if (r.width < 4) continue;
+    // Its height in each column.
+    height.assign(static_cast<size_t>(r.width), 0);
+    for (int y = r.y; y < r.br().y; ++y) {
+      const int* l = labels->ptr<int>(y);
+      for (int x = r.x; x < r.br().x; ++x) height[static_cast<size_t>(x - r.x)] += l[x] == k;
+    }
+    std::vector<int> sorted = height;
+    std::sort(sorted.begin(), sorted.end());
+    const int lo = sorted[sorted.size() / 5], hi = sorted[(sorted.size() * 4) / 5];
+    if (hi == 0 || hi - lo > std::max(3, (2 * hi) / 5) || r.width < hi) continue;
+    // Open at both ends: beside its end columns, the backdrop for at least half its rows.
+    auto open = [&](int end, int beside) {
+      if (beside + o.x < 0 || beside + o.x >= mask.cols) return true;
+      int rows = 0, background = 0;
+      for (int y = r.y; y < r.br().y; ++y) {
+        if (labels->at<int>(y, end) != k) continue;
+        ++rows;
+        background += mask.at<uint8_t>(y + o.y, beside + o.x) ? 0 : 1;
+      }
+      return 2 * background >= rows;
+    };
+    if (!open(r.x, r.x - 1) || !open(r.br().x - 1, r.br().x)) continue;
+    for (int y = r.y; y < r.br().y; ++y) {
+      const int* l = labels->ptr<int>(y);
+      uint8_t* m = mask.ptr<uint8_t>(y + o.y) + o.x;
+      for (int x = r.x; x < r.br().x; ++x) {
+        if (l[x] == k) m[x] = 255, ++filled;
+      }
+    }
+  }
+  return filled;
 }
 
 }  // namespace
@@ -469,7 +545,12 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   // the key's colour cut the person across), are joined to the largest, piece by piece.
   std::vector<char> joined(blobs.size(), 0);
   std::vector<cv::Rect> rects(blobs.size());
-  for (size_t i = 0; i < blobs.size(); ++i) rects[i] = cv::boundingRect(m.contours[blobs[i].index]);
+  std::vector<std::vector<cv::Point>> samples(blobs.size());  // of each blob's border
+  for (size_t i = 0; i < blobs.size(); ++i) {
+    const auto& c = m.contours[static_cast<size_t>(blobs[i].index)];
+    rects[i] = cv::boundingRect(c);
+    for (size_t k = 0; k < 16; ++k) samples[i].push_back(c[k * c.size() / 16]);
+  }
   joined[0] = 1;
   cv::Rect pr = rects[0];
   int pieces = 1;
@@ -491,20 +572,38 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
       grown = true;
     }
   }
-  int others = 0;
-  for (size_t i = 1; i < blobs.size(); ++i) {
-    if (!joined[i] && blobs[i].area >= o.secondBlobFraction * personApprox) ++others;
+  const int maxGap =
+      o.joinGapFraction > 0 ? static_cast<int>(std::ceil(o.joinGapFraction * pr.height)) : 0;
+  // Blobs next to the person's box are drawn with it: stripes of the key's colour may tie them
+  // to it (an arm cut off at the shoulder by a striped sleeve); the others are dropped below.
+  constexpr double kNearPieceFraction = 0.03;
+  std::vector<char> drawn = joined;
+  cv::Rect box = pr;
+  int nearPieces = 0;
+  if (maxGap > 0) {
+    const cv::Rect near(pr.x - maxGap, pr.y - maxGap, pr.width + 2 * maxGap,
+                        pr.height + 2 * maxGap);
+    for (size_t i = 1; i < joinable; ++i) {
+      // Not specks: a piece of an arm at least.
+      if (drawn[i] || blobs[i].area < kNearPieceFraction * personApprox ||
+          (rects[i] & near).area() == 0) {
+        continue;
+      }
+      drawn[i] = 1;
+      box |= rects[i];
+      ++nearPieces;
+    }
   }
 
   // 4. The person's box: candidate pixels inside its outer border, clean-up.
   const int pad = o.morphRadiusPx + 2;
   const cv::Rect imageRect({0, 0}, bgr.size());
   const cv::Rect roi =
-      cv::Rect(pr.x - pad, pr.y - pad, pr.width + 2 * pad, pr.height + 2 * pad) & imageRect;
+      cv::Rect(box.x - pad, box.y - pad, box.width + 2 * pad, box.height + 2 * pad) & imageRect;
   m.roiMask.create(roi.size(), CV_8U);
   m.roiMask.setTo(0);
   for (size_t i = 0; i < blobs.size(); ++i) {
-    if (!joined[i]) continue;
+    if (!drawn[i]) continue;
     // Blob i is drawn as value i + 1 (at most 255 pieces are told apart).
     const int value = static_cast<int>(i + 1);
     cv::drawContours(m.roiMask, m.contours, blobs[i].index, cv::Scalar(value), cv::FILLED,
@@ -512,12 +611,11 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   }
   cv::compare(m.cls(roi), 0, m.tmp, cv::CMP_GT);
   cv::bitwise_and(m.roiMask, m.tmp, m.roiMask);
+  int bridged = 0;
   if (pieces > 1) {
     // Bridge the bands: down each column, a short run of background between two pieces.
-    const int maxGap = static_cast<int>(std::ceil(o.joinGapFraction * pr.height));
     constexpr int kSideMargin = 3;
     auto pieceRect = [&](uint8_t v) { return v ? rects[v - 1u] : cv::Rect(); };
-    int bridged = 0;
     for (int x = 0; x < m.roiMask.cols; ++x) {
       int lastY = -1;
       uint8_t lastPiece = 0;
@@ -529,7 +627,8 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
         const cv::Rect a = pieceRect(lastPiece), b = pieceRect(v);
         const bool inside = x + roi.x >= std::max(a.x, b.x) + kSideMargin &&
                             x + roi.x < std::min(a.br().x, b.br().x) - kSideMargin;
-        if (lastPiece && v != lastPiece && y - lastY - 1 <= maxGap && inside) {
+        if (lastPiece && v != lastPiece && joined[v - 1u] && joined[lastPiece - 1u] &&
+            y - lastY - 1 <= maxGap && inside) {
           for (int r = lastY + 1; r < y; ++r) m.roiMask.at<uint8_t>(r, x) = 255;
           bridged += y - lastY - 1;
         }
@@ -537,15 +636,17 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
         lastPiece = v;
       }
     }
-    if (bridged > 0) {
-      out->flags |= kFlagJoinedPieces;
-      reasons.push_back(str("the person was in ", pieces,
-                            " pieces, cut across by bands of the key's colour (a belt or stripes "
-                            "the colour of the screen?): joined; avoid clothes in the key's "
-                            "colour"));
-    }
   }
   cv::compare(m.roiMask, 0, m.roiMask, cv::CMP_GT);
+  // Bands are looked for when the person is in pieces (stacked, or with pieces beside it).
+  const bool bandsLikely = pieces > 1 || nearPieces > 0;
+  const int banded = maxGap > 0 && bandsLikely ? fillBands(m.roiMask, maxGap, &m.tmp, &m.tmp2) : 0;
+  if (bridged > 0 || banded > 0) {
+    out->flags |= kFlagJoinedPieces;
+    reasons.push_back(str("bands of the key's colour cut across the person (a belt or stripes "
+                          "the colour of the screen?): ", bridged + banded,
+                          " px filled; avoid clothes in the key's colour"));
+  }
   if (o.morphRadiusPx > 0) {
     const int k = 2 * o.morphRadiusPx + 1;
     const cv::Mat se = cv::getStructuringElement(cv::MORPH_ELLIPSE, {k, k});
@@ -650,6 +751,17 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   if (touchesBorder(out->bbox, bgr.size(), &sides)) {
     out->flags |= kFlagTouchesBorder;
     reasons.push_back(str("the silhouette touches the image border (", sides, "): cut off"));
+  }
+  // Other large blobs: those not part of the person in the end.
+  int others = 0;
+  for (size_t i = 1; i < blobs.size(); ++i) {
+    if (blobs[i].area < o.secondBlobFraction * personApprox) continue;
+    int in = 0;
+    for (const cv::Point& p : samples[i]) {  // on the blob's rim: within 2 px of the mask
+      const cv::Rect near = cv::Rect(p.x - 2, p.y - 2, 5, 5) & imageRect;
+      in += cv::countNonZero(out->mask(near)) > 0 ? 1 : 0;
+    }
+    if (2 * in < static_cast<int>(samples[i].size())) ++others;
   }
   if (others > 0) {
     out->flags |= kFlagSeveralBlobs;
