@@ -940,6 +940,19 @@ void detectFrontBack(const FeatureOptions& o, const Prepared& pr, ViewFeatures* 
   out->arms[1 - ia] = armAxis(pb, roots[1], tops[1], armB, handB);
 }
 
+// A side view's near foot: its toe and heel landmarks.
+Landmark nearToe(ViewRole role) {
+  return role == ViewRole::kLeft ? Landmark::kLeftFoot : Landmark::kRightFoot;
+}
+Landmark nearHeel(ViewRole role) {
+  return role == ViewRole::kLeft ? Landmark::kLeftHeel : Landmark::kRightHeel;
+}
+
+// +1 when a side view's subject faces the image's +x (from the near heel to its toe), else -1.
+double forwardOnImage(const ViewFeatures& f) {
+  return f.point(nearToe(f.role)).pixel.x >= f.point(nearHeel(f.role)).pixel.x ? 1.0 : -1.0;
+}
+
 // Left and right views: head top, the near foot's toe and heel; limits from proportions
 // (replaced by transferred ones in detect()).
 void detectSide(const FeatureOptions& o, const Prepared& pr, const Camera* camera,
@@ -958,8 +971,7 @@ void detectSide(const FeatureOptions& o, const Prepared& pr, const Camera* camer
     const auto p0 = camera->project(c0), p1 = camera->project(c1);
     if (p0.inFront && p1.inFront) fwdX = p1.pixel.x() > p0.pixel.x() ? 1.0 : -1.0;
   }
-  const Landmark toe = out->role == ViewRole::kLeft ? Landmark::kLeftFoot : Landmark::kRightFoot;
-  const Landmark heel = out->role == ViewRole::kLeft ? Landmark::kLeftHeel : Landmark::kRightHeel;
+  const Landmark toe = nearToe(out->role), heel = nearHeel(out->role);
   const int bandTop = static_cast<int>(std::floor(sole - o.footBand * H));
   // Toe: lowest-forward, heel: lowest-backward (the studio's "z - 3y" rule seen from the side).
   auto extreme = [&](double sx) {
@@ -991,8 +1003,8 @@ void detectSide(const FeatureOptions& o, const Prepared& pr, const Camera* camer
 void labelFarFoot(const Prepared& pr, const FeatureOptions& o, ViewFeatures* out) {
   const bool left = out->role == ViewRole::kLeft;
   const uint8_t far = static_cast<uint8_t>(left ? BodyPart::kRightLeg : BodyPart::kLeftLeg);
-  const double toeX = out->point(left ? Landmark::kLeftFoot : Landmark::kRightFoot).pixel.x;
-  const double heelX = out->point(left ? Landmark::kLeftHeel : Landmark::kRightHeel).pixel.x;
+  const double toeX = out->point(nearToe(out->role)).pixel.x;
+  const double heelX = out->point(nearHeel(out->role)).pixel.x;
   const double lo = std::min(toeX, heelX) - o.farFootMargin * pr.height;
   const double hi = std::max(toeX, heelX) + o.farFootMargin * pr.height;
   const int sole = pr.box.br().y - 1;
@@ -1060,9 +1072,7 @@ void labelSide(const Prepared& pr, const FeatureOptions& o0, ViewFeatures* out) 
   const double crotchY = lim.crotchY;
   lim.crotchY = std::max(lim.armpitY, crotchY - std::max(o.legRise, o.legRiseBack) * H);
   labelByRows(pr.mask, lim, leg, pr.box, &out->labels);
-  // Forward on the image: from the heel to the toe.
-  const double fwd = out->point(left ? Landmark::kLeftFoot : Landmark::kRightFoot).pixel.x -
-                     out->point(left ? Landmark::kLeftHeel : Landmark::kRightHeel).pixel.x;
+  const double fwd = forwardOnImage(*out);
   const int row = std::clamp(static_cast<int>(crotchY), pr.box.y, pr.box.br().y - 1);
   int x0 = -1, x1 = -1;  // the body's extent at the crotch row
   for (int x = pr.box.x; x < pr.box.br().x; ++x) {
@@ -1204,10 +1214,7 @@ void labelNearArm(const ViewFeatures& from, const Camera& fromCam, const BodyAxi
   auto tip = projectTo(toCam, *t3);
   if (!top || !root || !tip || fromPpm <= 0) return;
   const double stature = to->limits.soleY - to->limits.headTopY;
-  // Forward on the image: from the heel to the toe.
-  const double fwd = to->point(left ? Landmark::kLeftFoot : Landmark::kRightFoot).pixel.x -
-                     to->point(left ? Landmark::kLeftHeel : Landmark::kRightHeel).pixel.x;
-  tip->x += (fwd >= 0 ? 1.0 : -1.0) * o.handForward * stature;
+  tip->x += forwardOnImage(*to) * o.handForward * stature;
   const double scale = o.armDepthRatio * pixelsPerMetre(toCam, mid) / fromPpm;
   const double palm = 0.5 * o.handBreadth * stature;
   double rmax = palm;
