@@ -293,6 +293,27 @@ TEST(FeatureDetectorNode, ASegmenterFailureIsBadInputWithItsReason) {
   expectBadFront(s, msgs::BodyFeatures::STATUS_BAD_INPUT, "no key colour");
 }
 
+TEST(FeatureDetectorNode, KeyColouredClothesArePassedOn) {
+  FeatureDetectorLogic logic = makeLogic();
+  msgs::Silhouette front = silhouetteOf(0, 1);
+  front.set_flags(front.flags() | msgs::Silhouette::FLAG_JOINED_PIECES);
+  std::vector<Out> out = logic.onSilhouette("front", front);
+  for (size_t i = 1; i < 4; ++i) {
+    auto more = logic.onSilhouette(studioSet().views[i], silhouetteOf(i, 1));
+    out.insert(out.end(), more.begin(), more.end());
+  }
+  ASSERT_EQ(out.size(), 4u);
+  for (const Out& o : out) {
+    const bool isFront = o.features.header().frame_id() == front.header().frame_id();
+    EXPECT_EQ((o.features.flags() & msgs::BodyFeatures::FLAG_KEY_COLOURED_CLOTHES) != 0, isFront)
+        << o.features.header().frame_id() << ": " << o.features.reason();
+    if (isFront) {
+      EXPECT_EQ(o.features.status(), msgs::BodyFeatures::STATUS_OK) << o.features.reason();
+      EXPECT_NE(o.features.reason().find("key's colour"), std::string::npos);
+    }
+  }
+}
+
 TEST(FeatureDetectorNode, AnEmptySilhouetteMessageIsBadInput) {
   msgs::Silhouette s;
   s.mutable_header()->set_seq(1);

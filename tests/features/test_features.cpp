@@ -463,6 +463,16 @@ TEST(BadInput, SeveralBlobsArePassedOn) {
   EXPECT_NE(f.reason.find("largest"), std::string::npos);
 }
 
+TEST(BadInput, KeyColouredClothesArePassedOn) {
+  ViewSilhouette v = silhouetteOf(drawFigure({}));
+  v.joinedPieces = true;
+  ViewFeatures f;
+  FeatureDetector().detectView(v, &f);
+  EXPECT_TRUE(f.flags & kFeatureKeyColouredClothes);
+  EXPECT_EQ(f.status, FeatureStatus::kOk) << f.reason;  // a doubt about the outline only
+  EXPECT_NE(f.reason.find("key's colour"), std::string::npos) << f.reason;
+}
+
 // The evaluation over a capture folder written by the studio: the report holds every table
 // and the numbers are those of a working pipeline.
 TEST(Evaluation, CaptureFolderReport) {

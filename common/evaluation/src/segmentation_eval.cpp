@@ -181,6 +181,7 @@ Result<std::vector<ViewEvaluation>> evaluateCapture(const std::string& dir,
       s.segmenterReason = seg.reason;
       s.touchesBorder = seg.flags & kFlagTouchesBorder;
       s.severalBlobs = seg.flags & kFlagSeveralBlobs;
+      s.joinedPieces = seg.flags & kFlagJoinedPieces;
     }
     std::vector<ViewFeatures> feats;
     detector.detect(sil, &feats);

@@ -302,6 +302,13 @@ bool prepare(const ViewSilhouette& v, ViewFeatures* out, Prepared* pr) {
               "There are other large blobs besides the person (a second person or an object "
               "in front of the screen?): the features are those of the largest one.");
   }
+  if (v.joinedPieces) {
+    out->flags |= kFeatureKeyColouredClothes;
+    addReason(out,
+              "The segmenter filled bands of the key's colour across the person (a belt or "
+              "stripes the colour of the screen): the outline may be off there; clothes "
+              "without the key's colour give the best model.");
+  }
   return true;
 }
 

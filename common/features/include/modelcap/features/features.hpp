@@ -104,6 +104,7 @@ enum FeatureFlag : uint32_t {
   kFeatureNoReference = 1u << 4,
   kFeatureImplausibleShape = 1u << 5,
   kFeatureObliqueView = 1u << 6,  // the camera is > kMaxRoleAngleDeg from its role
+  kFeatureKeyColouredClothes = 1u << 7,  // the segmenter filled bands of the key's colour
 };
 inline constexpr double kMaxRoleAngleDeg = 30.0;
 
@@ -158,6 +159,7 @@ struct ViewSilhouette {
   std::string segmenterReason;
   bool touchesBorder = false;  // segmenter flags (also checked here)
   bool severalBlobs = false;
+  bool joinedPieces = false;  // bands of the key's colour were filled (clothes in its colour)
 };
 
 struct FeatureOptions {
