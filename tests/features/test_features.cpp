@@ -309,6 +309,7 @@ struct Figure {
   double armAngleDeg = 40;  // from the body's side; 0 = arms on the torso
   int feetGapPx = 60;       // between the feet; 0 = legs together
   int dx = 0, dy = 0;       // shift
+  int liftPx = 0;           // the image-right foot off the ground by this much (a step)
 };
 
 cv::Mat drawFigure(const Figure& g, cv::Size size = {640, 480}) {
@@ -326,7 +327,7 @@ cv::Mat drawFigure(const Figure& g, cv::Size size = {640, 480}) {
                                           static_cast<int>(std::cos(a) * 125));
     cv::line(m, sh, hand, 255, 16);                                          // arm
     const int hip = side * 16, foot = side * g.feetGapPx / 2 + side * 10;
-    cv::line(m, P(hip, 318), P(foot, 460), 255, 22);                         // leg
+    cv::line(m, P(hip, 318), P(foot, 460 - (side > 0 ? g.liftPx : 0)), 255, 22);  // leg
   }
   return m;
 }
@@ -367,6 +368,22 @@ TEST(BadInput, RaisedArmsAreSaidToBeRaised) {
   FeatureDetector().detectView(silhouetteOf(drawFigure(g)), &f);
   EXPECT_EQ(f.status, FeatureStatus::kPartial);
   EXPECT_NE(f.reason.find("raised"), std::string::npos) << f.reason;
+}
+
+TEST(BadInput, AFootOffTheGroundIsTheLowestPointOfItsLeg) {
+  Figure g;
+  g.liftPx = 45;
+  ViewFeatures f;
+  FeatureDetector().detectView(silhouetteOf(drawFigure(g)), &f);
+  // Front view: the subject's left foot is on the image's right, the lifted one.
+  const FeaturePoint& lifted = f.point(Landmark::kLeftFoot);
+  const FeaturePoint& standing = f.point(Landmark::kRightFoot);
+  EXPECT_TRUE(lifted.found && standing.found) << f.reason;
+  EXPECT_NEAR(lifted.pixel.y, 460 - 45 + 11, 3) << f.reason;
+  EXPECT_NEAR(standing.pixel.y, 460 + 11, 3) << f.reason;
+  EXPECT_GT(lifted.pixel.x, 320);
+  EXPECT_NE(f.reason.find("off the ground"), std::string::npos) << f.reason;
+  EXPECT_TRUE(f.point(Landmark::kCrotch).found) << f.reason;
 }
 
 TEST(BadInput, LegsTogetherGiveAnEstimatedCrotchAndAReason) {

@@ -577,6 +577,7 @@ Status FeatureOptions::validate() const {
                  frac(handLength, "hand_length", 0.0, 0.5),
                  frac(handBreadth, "hand_breadth", 0.0, 0.5),
                  frac(farFootBand, "far_foot_band", 0.0, 0.3),
+                 frac(liftedFootBand, "lifted_foot_band", 0.0, 0.5),
                  frac(hipHeight, "hip_height", 0.0, 1.0),
                  frac(armCapRatio, "arm_cap_ratio", -0.01, 2.0),
                  frac(handForward, "hand_forward", -0.1, 0.1),
@@ -638,15 +639,31 @@ void detectFrontBack(const FeatureOptions& o, const Prepared& pr, ViewFeatures* 
            origIndex(0));
   const double sole = pr.box.br().y - 1;
 
-  // Feet: the blobs of the bottom band.
+  // Feet: the blobs of the bottom band; when it holds one, a foot may be off the ground
+  // (walking, a step): the blobs of a band up to the knees, each foot the lowest point of its
+  // own.
   const int bandTop = static_cast<int>(std::floor(sole - o.footBand * H));
-  const auto blobs = footBlobs(pr, bandTop);
+  auto blobs = footBlobs(pr, bandTop);
+  bool footLifted = false;
+  if (blobs.size() == 1) {
+    auto taller = footBlobs(pr, static_cast<int>(std::floor(sole - o.liftedFootBand * H)));
+    if (taller.size() == 2) {
+      blobs = std::move(taller);
+      footLifted = true;
+    }
+  }
   int iFootA = -1, iFootB = -1;
   bool legsApart = blobs.size() == 2;
   if (legsApart) {
     iFootA = lowestIn(w, blobs[0].box);
     iFootB = lowestIn(w, blobs[1].box);
     legsApart = iFootA > 0 && iFootB > iFootA;
+  }
+  footLifted = footLifted && legsApart;
+  if (footLifted) {
+    addReason(out,
+              "One foot is off the ground (a step?): the feet are the lowest points of the two "
+              "legs; for the avatar stand on both feet in the capture pose.");
   }
   if (!legsApart) {
     // One blob: the feet together. Take its lower corners as estimates.

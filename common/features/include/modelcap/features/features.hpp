@@ -165,6 +165,7 @@ struct ViewSilhouette {
 struct FeatureOptions {
   // Bands, as fractions of the silhouette's height H.
   double footBand = 0.05;      // bottom band in which the feet are the two blobs
+  double liftedFootBand = 0.25;  // ... or in this one when a foot is off the ground
   double headBand = 0.20;      // head top searched within +-headBand*H of the body's column
   double minArmGap = 0.05;     // an armpit gap at least this deep (hand tip below the apex)
   double minCrotchGap = 0.06;  // a leg gap at least this deep (feet below the apex)
