@@ -386,6 +386,20 @@ TEST(BadInput, AFootOffTheGroundIsTheLowestPointOfItsLeg) {
   EXPECT_TRUE(f.point(Landmark::kCrotch).found) << f.reason;
 }
 
+TEST(BadInput, ASideViewOfAStrideIsSaidToBeOne) {
+  // Seen from the side, legs apart along the floor: not the capture pose.
+  ViewFeatures f;
+  FeatureDetector().detectView(silhouetteOf(drawFigure({}), ViewRole::kLeft), &f);
+  EXPECT_TRUE(f.flags & kFeatureStride) << f.reason;
+  EXPECT_EQ(f.status, FeatureStatus::kPartial);
+  EXPECT_NE(f.reason.find("front to back"), std::string::npos) << f.reason;
+  // Legs one over the other: no stride.
+  Figure together;
+  together.feetGapPx = 0;
+  FeatureDetector().detectView(silhouetteOf(drawFigure(together), ViewRole::kLeft), &f);
+  EXPECT_FALSE(f.flags & kFeatureStride) << f.reason;
+}
+
 TEST(BadInput, LegsTogetherGiveAnEstimatedCrotchAndAReason) {
   Figure g;
   g.feetGapPx = -30;  // the strokes overlap: one leg blob

@@ -578,6 +578,7 @@ Status FeatureOptions::validate() const {
                  frac(handBreadth, "hand_breadth", 0.0, 0.5),
                  frac(farFootBand, "far_foot_band", 0.0, 0.3),
                  frac(liftedFootBand, "lifted_foot_band", 0.0, 0.5),
+                 frac(strideGap, "stride_gap", 0.0, 1.0),
                  frac(hipHeight, "hip_height", 0.0, 1.0),
                  frac(armCapRatio, "arm_cap_ratio", -0.01, 2.0),
                  frac(handForward, "hand_forward", -0.1, 0.1),
@@ -988,6 +989,28 @@ void detectSide(const FeatureOptions& o, const Prepared& pr, const Camera* camer
   setPoint(out, Landmark::kHeadTop, onBoundary(head, {0, -1}), headCut ? o.estimatedConfidence : 0.95,
            !headCut, w.orig[0]);
   const double sole = pr.box.br().y - 1;
+  // The capture pose has the legs side by side: seen from the side, one over the other. Legs
+  // apart along the floor (a step) leave background between them, from the knees down.
+  int rows = 0, apart = 0;
+  for (int y = static_cast<int>(pr.box.y + 0.70 * H); y < static_cast<int>(pr.box.y + 0.90 * H);
+       ++y) {
+    const uint8_t* m = pr.mask.ptr<uint8_t>(y);
+    int first = -1, last = -1, widestGap = 0;
+    for (int x = pr.box.x; x < pr.box.br().x; ++x) {
+      if (!m[x]) continue;
+      if (last >= 0) widestGap = std::max(widestGap, x - last - 1);
+      if (first < 0) first = x;
+      last = x;
+    }
+    ++rows;
+    apart += widestGap >= o.strideGap * H ? 1 : 0;
+  }
+  if (rows > 0 && apart * 3 >= rows) {
+    out->flags |= kFeatureStride;
+    addReason(out,
+              "The legs are apart front to back (a step?): the side view's parts assume the "
+              "capture pose, legs side by side; stand still with the feet apart sideways.");
+  }
   // Forward (the subject's +Z) in the image: from the camera, or from the role.
   double fwdX = out->role == ViewRole::kLeft ? -1.0 : 1.0;
   if (camera) {
@@ -1124,7 +1147,8 @@ void finishStatus(ViewFeatures* out) {
   bool all = true;
   for (Landmark l : out->reported) all = all && out->point(l).found;
   const uint32_t doubts = kFeatureNoArmpitGap | kFeatureNoCrotchGap | kFeatureCutByBorder |
-                          kFeatureNoReference | kFeatureImplausibleShape | kFeatureObliqueView;
+                          kFeatureNoReference | kFeatureImplausibleShape | kFeatureObliqueView |
+                          kFeatureStride;
   out->status = all && !(out->flags & doubts) ? FeatureStatus::kOk : FeatureStatus::kPartial;
   if (out->reason.empty()) out->reason = "ok";
 }

@@ -24,6 +24,7 @@ static_assert(uint32_t{kFeatureImplausibleShape} ==
 static_assert(uint32_t{kFeatureObliqueView} == uint32_t{msgs::BodyFeatures::FLAG_OBLIQUE_VIEW});
 static_assert(uint32_t{kFeatureKeyColouredClothes} ==
               uint32_t{msgs::BodyFeatures::FLAG_KEY_COLOURED_CLOTHES});
+static_assert(uint32_t{kFeatureStride} == uint32_t{msgs::BodyFeatures::FLAG_STRIDE});
 static_assert(static_cast<int>(BodyPart::kRightLeg) == msgs::BodyFeatures::PART_RIGHT_LEG);
 
 constexpr size_t kDoneMemory = 64;         // detected sets remembered to spot late silhouettes

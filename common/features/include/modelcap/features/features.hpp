@@ -105,6 +105,7 @@ enum FeatureFlag : uint32_t {
   kFeatureImplausibleShape = 1u << 5,
   kFeatureObliqueView = 1u << 6,  // the camera is > kMaxRoleAngleDeg from its role
   kFeatureKeyColouredClothes = 1u << 7,  // the segmenter filled bands of the key's colour
+  kFeatureStride = 1u << 8,  // side view: the feet apart front to back (a step)
 };
 inline constexpr double kMaxRoleAngleDeg = 30.0;
 
@@ -166,6 +167,9 @@ struct FeatureOptions {
   // Bands, as fractions of the silhouette's height H.
   double footBand = 0.05;      // bottom band in which the feet are the two blobs
   double liftedFootBand = 0.25;  // ... or in this one when a foot is off the ground
+  // Side views: legs this far apart (fraction of H) below the knees are a stride, not the
+  // capture pose.
+  double strideGap = 0.03;
   double headBand = 0.20;      // head top searched within +-headBand*H of the body's column
   double minArmGap = 0.05;     // an armpit gap at least this deep (hand tip below the apex)
   double minCrotchGap = 0.06;  // a leg gap at least this deep (feet below the apex)
