@@ -28,16 +28,6 @@ struct Walk {
   const cv::Point& at(int i) const { return p[static_cast<size_t>(wrap(i))]; }
 };
 
-double signedArea(const std::vector<cv::Point>& c) {
-  double a = 0;
-  for (size_t i = 0; i < c.size(); ++i) {
-    const cv::Point& p = c[i];
-    const cv::Point& q = c[(i + 1) % c.size()];
-    a += static_cast<double>(p.x) * q.y - static_cast<double>(q.x) * p.y;
-  }
-  return 0.5 * a;
-}
-
 // The middle index of the run of walk indices around `i` (within [lo, hi]) where `same` holds.
 template <typename Pred>
 int runMiddle(const Walk& w, int i, int lo, int hi, Pred same) {
@@ -187,6 +177,18 @@ void labelByRows(const cv::Mat& mask, const PartLimits& lim, BodyPart legs, cons
   }
 }
 
+// Limits from body proportions between the head top and the sole rows.
+PartLimits proportionalLimits(double headTopY, double soleY, const FeatureOptions& o) {
+  PartLimits lim;
+  lim.headTopY = headTopY;
+  lim.soleY = soleY;
+  const double h = soleY - headTopY;
+  lim.neckY = headTopY + o.neckFraction * h;
+  lim.armpitY = headTopY + o.armpitFraction * h;
+  lim.crotchY = headTopY + o.crotchFraction * h;
+  return lim;
+}
+
 struct Prepared {
   cv::Mat mask;  // 0/255
   std::vector<cv::Point> chain;
@@ -315,7 +317,7 @@ bool prepare(const ViewSilhouette& v, ViewFeatures* out, Prepared* pr) {
 Walk canonicalWalk(const Prepared& pr, const FeatureOptions& o) {
   Walk w;
   const int n = static_cast<int>(pr.chain.size());
-  const bool reverse = signedArea(pr.chain) > 0;
+  const bool reverse = cv::contourArea(pr.chain, /*oriented=*/true) > 0;
   w.p.resize(static_cast<size_t>(n));
   w.orig.resize(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) {
@@ -702,12 +704,7 @@ void detectFrontBack(const FeatureOptions& o, const Prepared& pr, ViewFeatures* 
               "the capture pose.");
     out->status = FeatureStatus::kPartial;
     // Fall back to rows from proportions only.
-    out->limits.headTopY = head.y - 0.5;
-    out->limits.soleY = sole + 0.5;
-    const double h = out->limits.soleY - out->limits.headTopY;
-    out->limits.neckY = out->limits.headTopY + o.neckFraction * h;
-    out->limits.armpitY = out->limits.headTopY + o.armpitFraction * h;
-    out->limits.crotchY = out->limits.headTopY + o.crotchFraction * h;
+    out->limits = proportionalLimits(head.y - 0.5, sole + 0.5, o);
     labelByRows(pr.mask, out->limits, BodyPart::kTorso, pr.box, &out->labels);
     return;
   }
@@ -995,11 +992,10 @@ void detectSide(const FeatureOptions& o, const Prepared& pr, const Camera* camer
   for (int y = static_cast<int>(pr.box.y + 0.70 * H); y < static_cast<int>(pr.box.y + 0.90 * H);
        ++y) {
     const uint8_t* m = pr.mask.ptr<uint8_t>(y);
-    int first = -1, last = -1, widestGap = 0;
+    int last = -1, widestGap = 0;
     for (int x = pr.box.x; x < pr.box.br().x; ++x) {
       if (!m[x]) continue;
       if (last >= 0) widestGap = std::max(widestGap, x - last - 1);
-      if (first < 0) first = x;
       last = x;
     }
     ++rows;
@@ -1034,13 +1030,7 @@ void detectSide(const FeatureOptions& o, const Prepared& pr, const Camera* camer
            w.orig[static_cast<size_t>(w.wrap(iToe))]);
   setPoint(out, heel, onBoundary(w.at(iHeel), {-fwdX, 1}), conf, !feetCut,
            w.orig[static_cast<size_t>(w.wrap(iHeel))]);
-  PartLimits& lim = out->limits;
-  lim.headTopY = out->point(Landmark::kHeadTop).pixel.y;
-  lim.soleY = sole + 0.5;
-  const double h = lim.soleY - lim.headTopY;
-  lim.neckY = lim.headTopY + o.neckFraction * h;
-  lim.armpitY = lim.headTopY + o.armpitFraction * h;
-  lim.crotchY = lim.headTopY + o.crotchFraction * h;
+  out->limits = proportionalLimits(out->point(Landmark::kHeadTop).pixel.y, sole + 0.5, o);
 }
 
 // The far foot of a side view. Seen from the side and above, it stands higher in the image
@@ -1109,8 +1099,7 @@ void labelFarFoot(const Prepared& pr, const FeatureOptions& o, ViewFeatures* out
 // the far foot where it shows.
 // The thigh's top rises from the buttock (the pelvis's, as in back views) at the back to the
 // hip's front, as in front views.
-void labelSide(const Prepared& pr, const FeatureOptions& o0, ViewFeatures* out) {
-  const FeatureOptions& o = o0;
+void labelSide(const Prepared& pr, const FeatureOptions& o, ViewFeatures* out) {
   out->labels.setTo(0);
   const bool left = out->role == ViewRole::kLeft;
   const BodyPart leg = left ? BodyPart::kLeftLeg : BodyPart::kRightLeg;
@@ -1128,7 +1117,8 @@ void labelSide(const Prepared& pr, const FeatureOptions& o0, ViewFeatures* out) 
     x1 = x;
   }
   if (x0 < 0 || x1 <= x0) return;
-  for (int y = std::max(pr.box.y, static_cast<int>(lim.crotchY)); y < std::min(crotchY, double(pr.box.br().y)); ++y) {
+  const int yEnd = static_cast<int>(std::min(std::ceil(crotchY), double(pr.box.br().y)));
+  for (int y = std::max(pr.box.y, static_cast<int>(lim.crotchY)); y < yEnd; ++y) {
     const uint8_t* m = pr.mask.ptr<uint8_t>(y);
     uint8_t* l = out->labels.ptr<uint8_t>(y);
     for (int x = pr.box.x; x < pr.box.br().x; ++x) {
