@@ -545,10 +545,13 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   // the key's colour cut the person across), are joined to the largest, piece by piece.
   std::vector<char> joined(blobs.size(), 0);
   std::vector<cv::Rect> rects(blobs.size());
-  std::vector<std::vector<cv::Point>> samples(blobs.size());  // of each blob's border
+  // Points of the border of each large blob but the person's, to tell at the end whether it
+  // became part of the person (m.contours is reused before then).
+  std::vector<std::vector<cv::Point>> samples(blobs.size());
   for (size_t i = 0; i < blobs.size(); ++i) {
     const auto& c = m.contours[static_cast<size_t>(blobs[i].index)];
     rects[i] = cv::boundingRect(c);
+    if (i == 0 || blobs[i].area < o.secondBlobFraction * personApprox) continue;
     for (size_t k = 0; k < 16; ++k) samples[i].push_back(c[k * c.size() / 16]);
   }
   joined[0] = 1;
