@@ -163,6 +163,33 @@ void rawThroughput(benchmark::State& state, size_t size, bool tcp) {
 
 int rttCount(size_t size) { return size <= 1024 ? 5000 : 500; }
 
+// Each round trip timed on its own. A preemption on a shared machine lengthens a few round
+// trips by a time slice, which moves a mean a lot and the median not at all: rtt_us is the
+// median round trip, rtt_p99_us shows the tail, and the iteration time is their sum.
+class RoundTrips {
+ public:
+  explicit RoundTrips(int n) { us_.reserve(static_cast<size_t>(n)); }
+  void add(Clock::time_point start) {
+    us_.push_back(std::chrono::duration<double, std::micro>(Clock::now() - start).count());
+  }
+  void report(benchmark::State& state) {
+    double total = 0;
+    for (double u : us_) total += u;
+    state.SetIterationTime(total * 1e-6);
+    state.counters["rtt_us"] = quantile(0.5);
+    state.counters["rtt_p99_us"] = quantile(0.99);
+  }
+
+ private:
+  double quantile(double q) {
+    if (us_.empty()) return 0;
+    auto k = us_.begin() + static_cast<std::ptrdiff_t>(q * static_cast<double>(us_.size() - 1));
+    std::nth_element(us_.begin(), k, us_.end());
+    return *k;
+  }
+  std::vector<double> us_;
+};
+
 void modelcapLatency(benchmark::State& state, size_t size, bool tcp) {
   setTransport(tcp);
   const int n = rttCount(size);
@@ -175,9 +202,8 @@ void modelcapLatency(benchmark::State& state, size_t size, bool tcp) {
     Node echoNode(nodeOpts("bench_echo"));
     auto back = echoNode.advertise<msgs::Blob>(pong);
     std::atomic<bool> stop{false};
-    auto echoSub = echoNode.subscribe<msgs::Blob>(ping, [&](const msgs::Blob& b, const MessageInfo&) {
-      (void)back->publish(b);
-    });
+    auto echoSub = echoNode.subscribe<msgs::Blob>(
+        ping, [&](const msgs::Blob& b, const MessageInfo&) { (void)back->publish(b); });
     Node mainNode(nodeOpts("bench_ping"));
     int got = 0;
     auto sub = mainNode.subscribe<msgs::Blob>(pong, [&](const msgs::Blob& b, const MessageInfo&) {
@@ -189,17 +215,17 @@ void modelcapLatency(benchmark::State& state, size_t size, bool tcp) {
     // Warm up: both directions connected.
     (void)out->publish(blob);
     mainNode.spinUntil([&] { return got >= 1; }, 20000);
-    auto t0 = Clock::now();
+    RoundTrips rt(n);
     for (int i = 0; i < n; ++i) {
+      auto t0 = Clock::now();
       int want = got + 1;
       (void)out->publish(blob);
       while (got < want) mainNode.spinOnce(100);
+      rt.add(t0);
     }
-    double secs = std::chrono::duration<double>(Clock::now() - t0).count();
     stop = true;
     echo.join();
-    state.SetIterationTime(secs);
-    state.counters["rtt_us"] = secs / n * 1e6;
+    rt.report(state);
   }
 }
 
@@ -235,23 +261,26 @@ void rawLatency(benchmark::State& state, size_t size, bool tcp) {
         (void)pongPub.send(r, zmq::send_flags::none);
       }
     });
-    auto t0 = Clock::now();
+    RoundTrips rt(n);
     for (int i = 0; i < n; ++i) {
+      auto t0 = Clock::now();
       zmq::message_t m(size);
       std::memcpy(m.data(), payload.data(), size);
       (void)pingPub.send(m, zmq::send_flags::none);
       zmq::message_t r;
       (void)pongSub.recv(r);
       benchmark::DoNotOptimize(touch(r.data(), r.size()));
+      rt.add(t0);
     }
-    double secs = std::chrono::duration<double>(Clock::now() - t0).count();
     echo.join();
-    state.SetIterationTime(secs);
-    state.counters["rtt_us"] = secs / n * 1e6;
+    rt.report(state);
   }
 }
 
 constexpr int kRepetitions = 5;
+// Round trips swing most with where the scheduler puts the four busy threads (two
+// callbacks, two ZeroMQ I/O threads) on a small shared machine: more, shorter samples.
+constexpr int kLatencyRepetitions = 9;
 
 struct Size {
   const char* name;
@@ -275,10 +304,11 @@ void registerAll() {
     for (const auto& s : latSizes) {
       std::string c = std::string("latency/modelcap/") + tr + "/" + s.name;
       std::string b = std::string("latency/raw/") + tr + "/" + s.name;
-      benchmark::RegisterBenchmark(b.c_str(), rawLatency, s.bytes, tcp)->UseManualTime()->Iterations(1)->Repetitions(kRepetitions)->ReportAggregatesOnly(true);
-      benchmark::RegisterBenchmark(c.c_str(), modelcapLatency, s.bytes, tcp)->UseManualTime()->Iterations(1)->Repetitions(kRepetitions)->ReportAggregatesOnly(true);
+      benchmark::RegisterBenchmark(b.c_str(), rawLatency, s.bytes, tcp)->UseManualTime()->Iterations(1)->Repetitions(kLatencyRepetitions)->ReportAggregatesOnly(true);
+      benchmark::RegisterBenchmark(c.c_str(), modelcapLatency, s.bytes, tcp)->UseManualTime()->Iterations(1)->Repetitions(kLatencyRepetitions)->ReportAggregatesOnly(true);
       // Round trip = two one-way trips: the allowance is 1.2x + 10 us each way.
-      bench::addRatio({str(tr, " round trip ", s.name, " (us)"), c, b, "rtt_us", false, 1.2, 20.0});
+      bench::addRatio({str(tr, " round trip ", s.name, " median (us)"), c, b, "rtt_us", false, 1.2, 20.0});
+      bench::addRatio({str(tr, " round trip ", s.name, " p99 (us)"), c, b, "rtt_p99_us", false});
     }
   }
 }
