@@ -496,12 +496,25 @@ TEST(BadInput, SeveralBlobsArePassedOn) {
 
 TEST(BadInput, KeyColouredClothesArePassedOn) {
   ViewSilhouette v = silhouetteOf(drawFigure({}));
-  v.joinedPieces = true;
+  v.keyColouredClothes = true;
   ViewFeatures f;
   FeatureDetector().detectView(v, &f);
   EXPECT_TRUE(f.flags & kFeatureKeyColouredClothes);
   EXPECT_EQ(f.status, FeatureStatus::kOk) << f.reason;  // a doubt about the outline only
   EXPECT_NE(f.reason.find("key's colour"), std::string::npos) << f.reason;
+}
+
+TEST(BadInput, APersonInPiecesIsPartialAndSaysWhy) {
+  ViewSilhouette v = silhouetteOf(drawFigure({}));
+  v.cameApart = true;
+  v.keyColouredClothes = true;
+  ViewFeatures f;
+  FeatureDetector().detectView(v, &f);
+  EXPECT_TRUE(f.flags & kFeatureInPieces);
+  EXPECT_FALSE(f.flags & kFeatureSeveralBlobs);  // not "a second person"
+  EXPECT_EQ(f.status, FeatureStatus::kPartial) << f.reason;
+  EXPECT_NE(f.reason.find("fell into pieces"), std::string::npos) << f.reason;
+  EXPECT_EQ(f.reason.find("second person"), std::string::npos) << f.reason;
 }
 
 // The evaluation over a capture folder written by the studio: the report holds every table

@@ -229,6 +229,52 @@ TEST(Segment, KeyColouredStripesAreFilled) {
   EXPECT_EQ(seg.mask.at<uint8_t>(pixelOf(frontCamera(), {0.0, 0.5, 0.0})), 0);  // legs' gap
 }
 
+// A shirt of light blue and dark teal stripes, both close to the key's colour (subject 81
+// of the studio): the light ones are within the standard tolerance of the key, so the person
+// falls into pieces. On a screen whose spread allows it, the tighter second try brings it back.
+RenderMesh stripedShirtPerson() {
+  RenderMesh m = blockPerson();
+  bool light = true;
+  for (float y = 0.93f; y < 1.47f; y += 0.045f, light = !light) {
+    const cv::Vec3b c = light ? cv::Vec3b(214, 122, 34) : cv::Vec3b(115, 74, 31);
+    appendMesh(m, colouredBox({-0.19f, y, -0.11f}, {0.19f, y + 0.045f, 0.11f}, c));
+  }
+  return m;
+}
+
+TEST(Segment, ClothesCloseToTheKeyAreKeyedTighterOnACleanScreen) {
+  const RenderMesh m = stripedShirtPerson();
+  Segmentation seg;
+  const auto r = checkScene("key_like_shirt", m, RealismOptions::studio(9), &seg);
+  EXPECT_GE(r.iou, 0.97) << seg.reason;
+  EXPECT_TRUE(seg.flags & kFlagKeyLikeClothes) << seg.reason;
+  EXPECT_FALSE(seg.flags & kFlagCameApart) << seg.reason;
+  EXPECT_NE(seg.reason.find("tighter tolerance"), std::string::npos) << seg.reason;
+  EXPECT_EQ(seg.mask.at<uint8_t>(pixelOf(frontCamera(), openGapPoint())), 0);
+  // At the standard tolerance alone the person falls apart, and says so.
+  SegmenterOptions fixed;
+  fixed.weakNoiseFactor = 0;
+  Segmentation apart;
+  Segmenter s(fixed);
+  s.segment(renderScene(m, RealismOptions::studio(9)).colour, &apart);
+  EXPECT_TRUE(apart.flags & (kFlagCameApart | kFlagSeveralBlobs)) << apart.reason;
+  EXPECT_FALSE(apart.flags & kFlagKeyLikeClothes);
+  EXPECT_LT(maskIou(apart.mask, renderScene(m, RealismOptions::studio(9)).mask), 0.9);
+}
+
+TEST(Segment, ANoisyScreenKeepsTheStandardTolerance) {
+  // The harsh preset's noise reaches the standard tolerance: no tighter try, whatever the
+  // clothes, as the backdrop's own pixels (and shadows) would pass it.
+  Segmentation seg;
+  Segmenter s;
+  s.segment(renderScene(stripedShirtPerson(), RealismOptions::harsh(9)).colour, &seg);
+  EXPECT_FALSE(seg.flags & kFlagKeyLikeClothes) << seg.reason;
+  // A person without such clothes never gets the tighter try, even on a clean screen.
+  Segmentation plain;
+  s.segment(renderScene(blockPerson(), RealismOptions::studio(9)).colour, &plain);
+  EXPECT_FALSE(plain.flags & kFlagKeyLikeClothes) << plain.reason;
+}
+
 TEST(Segment, TwoPeopleSideBySideAreNotJoined) {
   RenderMesh two = blockPerson(-0.45f);
   appendMesh(two, blockPerson(0.45f));

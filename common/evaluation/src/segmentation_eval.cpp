@@ -181,7 +181,8 @@ Result<std::vector<ViewEvaluation>> evaluateCapture(const std::string& dir,
       s.segmenterReason = seg.reason;
       s.touchesBorder = seg.flags & kFlagTouchesBorder;
       s.severalBlobs = seg.flags & kFlagSeveralBlobs;
-      s.joinedPieces = seg.flags & kFlagJoinedPieces;
+      s.keyColouredClothes = seg.flags & (kFlagJoinedPieces | kFlagKeyLikeClothes);
+      s.cameApart = seg.flags & kFlagCameApart;
     }
     std::vector<ViewFeatures> feats;
     detector.detect(sil, &feats);

@@ -304,12 +304,19 @@ bool prepare(const ViewSilhouette& v, ViewFeatures* out, Prepared* pr) {
               "There are other large blobs besides the person (a second person or an object "
               "in front of the screen?): the features are those of the largest one.");
   }
-  if (v.joinedPieces) {
+  if (v.cameApart) {
+    out->flags |= kFeatureInPieces | kFeatureKeyColouredClothes;
+    addReason(out,
+              "The person fell into pieces against the screen (clothes the colour of the "
+              "screen?): the features are those of the largest piece, not of the whole "
+              "person; wear clothes without the key's colour.");
+  } else if (v.keyColouredClothes) {
     out->flags |= kFeatureKeyColouredClothes;
     addReason(out,
-              "The segmenter filled bands of the key's colour across the person (a belt or "
-              "stripes the colour of the screen): the outline may be off there; clothes "
-              "without the key's colour give the best model.");
+              "The person's clothes are close to the key's colour (a belt or stripes the "
+              "colour of the screen): the segmenter filled bands or keyed tighter, so the "
+              "outline may be off there; clothes without the key's colour give the best "
+              "model.");
   }
   return true;
 }
@@ -1138,7 +1145,7 @@ void finishStatus(ViewFeatures* out) {
   for (Landmark l : out->reported) all = all && out->point(l).found;
   const uint32_t doubts = kFeatureNoArmpitGap | kFeatureNoCrotchGap | kFeatureCutByBorder |
                           kFeatureNoReference | kFeatureImplausibleShape | kFeatureObliqueView |
-                          kFeatureStride;
+                          kFeatureStride | kFeatureInPieces;
   out->status = all && !(out->flags & doubts) ? FeatureStatus::kOk : FeatureStatus::kPartial;
   if (out->reason.empty()) out->reason = "ok";
 }

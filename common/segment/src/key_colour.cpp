@@ -51,7 +51,8 @@ double chromaDistance(cv::Vec3b bgr, cv::Vec3b key, double darkBias) {
   return std::sqrt(d2 / g2);
 }
 
-Result<cv::Vec3b> estimateKeyColour(const cv::Mat& bgr, int borderPx, double minSaturation) {
+Result<cv::Vec3b> estimateKeyColour(const cv::Mat& bgr, int borderPx, double minSaturation,
+                                    std::vector<cv::Vec3b>* strip) {
   if (bgr.empty() || bgr.type() != CV_8UC3) {
     return invalidArgument("estimateKeyColour: need a non-empty CV_8UC3 image");
   }
@@ -77,8 +78,10 @@ Result<cv::Vec3b> estimateKeyColour(const cv::Mat& bgr, int borderPx, double min
   };
   std::vector<Sample> samples;
   samples.reserve(4096);
+  if (strip) strip->clear();
   forBorder(bgr, borderPx, step, [&](const cv::Vec3b& p) {
     ++total;
+    if (strip) strip->push_back(p);
     int bi, gi;
     if (!binOf(p, &bi, &gi)) return;
     ++hist[bi * kBins + gi];

@@ -150,6 +150,11 @@ Status SegmenterOptions::validate() const {
         str("segmenter: need 0 <= keyLikeThreshold < weakThreshold <= strongThreshold <= 1 (got ",
             keyLikeThreshold, ", ", weakThreshold, ", ", strongThreshold, ")"));
   }
+  if (!(weakNoiseFactor >= 0) || !(minWeakThreshold > keyLikeThreshold)) {
+    return invalidArgument(str("segmenter: need weakNoiseFactor >= 0 and minWeakThreshold > "
+                               "keyLikeThreshold (got ", weakNoiseFactor, ", ", minWeakThreshold,
+                               ", ", keyLikeThreshold, ")"));
+  }
   if (!(plateChromaGain > 0) || !(plateLumaGain > 0) || !in01(plateShadowTolerance) ||
       !(plateHighlightTolerance >= 0)) {
     return invalidArgument("segmenter: plate gains must be > 0, tolerances >= 0 (shadow <= 1)");
@@ -188,8 +193,12 @@ Status SegmenterOptions::validate() const {
 
 struct Segmenter::Impl {
   SegmenterOptions o;
-  // Chroma-key tables, indexed by lutIndex: class (0 / weak / strong) and soft alpha.
+  // Chroma-key tables, indexed by lutIndex: class (0 / weak / strong), soft alpha, and the
+  // chroma distance the class comes from.
   std::vector<uint8_t> lutClass, lutAlpha;
+  std::vector<float> lutDistance;
+  double weak = 0;  // the weak threshold lutClass holds: weakThreshold but during a retry
+  std::vector<cv::Vec3b> strip;  // the border strip the key came from
   bool hasLut = false;
   cv::Vec3b lutKey{0, 0, 0};
   std::array<double, 3> lutKeyChroma{0, 0, 0};
@@ -202,7 +211,7 @@ struct Segmenter::Impl {
   std::vector<cv::Vec4i> hierarchy;
 
   uint8_t classOf(double d) const {
-    return d >= o.strongThreshold ? kClassStrong : (d >= o.weakThreshold ? kClassWeak : 0);
+    return d >= o.strongThreshold ? kClassStrong : (d >= weak ? kClassWeak : 0);
   }
   uint8_t alphaOf(double d) const {
     const double a = (d - o.keyLikeThreshold) / (o.strongThreshold - o.keyLikeThreshold);
@@ -212,6 +221,7 @@ struct Segmenter::Impl {
   void buildLut(cv::Vec3b key) {
     lutClass.resize(kLutSize);
     lutAlpha.resize(kLutSize);
+    lutDistance.resize(kLutSize);
     const double e = o.darkBias;
     const auto k = chromaticity(key, e);
     const double g = std::max(1e-9, greyDistance(k));
@@ -226,6 +236,7 @@ struct Segmenter::Impl {
           const double db = vb / s - k[0], dg = vg / s - k[1], dr = vr / s - k[2];
           const double d = std::sqrt(db * db + dg * dg + dr * dr) / g;
           const int i = (b << (2 * kLutBits)) | (gi << kLutBits) | r;
+          lutDistance[i] = static_cast<float>(d);
           lutClass[i] = classOf(d);
           lutAlpha[i] = alphaOf(d);
         }
@@ -242,6 +253,30 @@ struct Segmenter::Impl {
     for (int c = 0; c < 3; ++c) d2 += (k[c] - lutKeyChroma[c]) * (k[c] - lutKeyChroma[c]);
     if (!hasLut || std::sqrt(d2) > o.keyRetuneTolerance) buildLut(key);
   }
+
+  // The tightest weak threshold the screen allows: weakNoiseFactor x the 99th percentile of
+  // the border strip's chroma distance under the current key (as the table has it, so the
+  // two agree), within [minWeakThreshold, weakThreshold].
+  double tightWeak() {
+    if (o.weakNoiseFactor <= 0 || strip.size() < 100 || plateMode()) return o.weakThreshold;
+    std::vector<float>& d = noiseScratch;
+    d.resize(strip.size());
+    for (size_t i = 0; i < strip.size(); ++i) d[i] = lutDistance[lutIndex(&strip[i][0])];
+    auto q = d.begin() + static_cast<std::ptrdiff_t>(0.99 * static_cast<double>(d.size() - 1));
+    std::nth_element(d.begin(), q, d.end());
+    return std::clamp(o.weakNoiseFactor * *q, std::min(o.minWeakThreshold, o.weakThreshold),
+                      o.weakThreshold);
+  }
+  // Rebuilds the class table for weak threshold w.
+  void setWeak(double w) {
+    if (w == weak) return;
+    weak = w;
+    for (int i = 0; i < kLutSize; ++i) lutClass[i] = classOf(lutDistance[i]);
+  }
+  // Steps 2-7 of segment(): the person from the classes of the current tables.
+  void segmentPerson(const cv::Mat& bgr, Segmentation* out);
+  Segmentation retry;  // scratch of the tighter second try
+  std::vector<float> noiseScratch;
 
   // Clean-plate difference score of pixel c against plate pixel p (0 = background).
   double plateScore(const uint8_t* c, const uint8_t* p) const {
@@ -396,6 +431,7 @@ Segmenter::Segmenter(const SegmenterOptions& options) : impl_(std::make_unique<I
   const Status s = options.validate();
   MC_CHECK(s.isOk(), s.message().c_str());
   impl_->o = options;
+  impl_->weak = options.weakThreshold;
   if (options.method == SegmentMethod::kChromaKey) impl_->buildLut(options.keyColour);
 }
 Segmenter::~Segmenter() = default;
@@ -450,11 +486,13 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
                                     ", ", bgr.channels(), " channels)");
     return;
   }
+  // The mask stays empty (all background) on the early returns below.
   out->mask.create(bgr.size(), CV_8U);
-  out->mask.setTo(0);
   out->flags = kFlagEmpty;
+  auto emptyMask = [&] { out->mask.setTo(0); };
 
   if (static_cast<int64_t>(bgr.cols) * bgr.rows < o.minPersonAreaPx) {
+    emptyMask();
     out->status = SegmentStatus::kNoPerson;
     out->reason = str("no person: the image (", bgr.cols, "x", bgr.rows,
                       ") is smaller than min person area ", o.minPersonAreaPx, " px");
@@ -464,6 +502,7 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   // 1. Key colour / plate.
   if (m.plateMode()) {
     if (m.plate.empty() || m.plate.size() != bgr.size()) {
+      emptyMask();
       out->status = SegmentStatus::kBadKey;
       out->reason = m.plate.empty() ? "bad key: plate difference mode without a clean plate"
                                     : str("bad key: clean plate is ", m.plate.cols, "x",
@@ -473,8 +512,9 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   } else {
     cv::Vec3b key = o.keyColour;
     if (o.keyMode == KeyMode::kAuto) {
-      auto est = estimateKeyColour(bgr, o.keyBorderPx, o.minKeySaturation);
+      auto est = estimateKeyColour(bgr, o.keyBorderPx, o.minKeySaturation, &m.strip);
       if (!est) {
+        emptyMask();
         out->status = SegmentStatus::kBadKey;
         out->reason = str("bad key: ", est.status().message());
         return;
@@ -482,6 +522,7 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
       key = *est;
     } else if (o.keyMode == KeyMode::kPlate) {
       if (!m.plateKeyValid) {
+        emptyMask();
         out->status = SegmentStatus::kBadKey;
         out->reason = "bad key: key mode 'plate' without a clean plate";
         return;
@@ -491,6 +532,51 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
     m.ensureLut(key);
     out->keyColour = m.lutKey;
   }
+
+  m.segmentPerson(bgr, out);
+  // A person in pieces at the standard tolerance, on a screen clean enough for a tighter one:
+  // clothes close to the key's colour (light blue stripes on a blue screen) that the spread of
+  // this screen tells from it. The tighter try is kept when the person comes out in fewer
+  // pieces; elsewhere it is never used, as shadows on the floor pass a tight tolerance too.
+  if (o.keyMode == KeyMode::kAuto && !m.plateMode() &&
+      (out->flags & (kFlagSeveralBlobs | kFlagJoinedPieces | kFlagCameApart))) {
+    const double standard = m.weak, tight = m.tightWeak();
+    if (tight < standard - 0.01) {
+      m.setWeak(tight);
+      m.retry.keyColour = out->keyColour;
+      m.segmentPerson(bgr, &m.retry);
+      m.setWeak(standard);
+      auto inPieces = [](const Segmentation& s) {
+        return (s.flags & kFlagCameApart ? 4 : 0) + (s.flags & kFlagSeveralBlobs ? 2 : 0) +
+               (s.flags & kFlagJoinedPieces ? 1 : 0);
+      };
+      if (m.retry.status == SegmentStatus::kOk && inPieces(m.retry) < inPieces(*out)) {
+        std::swap(*out, m.retry);
+        out->flags |= kFlagKeyLikeClothes;
+        const std::string why =
+            str("clothes close to the key's colour: segmented with a tighter tolerance (weak "
+                "threshold ", std::lround(tight * 100) / 100.0, " instead of ", standard,
+                ", as this screen's spread allows); avoid clothes in the key's colour");
+        out->reason = out->reason == "ok" ? why : why + "; " + out->reason;
+      }
+    }
+  }
+}
+
+void Segmenter::Impl::segmentPerson(const cv::Mat& bgr, Segmentation* out) {
+  Impl& m = *this;
+  const SegmenterOptions& o = m.o;
+  out->status = SegmentStatus::kBadInput;
+  out->flags = kFlagEmpty;
+  out->chain.clear();
+  out->chainCode.clear();
+  out->bbox = cv::Rect();
+  out->area = 0;
+  out->blobs = 0;
+  out->alpha.release();
+  out->despilled.release();
+  out->mask.create(bgr.size(), CV_8U);
+  out->mask.setTo(0);
 
   // 2. Per-pixel class, 3. seeded blobs.
   m.classify(bgr);
@@ -697,7 +783,7 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   if (dropped > 0) {
     // The clean-up cut the person apart (thin links between its pieces, e.g. stripes of the
     // key's colour across the body): the largest piece is kept.
-    out->flags |= kFlagSeveralBlobs;
+    out->flags |= kFlagCameApart;
     reasons.push_back(str("the person came apart into ", dropped + 1,
                           " large pieces (stripes or bands the colour of the screen across the "
                           "body?): only the largest is kept; avoid clothes in the key's colour"));

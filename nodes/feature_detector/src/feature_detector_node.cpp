@@ -25,6 +25,7 @@ static_assert(uint32_t{kFeatureObliqueView} == uint32_t{msgs::BodyFeatures::FLAG
 static_assert(uint32_t{kFeatureKeyColouredClothes} ==
               uint32_t{msgs::BodyFeatures::FLAG_KEY_COLOURED_CLOTHES});
 static_assert(uint32_t{kFeatureStride} == uint32_t{msgs::BodyFeatures::FLAG_STRIDE});
+static_assert(uint32_t{kFeatureInPieces} == uint32_t{msgs::BodyFeatures::FLAG_IN_PIECES});
 static_assert(static_cast<int>(BodyPart::kRightLeg) == msgs::BodyFeatures::PART_RIGHT_LEG);
 
 constexpr size_t kDoneMemory = 64;         // detected sets remembered to spot late silhouettes
@@ -598,7 +599,9 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::detectSet(
     in.segmenterReason = sil.reason();
     in.touchesBorder = (sil.flags() & msgs::Silhouette::FLAG_TOUCHES_BORDER) != 0;
     in.severalBlobs = (sil.flags() & msgs::Silhouette::FLAG_SEVERAL_BLOBS) != 0;
-    in.joinedPieces = (sil.flags() & msgs::Silhouette::FLAG_JOINED_PIECES) != 0;
+    in.keyColouredClothes = (sil.flags() & (msgs::Silhouette::FLAG_JOINED_PIECES |
+                                            msgs::Silhouette::FLAG_KEY_LIKE_CLOTHES)) != 0;
+    in.cameApart = (sil.flags() & msgs::Silhouette::FLAG_CAME_APART) != 0;
     item.chainLength = static_cast<int>(in.chain.size());
     item.input = static_cast<int>(inputs.size());
     inputs.push_back(std::move(in));

@@ -16,6 +16,8 @@ static_assert(uint32_t{kFlagTouchesBorder} == uint32_t{msgs::Silhouette::FLAG_TO
 static_assert(uint32_t{kFlagSeveralBlobs} == uint32_t{msgs::Silhouette::FLAG_SEVERAL_BLOBS});
 static_assert(uint32_t{kFlagImplausibleArea} == uint32_t{msgs::Silhouette::FLAG_IMPLAUSIBLE_AREA});
 static_assert(uint32_t{kFlagJoinedPieces} == uint32_t{msgs::Silhouette::FLAG_JOINED_PIECES});
+static_assert(uint32_t{kFlagKeyLikeClothes} == uint32_t{msgs::Silhouette::FLAG_KEY_LIKE_CLOTHES});
+static_assert(uint32_t{kFlagCameApart} == uint32_t{msgs::Silhouette::FLAG_CAME_APART});
 
 namespace {
 
@@ -96,6 +98,11 @@ Result<SegmenterNodeOptions> declareSegmenterParams(ParamSet& p) {
                                 "chroma distance from the key (0 key, 1 grey) of certain subject");
   s.weakThreshold =
       p.declare("weak_threshold", s.weakThreshold, "chroma distance grown from the seeds");
+  s.weakNoiseFactor = p.declare("weak_noise_factor", s.weakNoiseFactor,
+                                "key_mode auto: weak threshold = this x the 99th percentile of "
+                                "the border strip's chroma distance (0 = fixed weak_threshold)");
+  s.minWeakThreshold = p.declare("min_weak_threshold", s.minWeakThreshold,
+                                 "lowest weak threshold the backdrop's spread may give");
   s.keyLikeThreshold = p.declare("key_like_threshold", s.keyLikeThreshold,
                                  "below: looks like the key (hole test, alpha 0)");
   s.darkBias = p.declare("dark_bias", s.darkBias, "grey levels added before chromaticity");

@@ -106,6 +106,7 @@ enum FeatureFlag : uint32_t {
   kFeatureObliqueView = 1u << 6,  // the camera is > kMaxRoleAngleDeg from its role
   kFeatureKeyColouredClothes = 1u << 7,  // the segmenter filled bands of the key's colour
   kFeatureStride = 1u << 8,  // side view: the feet apart front to back (a step)
+  kFeatureInPieces = 1u << 9,  // the segmenter kept only the largest piece of the person
 };
 inline constexpr double kMaxRoleAngleDeg = 30.0;
 
@@ -160,7 +161,9 @@ struct ViewSilhouette {
   std::string segmenterReason;
   bool touchesBorder = false;  // segmenter flags (also checked here)
   bool severalBlobs = false;
-  bool joinedPieces = false;  // bands of the key's colour were filled (clothes in its colour)
+  // Clothes close to the key's colour: bands of it were filled, or a tighter tolerance used.
+  bool keyColouredClothes = false;
+  bool cameApart = false;  // the person fell into pieces; the mask is the largest one
 };
 
 struct FeatureOptions {

@@ -55,6 +55,14 @@ struct SegmenterOptions {
   double strongThreshold = 0.5;    // seeds: certainly the subject
   double weakThreshold = 0.22;     // grown from the seeds
   double keyLikeThreshold = 0.12;  // below: "looks like the key" (hole test, soft alpha 0)
+  // kAuto key, a person in pieces (kFlagSeveralBlobs, kFlagJoinedPieces): clothes close to
+  // the key's colour. On a screen clean enough, a second try with the weak threshold at
+  // weakNoiseFactor x the 99th percentile of the border strip's chroma distance (within
+  // [minWeakThreshold, weakThreshold]) is kept when the person comes out in fewer pieces,
+  // with kFlagKeyLikeClothes. Not used otherwise: shadows on the floor pass it too.
+  // 0 = never.
+  double weakNoiseFactor = 1.5;
+  double minWeakThreshold = 0.14;
 
   // kPlateDifference: score = max(chroma distance * plateChromaGain,
   //   luminance change outside [1 - plateShadowTolerance, 1 + plateHighlightTolerance]
@@ -116,6 +124,8 @@ enum SegmentFlag : uint32_t {
   kFlagSeveralBlobs = 1u << 2,     // other large blobs besides the person
   kFlagImplausibleArea = 1u << 3,  // area fraction outside [minAreaFraction, maxAreaFraction]
   kFlagJoinedPieces = 1u << 4,     // pieces split by key-coloured bands were joined
+  kFlagKeyLikeClothes = 1u << 5,   // clothes close to the key: a tighter tolerance was used
+  kFlagCameApart = 1u << 6,        // the person fell into pieces: the largest one is kept
 };
 
 // One segmented frame. Pixel coordinates: OpenCV's (x = column, y = row).
@@ -169,7 +179,9 @@ class Segmenter {
 // Robust key colour of an image: the mode of the chromaticity of the pixels in a border
 // strip `borderPx` wide (or of the whole image when borderPx <= 0), then the mean BGR of the
 // pixels near that mode. Fails when too few pixels are bright and saturated enough.
-Result<cv::Vec3b> estimateKeyColour(const cv::Mat& bgr, int borderPx, double minSaturation = 0.08);
+// `strip`, when given, receives the pixels of the strip that were looked at.
+Result<cv::Vec3b> estimateKeyColour(const cv::Mat& bgr, int borderPx, double minSaturation = 0.08,
+                                    std::vector<cv::Vec3b>* strip = nullptr);
 
 // Normalised chroma distance of `bgr` from `key` (see the top of this file).
 double chromaDistance(cv::Vec3b bgr, cv::Vec3b key, double darkBias = 4.0);
