@@ -275,6 +275,23 @@ TEST(Segment, ANoisyScreenKeepsTheStandardTolerance) {
   EXPECT_FALSE(plain.flags & kFlagKeyLikeClothes) << plain.reason;
 }
 
+TEST(Segment, AForearmCutOffByAKeyColouredSleeveIsNotLostSilently) {
+  // The upper arm and the shoulder in the key's colour: the forearm is a piece of its own,
+  // 4-5 % of the person, beside the torso (not stacked, so not joined). It is left out of the
+  // mask, and the flag and the reason say that the person came apart.
+  RenderMesh m = blockPerson();
+  const cv::Vec3b key(190, 80, 30);
+  appendMesh(m, colouredBox({0.245f, 1.18f, -0.055f}, {0.335f, 1.485f, 0.055f}, key));
+  appendMesh(m, colouredBox({0.165f, 1.395f, -0.055f}, {0.335f, 1.485f, 0.055f}, key));
+  Segmentation seg;
+  Segmenter s;
+  s.segment(renderScene(m, RealismOptions::studio(4)).colour, &seg);
+  ASSERT_EQ(seg.status, SegmentStatus::kOk) << seg.reason;
+  EXPECT_TRUE(seg.flags & kFlagCameApart) << seg.reason;
+  EXPECT_NE(seg.reason.find("came apart"), std::string::npos) << seg.reason;
+  EXPECT_EQ(seg.mask.at<uint8_t>(pixelOf(frontCamera(), {0.29, 1.0, 0.06})), 0);  // forearm
+}
+
 TEST(Segment, TwoPeopleSideBySideAreNotJoined) {
   RenderMesh two = blockPerson(-0.45f);
   appendMesh(two, blockPerson(0.45f));

@@ -778,15 +778,16 @@ void Segmenter::Impl::segmentPerson(const cv::Mat& bgr, Segmentation* out) {
     if (m.hierarchy[i][3] >= 0) continue;
     ++outers;
     const double a = cv::contourArea(m.contours[i]) + m.contours[i].size() / 2.0;
-    if (i != outer && a >= o.secondBlobFraction * outerArea) ++dropped;
+    // Pieces the size of a forearm count: losing one is not a speck's worth.
+    if (i != outer && a >= kNearPieceFraction * outerArea) ++dropped;
   }
   if (dropped > 0) {
     // The clean-up cut the person apart (thin links between its pieces, e.g. stripes of the
     // key's colour across the body): the largest piece is kept.
     out->flags |= kFlagCameApart;
     reasons.push_back(str("the person came apart into ", dropped + 1,
-                          " large pieces (stripes or bands the colour of the screen across the "
-                          "body?): only the largest is kept; avoid clothes in the key's colour"));
+                          " pieces (stripes, sleeves or bands close to the screen's colour?): "
+                          "only the largest is kept; avoid clothes in or near the key's colour"));
   }
   if (outers == 1) {
     m.roiMask.copyTo(dst);  // one piece: the mask is the person (and islands in its holes)
