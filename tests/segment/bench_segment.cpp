@@ -15,23 +15,25 @@ namespace {
 
 using namespace modelcap;
 
-const cv::Mat& frame(int w, int h) {
-  static std::map<int, cv::Mat> frames;
-  auto it = frames.find(w);
+// The studio preset's screen, or the harsh one's (whose noise makes the segmenter classify a
+// 3x3 mean of the image).
+const cv::Mat& frame(int w, int h, bool harsh = false) {
+  static std::map<std::pair<int, bool>, cv::Mat> frames;
+  auto it = frames.find({w, harsh});
   if (it != frames.end()) return it->second;
   RigOptions rig;
   rig.width = w;
   rig.height = h;
   RenderOptions ro;
-  ro.realism = RealismOptions::studio(1);
+  ro.realism = harsh ? RealismOptions::harsh(1) : RealismOptions::studio(1);
   auto out = renderView(segtest::blockPerson(), orthogonal4(rig)[0], ro);
   MC_CHECK(out.isOk(), "render");
-  return frames.emplace(w, out->colour).first->second;
+  return frames.emplace(std::make_pair(w, harsh), out->colour).first->second;
 }
 
-void BM_Segmenter(benchmark::State& state, int w, int h) {
+void BM_Segmenter(benchmark::State& state, int w, int h, bool harsh = false) {
   cv::setNumThreads(1);
-  const cv::Mat& img = frame(w, h);
+  const cv::Mat& img = frame(w, h, harsh);
   Segmenter s;
   Segmentation seg;
   for (auto _ : state) {
@@ -58,6 +60,7 @@ void BM_HsvInRange(benchmark::State& state, int w, int h) {
 
 BENCHMARK_CAPTURE(BM_Segmenter, 640x480, 640, 480)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_HsvInRange, 640x480, 640, 480)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Segmenter, 640x480_harsh, 640, 480, true)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Segmenter, 1920x1080, 1920, 1080)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_HsvInRange, 1920x1080, 1920, 1080)->Unit(benchmark::kMillisecond);
 
@@ -67,6 +70,10 @@ int main(int argc, char** argv) {
   using modelcap::bench::addRatio;
   addRatio({"segmenter 640x480 vs HSV+inRange", "BM_Segmenter/640x480", "BM_HsvInRange/640x480",
             "real_time", false, 2.0});
+  // The harsh screen's noise costs the rim refinement more passes: shown, no target (the
+  // issue's is for a working studio).
+  addRatio({"segmenter 640x480 harsh vs HSV+inRange", "BM_Segmenter/640x480_harsh",
+            "BM_HsvInRange/640x480", "real_time", false});
   addRatio({"segmenter 1920x1080 vs HSV+inRange", "BM_Segmenter/1920x1080",
             "BM_HsvInRange/1920x1080", "real_time", false, 2.0});
   return modelcap::bench::runAndReport(argc, argv, "segmenter, one thread");

@@ -262,17 +262,48 @@ TEST(Segment, ClothesCloseToTheKeyAreKeyedTighterOnACleanScreen) {
   EXPECT_LT(maskIou(apart.mask, renderScene(m, RealismOptions::studio(9)).mask), 0.9);
 }
 
-TEST(Segment, ANoisyScreenKeepsTheStandardTolerance) {
-  // The harsh preset's noise reaches the standard tolerance: no tighter try, whatever the
-  // clothes, as the backdrop's own pixels (and shadows) would pass it.
+TEST(Segment, ANoisyScreenIsClassifiedOnASmoothedImage) {
+  // The harsh preset's noise reaches the standard tolerance on the screen itself: the classes
+  // come from a 3x3 mean of the image, whose strip is quiet enough for the tighter try.
+  const RenderMesh m = stripedShirtPerson();
   Segmentation seg;
-  Segmenter s;
-  s.segment(renderScene(stripedShirtPerson(), RealismOptions::harsh(9)).colour, &seg);
-  EXPECT_FALSE(seg.flags & kFlagKeyLikeClothes) << seg.reason;
-  // A person without such clothes never gets the tighter try, even on a clean screen.
+  const auto r = checkScene("key_like_shirt_harsh", m, RealismOptions::harsh(9), &seg);
+  EXPECT_GE(r.iou, 0.95) << seg.reason;
+  EXPECT_TRUE(seg.flags & kFlagKeyLikeClothes) << seg.reason;
+  EXPECT_FALSE(seg.flags & kFlagCameApart) << seg.reason;
+  SegmenterOptions raw;
+  raw.smoothAboveNoise = 0;
+  Segmentation unsmoothed;
+  Segmenter(raw).segment(renderScene(m, RealismOptions::harsh(9)).colour, &unsmoothed);
+  EXPECT_FALSE(unsmoothed.flags & kFlagKeyLikeClothes) << unsmoothed.reason;  // too noisy
+  // A person without such clothes never gets the tighter try.
   Segmentation plain;
+  Segmenter s;
+  s.segment(renderScene(blockPerson(), RealismOptions::harsh(9)).colour, &plain);
+  EXPECT_FALSE(plain.flags & kFlagKeyLikeClothes) << plain.reason;
   s.segment(renderScene(blockPerson(), RealismOptions::studio(9)).colour, &plain);
   EXPECT_FALSE(plain.flags & kFlagKeyLikeClothes) << plain.reason;
+}
+
+TEST(Segment, NavySleevesOnANoisyScreenKeepTheArmOn) {
+  // Navy (the key's chromaticity, darker) upper arm and shoulder in the harsh preset's noise:
+  // pixel by pixel much of the sleeve falls below the weak threshold (this thick arm keeps
+  // its link; the studio's subject 105 lost both bare arms); on the 3x3 mean it holds.
+  RenderMesh m = blockPerson();
+  const cv::Vec3b navy(109, 46, 40);
+  appendMesh(m, colouredBox({0.245f, 1.18f, -0.055f}, {0.335f, 1.485f, 0.055f}, navy));
+  appendMesh(m, colouredBox({0.165f, 1.395f, -0.055f}, {0.335f, 1.485f, 0.055f}, navy));
+  Segmentation seg;
+  const auto r = checkScene("navy_sleeve_harsh", m, RealismOptions::harsh(6), &seg);
+  EXPECT_GE(r.iou, 0.97) << seg.reason;
+  EXPECT_FALSE(seg.flags & kFlagCameApart) << seg.reason;
+  EXPECT_EQ(seg.mask.at<uint8_t>(pixelOf(frontCamera(), {0.29, 1.0, 0.06})), 255);  // forearm
+  SegmenterOptions raw;
+  raw.smoothAboveNoise = 0;
+  Segmentation unsmoothed;
+  const auto ru = checkScene("navy_sleeve_harsh_unsmoothed", m, RealismOptions::harsh(6),
+                             &unsmoothed, raw);
+  EXPECT_GT(r.iou - ru.iou, 0.01);  // 0.997 against 0.981
 }
 
 TEST(Segment, AForearmCutOffByAKeyColouredSleeveIsNotLostSilently) {

@@ -206,6 +206,7 @@ struct Segmenter::Impl {
   bool plateKeyValid = false;
   cv::Vec3b plateKey{0, 0, 0};
   // Scratch.
+  cv::Mat smoothed;
   cv::Mat cls, roiMask, tmp, tmp2, inner, outer, bandHi, bandLo, refined, changed, focus;
   std::vector<std::vector<cv::Point>> contours;
   std::vector<cv::Vec4i> hierarchy;
@@ -258,14 +259,26 @@ struct Segmenter::Impl {
   // the border strip's chroma distance under the current key (as the table has it, so the
   // two agree), within [minWeakThreshold, weakThreshold].
   double tightWeak() {
-    if (o.weakNoiseFactor <= 0 || strip.size() < 100 || plateMode()) return o.weakThreshold;
+    const double noise = stripNoise();
+    if (o.weakNoiseFactor <= 0 || noise < 0) return o.weakThreshold;
+    return std::clamp(o.weakNoiseFactor * noise, std::min(o.minWeakThreshold, o.weakThreshold),
+                      o.weakThreshold);
+  }
+  // The 99th percentile of the border strip's chroma distance under the current key (as the
+  // table has it), leaving out what is certainly the subject (a foot on the bottom border);
+  // -1 without a strip (given key, plate).
+  double stripNoise() {
+    if (strip.size() < 100 || plateMode()) return -1;
     std::vector<float>& d = noiseScratch;
-    d.resize(strip.size());
-    for (size_t i = 0; i < strip.size(); ++i) d[i] = lutDistance[lutIndex(&strip[i][0])];
+    d.clear();
+    for (const cv::Vec3b& p : strip) {
+      const float v = lutDistance[lutIndex(&p[0])];
+      if (v < o.strongThreshold) d.push_back(v);
+    }
+    if (d.size() < 100) return -1;
     auto q = d.begin() + static_cast<std::ptrdiff_t>(0.99 * static_cast<double>(d.size() - 1));
     std::nth_element(d.begin(), q, d.end());
-    return std::clamp(o.weakNoiseFactor * *q, std::min(o.minWeakThreshold, o.weakThreshold),
-                      o.weakThreshold);
+    return *q;
   }
   // Rebuilds the class table for weak threshold w.
   void setWeak(double w) {
@@ -274,7 +287,8 @@ struct Segmenter::Impl {
     for (int i = 0; i < kLutSize; ++i) lutClass[i] = classOf(lutDistance[i]);
   }
   // Steps 2-7 of segment(): the person from the classes of the current tables.
-  void segmentPerson(const cv::Mat& bgr, Segmentation* out);
+  // `classes`: the image the classes come from (bgr, or its 3x3 mean on a noisy screen).
+  void segmentPerson(const cv::Mat& bgr, const cv::Mat& classes, Segmentation* out);
   Segmentation retry;  // scratch of the tighter second try
   std::vector<float> noiseScratch;
 
@@ -533,7 +547,18 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
     out->keyColour = m.lutKey;
   }
 
-  m.segmentPerson(bgr, out);
+  // A noisy screen (and noisy dark clothes on it) is classified on a 3x3 mean of the image,
+  // which takes a third off the noise; the rim is decided on the image itself. Navy sleeves
+  // on the harsh preset's screen kept the bare arms off the person without it.
+  const bool smooth = o.smoothAboveNoise > 0 && o.keyMode == KeyMode::kAuto &&
+                      m.stripNoise() > o.smoothAboveNoise;
+  if (smooth) {
+    cv::blur(bgr, m.smoothed, {3, 3});
+    // The strip as classified, for the tighter try's tolerance below.
+    (void)estimateKeyColour(m.smoothed, o.keyBorderPx, o.minKeySaturation, &m.strip);
+  }
+  const cv::Mat& classes = smooth ? m.smoothed : bgr;
+  m.segmentPerson(bgr, classes, out);
   // A person in pieces at the standard tolerance, on a screen clean enough for a tighter one:
   // clothes close to the key's colour (light blue stripes on a blue screen) that the spread of
   // this screen tells from it. The tighter try is kept when the person comes out in fewer
@@ -544,7 +569,7 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
     if (tight < standard - 0.01) {
       m.setWeak(tight);
       m.retry.keyColour = out->keyColour;
-      m.segmentPerson(bgr, &m.retry);
+      m.segmentPerson(bgr, classes, &m.retry);
       m.setWeak(standard);
       auto inPieces = [](const Segmentation& s) {
         return (s.flags & kFlagCameApart ? 4 : 0) + (s.flags & kFlagSeveralBlobs ? 2 : 0) +
@@ -563,7 +588,8 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   }
 }
 
-void Segmenter::Impl::segmentPerson(const cv::Mat& bgr, Segmentation* out) {
+void Segmenter::Impl::segmentPerson(const cv::Mat& bgr, const cv::Mat& classes,
+                                    Segmentation* out) {
   Impl& m = *this;
   const SegmenterOptions& o = m.o;
   out->status = SegmentStatus::kBadInput;
@@ -579,7 +605,7 @@ void Segmenter::Impl::segmentPerson(const cv::Mat& bgr, Segmentation* out) {
   out->mask.setTo(0);
 
   // 2. Per-pixel class, 3. seeded blobs.
-  m.classify(bgr);
+  m.classify(classes);
   m.contours.clear();
   cv::findContours(m.cls, m.contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
   struct Blob {

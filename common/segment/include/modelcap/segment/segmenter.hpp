@@ -63,6 +63,11 @@ struct SegmenterOptions {
   // 0 = never.
   double weakNoiseFactor = 1.5;
   double minWeakThreshold = 0.14;
+  // kAuto key: when the border strip's 99th-percentile chroma distance (what is not
+  // certainly the subject) exceeds this, a noisy screen, the classes come from a 3x3 mean
+  // of the image; the rim refinement still works on the image itself. The studio preset
+  // measures 0.04-0.11, the harsh one 0.18-0.26. 0 = never.
+  double smoothAboveNoise = 0.14;
 
   // kPlateDifference: score = max(chroma distance * plateChromaGain,
   //   luminance change outside [1 - plateShadowTolerance, 1 + plateHighlightTolerance]
