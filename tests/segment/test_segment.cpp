@@ -262,6 +262,29 @@ TEST(Segment, ClothesCloseToTheKeyAreKeyedTighterOnACleanScreen) {
   EXPECT_LT(maskIou(apart.mask, renderScene(m, RealismOptions::studio(9)).mask), 0.9);
 }
 
+TEST(Segment, AKeptSecondTryLeavesNothingBehindForTheNextFrame) {
+  // The tighter tolerance is the second try's only: the next frame, an ordinary person, comes
+  // out exactly as from a fresh segmenter.
+  Segmenter used;
+  Segmentation seg;
+  used.segment(renderScene(stripedShirtPerson(), RealismOptions::studio(9)).colour, &seg);
+  ASSERT_TRUE(seg.flags & kFlagKeyLikeClothes) << seg.reason;
+  const cv::Mat next = renderScene(blockPerson(), RealismOptions::studio(3)).colour;
+  used.segment(next, &seg);
+  Segmentation fresh;
+  Segmenter().segment(next, &fresh);
+  EXPECT_EQ(seg.flags, fresh.flags) << seg.reason;
+  EXPECT_EQ(seg.reason, fresh.reason);
+  EXPECT_EQ(cv::countNonZero(seg.mask != fresh.mask), 0);
+  // A given key has no border strip to measure: no second try.
+  SegmenterOptions given;
+  given.keyMode = KeyMode::kGiven;
+  given.keyColour = seg.keyColour;
+  Segmentation g;
+  Segmenter(given).segment(renderScene(stripedShirtPerson(), RealismOptions::studio(9)).colour, &g);
+  EXPECT_FALSE(g.flags & kFlagKeyLikeClothes) << g.reason;
+}
+
 TEST(Segment, ANoisyScreenIsClassifiedOnASmoothedImage) {
   // The harsh preset's noise reaches the standard tolerance on the screen itself: the classes
   // come from a 3x3 mean of the image, whose strip is quiet enough for the tighter try.
@@ -321,6 +344,11 @@ TEST(Segment, AForearmCutOffByAKeyColouredSleeveIsNotLostSilently) {
   EXPECT_TRUE(seg.flags & kFlagCameApart) << seg.reason;
   EXPECT_NE(seg.reason.find("came apart"), std::string::npos) << seg.reason;
   EXPECT_EQ(seg.mask.at<uint8_t>(pixelOf(frontCamera(), {0.29, 1.0, 0.06})), 0);  // forearm
+  // A box of that size standing on the floor beside the person is not a piece of it.
+  RenderMesh prop = blockPerson();
+  appendMesh(prop, colouredBox({0.26f, 0.0f, -0.05f}, {0.34f, 0.32f, 0.05f}, {60, 140, 60}));
+  s.segment(renderScene(prop, RealismOptions::studio(4)).colour, &seg);
+  EXPECT_FALSE(seg.flags & kFlagCameApart) << seg.reason;
 }
 
 TEST(Segment, TwoPeopleSideBySideAreNotJoined) {
@@ -331,6 +359,16 @@ TEST(Segment, TwoPeopleSideBySideAreNotJoined) {
   s.segment(renderScene(two, RealismOptions::clean()).colour, &seg);
   EXPECT_FALSE(seg.flags & kFlagJoinedPieces) << seg.reason;
   EXPECT_TRUE(seg.flags & kFlagSeveralBlobs) << seg.reason;
+  EXPECT_FALSE(seg.flags & (kFlagCameApart | kFlagKeyLikeClothes)) << seg.reason;
+  // Closer than the join gap, with the studio's contact shadows on the floor between them:
+  // still two people, not one that came apart, and no tighter try joins them.
+  RenderMesh close = blockPerson(-0.4f);
+  appendMesh(close, blockPerson(0.4f));
+  s.segment(renderScene(close, RealismOptions::studio(2)).colour, &seg);
+  EXPECT_TRUE(seg.flags & kFlagSeveralBlobs) << seg.reason;
+  EXPECT_FALSE(seg.flags & (kFlagCameApart | kFlagKeyLikeClothes | kFlagJoinedPieces))
+      << seg.reason;
+  EXPECT_LT(seg.bbox.width, 200) << seg.reason;  // one person wide, not two
 }
 
 TEST(Segment, CutByTheBorderIsFlagged) {

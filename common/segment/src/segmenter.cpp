@@ -290,6 +290,7 @@ struct Segmenter::Impl {
   // `classes`: the image the classes come from (bgr, or its 3x3 mean on a noisy screen).
   void segmentPerson(const cv::Mat& bgr, const cv::Mat& classes, Segmentation* out);
   Segmentation retry;  // scratch of the tighter second try
+  std::vector<cv::Rect> sideBlobs;  // of the last try: large blobs beside the person
   std::vector<float> noiseScratch;
 
   // Clean-plate difference score of pixel c against plate pixel p (0 = background).
@@ -563,19 +564,41 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   // clothes close to the key's colour (light blue stripes on a blue screen) that the spread of
   // this screen tells from it. The tighter try is kept when the person comes out in fewer
   // pieces; elsewhere it is never used, as shadows on the floor pass a tight tolerance too.
+  // Bands that were filled get it too (the side views of a striped shirt come out cleaner;
+  // a belt of the key's own colour costs a second pass that is not kept). A second person
+  // standing beside the first does not (kFlagSeveralBlobs from blobs beside it only).
+  const bool stackedOthers = (out->flags & kFlagSeveralBlobs) && m.sideBlobs.empty();
   if (o.keyMode == KeyMode::kAuto && !m.plateMode() &&
-      (out->flags & (kFlagSeveralBlobs | kFlagJoinedPieces | kFlagCameApart))) {
+      ((out->flags & (kFlagCameApart | kFlagJoinedPieces)) || stackedOthers)) {
     const double standard = m.weak, tight = m.tightWeak();
     if (tight < standard - 0.01) {
-      m.setWeak(tight);
-      m.retry.keyColour = out->keyColour;
-      m.segmentPerson(bgr, classes, &m.retry);
-      m.setWeak(standard);
+      const std::vector<cv::Rect> beside = m.sideBlobs;
+      {
+        struct Restore {
+          Impl& m;
+          double w;
+          ~Restore() { m.setWeak(w); }
+        } restore{m, standard};
+        m.setWeak(tight);
+        m.retry.keyColour = out->keyColour;
+        m.segmentPerson(bgr, classes, &m.retry);
+      }
       auto inPieces = [](const Segmentation& s) {
         return (s.flags & kFlagCameApart ? 4 : 0) + (s.flags & kFlagSeveralBlobs ? 2 : 0) +
                (s.flags & kFlagJoinedPieces ? 1 : 0);
       };
-      if (m.retry.status == SegmentStatus::kOk && inPieces(m.retry) < inPieces(*out)) {
+      // Kept only when it is the same scene in fewer pieces: no doubt the first try did not
+      // have, and nothing that stood beside the person (joined through a floor shadow, which
+      // the tighter tolerance lets through) taken into it.
+      constexpr uint32_t kPieceFlags = kFlagCameApart | kFlagSeveralBlobs | kFlagJoinedPieces;
+      bool tookInNeighbour = false;
+      for (const cv::Rect& r : beside) {
+        const cv::Point c(r.x + r.width / 2, r.y + r.height / 2);
+        tookInNeighbour = tookInNeighbour || m.retry.bbox.contains(c);
+      }
+      const bool newDoubts = (m.retry.flags & ~out->flags & ~kPieceFlags) != 0;
+      if (m.retry.status == SegmentStatus::kOk && inPieces(m.retry) < inPieces(*out) &&
+          !newDoubts && !tookInNeighbour) {
         std::swap(*out, m.retry);
         out->flags |= kFlagKeyLikeClothes;
         const std::string why =
@@ -653,6 +676,21 @@ void Segmenter::Impl::segmentPerson(const cv::Mat& bgr, const cv::Mat& classes,
   }
   std::vector<std::string> reasons;
   const double personApprox = blobs[0].area;
+  // Large blobs standing beside the person (on the floor too, columns hardly in common: a
+  // second person, a prop), which a tighter try must not take in through a floor shadow. A
+  // piece of the person cut off by its clothes, like an arm beside the legs, ends well above
+  // the floor.
+  m.sideBlobs.clear();
+  {
+    const cv::Rect p0 = cv::boundingRect(m.contours[static_cast<size_t>(blobs[0].index)]);
+    for (size_t i = 1; i < blobs.size(); ++i) {
+      if (blobs[i].area < o.secondBlobFraction * personApprox) continue;
+      const cv::Rect r = cv::boundingRect(m.contours[static_cast<size_t>(blobs[i].index)]);
+      const int cols = std::min(r.br().x, p0.br().x) - std::max(r.x, p0.x);
+      const bool onTheFloor = std::abs(r.br().y - p0.br().y) <= 0.15 * p0.height;
+      if (cols < 0.5 * std::min(r.width, p0.width) && onTheFloor) m.sideBlobs.push_back(r);
+    }
+  }
   // Pieces of the person: blobs one above the other, a thin band apart (a belt or stripes in
   // the key's colour cut the person across), are joined to the largest, piece by piece.
   std::vector<char> joined(blobs.size(), 0);
@@ -804,8 +842,13 @@ void Segmenter::Impl::segmentPerson(const cv::Mat& bgr, const cv::Mat& classes,
     if (m.hierarchy[i][3] >= 0) continue;
     ++outers;
     const double a = cv::contourArea(m.contours[i]) + m.contours[i].size() / 2.0;
-    // Pieces the size of a forearm count: losing one is not a speck's worth.
-    if (i != outer && a >= kNearPieceFraction * outerArea) ++dropped;
+    // Pieces the size of a forearm count: losing one is not a speck's worth. One that
+    // stands on the floor as the person does is a prop or a second person next to it, not a
+    // piece of it (the person's own legs are in the largest piece), and is simply left out.
+    if (i == outer || a < kNearPieceFraction * outerArea) continue;
+    const cv::Rect r = cv::boundingRect(m.contours[i]);
+    const bool onTheFloor = std::abs(r.br().y + roi.y - pr.br().y) <= 0.05 * pr.height;
+    if (!onTheFloor) ++dropped;
   }
   if (dropped > 0) {
     // The clean-up cut the person apart (thin links between its pieces, e.g. stripes of the

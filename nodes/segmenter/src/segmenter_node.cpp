@@ -99,10 +99,15 @@ Result<SegmenterNodeOptions> declareSegmenterParams(ParamSet& p) {
   s.weakThreshold =
       p.declare("weak_threshold", s.weakThreshold, "chroma distance grown from the seeds");
   s.weakNoiseFactor = p.declare("weak_noise_factor", s.weakNoiseFactor,
-                                "key_mode auto: weak threshold = this x the 99th percentile of "
-                                "the border strip's chroma distance (0 = fixed weak_threshold)");
+                                "key_mode auto, a person in pieces: second try with the weak "
+                                "threshold at this x the 99th percentile of the border strip's "
+                                "chroma distance (0 = no second try)");
   s.minWeakThreshold = p.declare("min_weak_threshold", s.minWeakThreshold,
-                                 "lowest weak threshold the backdrop's spread may give");
+                                 "lowest weak threshold of that second try");
+  s.smoothAboveNoise = p.declare("smooth_above_noise", s.smoothAboveNoise,
+                                 "key_mode auto: classify a 3x3 mean of the image when the "
+                                 "border strip's 99th-percentile chroma distance exceeds this "
+                                 "(a noisy screen; 0 = never)");
   s.keyLikeThreshold = p.declare("key_like_threshold", s.keyLikeThreshold,
                                  "below: looks like the key (hole test, alpha 0)");
   s.darkBias = p.declare("dark_bias", s.darkBias, "grey levels added before chromaticity");

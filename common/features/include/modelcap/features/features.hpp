@@ -104,7 +104,7 @@ enum FeatureFlag : uint32_t {
   kFeatureNoReference = 1u << 4,
   kFeatureImplausibleShape = 1u << 5,
   kFeatureObliqueView = 1u << 6,  // the camera is > kMaxRoleAngleDeg from its role
-  kFeatureKeyColouredClothes = 1u << 7,  // the segmenter filled bands of the key's colour
+  kFeatureKeyColouredClothes = 1u << 7,  // clothes near the key's colour (bands filled, keyed tighter)
   kFeatureStride = 1u << 8,  // side view: the feet apart front to back (a step)
   kFeatureInPieces = 1u << 9,  // the segmenter kept only the largest piece of the person
 };

@@ -55,11 +55,12 @@ struct SegmenterOptions {
   double strongThreshold = 0.5;    // seeds: certainly the subject
   double weakThreshold = 0.22;     // grown from the seeds
   double keyLikeThreshold = 0.12;  // below: "looks like the key" (hole test, soft alpha 0)
-  // kAuto key, a person in pieces (kFlagSeveralBlobs, kFlagJoinedPieces): clothes close to
-  // the key's colour. On a screen clean enough, a second try with the weak threshold at
+  // kAuto key, a person in pieces (kFlagCameApart, kFlagJoinedPieces, or kFlagSeveralBlobs
+  // from blobs that do not stand beside it): clothes close to the key's colour. On a screen clean enough, a second try with the weak threshold at
   // weakNoiseFactor x the 99th percentile of the border strip's chroma distance (within
   // [minWeakThreshold, weakThreshold]) is kept when the person comes out in fewer pieces,
-  // with kFlagKeyLikeClothes. Not used otherwise: shadows on the floor pass it too.
+  // with kFlagKeyLikeClothes, no new doubt, and nothing that stood beside the person taken
+  // in. Not used otherwise: shadows on the floor pass it too.
   // 0 = never.
   double weakNoiseFactor = 1.5;
   double minWeakThreshold = 0.14;
