@@ -255,11 +255,10 @@ TEST(Segment, ClothesCloseToTheKeyAreKeyedTighterOnACleanScreen) {
   SegmenterOptions fixed;
   fixed.weakNoiseFactor = 0;
   Segmentation apart;
-  Segmenter s(fixed);
-  s.segment(renderScene(m, RealismOptions::studio(9)).colour, &apart);
+  const auto ra = checkScene("key_like_shirt_fixed", m, RealismOptions::studio(9), &apart, fixed);
   EXPECT_TRUE(apart.flags & (kFlagCameApart | kFlagSeveralBlobs)) << apart.reason;
   EXPECT_FALSE(apart.flags & kFlagKeyLikeClothes);
-  EXPECT_LT(maskIou(apart.mask, renderScene(m, RealismOptions::studio(9)).mask), 0.9);
+  EXPECT_LT(ra.iou, 0.9);
 }
 
 TEST(Segment, AKeptSecondTryLeavesNothingBehindForTheNextFrame) {

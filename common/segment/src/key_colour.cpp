@@ -34,7 +34,16 @@ void forBorder(const cv::Mat& img, int b, int s, F&& f) {
   }
 }
 
+// Every other pixel of the strip is plenty for a mode (and for the backdrop's spread).
+int stripStep(const cv::Mat& img) { return img.total() >= 4096 ? 2 : 1; }
+
 }  // namespace
+
+void borderStrip(const cv::Mat& bgr, int borderPx, std::vector<cv::Vec3b>* strip) {
+  strip->clear();
+  if (bgr.empty() || bgr.type() != CV_8UC3) return;
+  forBorder(bgr, borderPx, stripStep(bgr), [&](const cv::Vec3b& p) { strip->push_back(p); });
+}
 
 double chromaDistance(cv::Vec3b bgr, cv::Vec3b key, double darkBias) {
   const double e = darkBias;
@@ -70,8 +79,8 @@ Result<cv::Vec3b> estimateKeyColour(const cv::Mat& bgr, int borderPx, double min
     *gi = std::min(kBins - 1, static_cast<int>(cg * kBins));
     return true;
   };
-  // Every other pixel of the strip is plenty for a mode; keep them for the second step.
-  const int step = bgr.total() >= 4096 ? 2 : 1;
+  // Keep the strip's pixels for the second step.
+  const int step = stripStep(bgr);
   struct Sample {
     int16_t bi, gi;
     cv::Vec3b c;

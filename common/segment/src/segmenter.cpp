@@ -33,6 +33,20 @@ double greyDistance(const std::array<double, 3>& k) {
   return std::sqrt(g2);
 }
 
+// A result with no person yet: what a segmentation fills in is cleared (the mask, the reason
+// and the key colour are left to the caller).
+void clearResult(Segmentation* out) {
+  out->status = SegmentStatus::kBadInput;
+  out->flags = kFlagEmpty;
+  out->chain.clear();
+  out->chainCode.clear();
+  out->bbox = cv::Rect();
+  out->area = 0;
+  out->blobs = 0;
+  out->alpha.release();
+  out->despilled.release();
+}
+
 bool touchesBorder(const cv::Rect& r, cv::Size s, std::string* sides) {
   std::vector<std::string> v;
   if (r.x <= 0) v.push_back("left");
@@ -197,7 +211,7 @@ struct Segmenter::Impl {
   // chroma distance the class comes from.
   std::vector<uint8_t> lutClass, lutAlpha;
   std::vector<float> lutDistance;
-  double weak = 0;  // the weak threshold lutClass holds: weakThreshold but during a retry
+  double weak = 0;  // the weak threshold lutClass holds: weakThreshold but during a second try
   std::vector<cv::Vec3b> strip;  // the border strip the key came from
   bool hasLut = false;
   cv::Vec3b lutKey{0, 0, 0};
@@ -483,19 +497,10 @@ Status Segmenter::setCleanPlate(const cv::Mat& bgr) {
 void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   Impl& m = *impl_;
   const SegmenterOptions& o = m.o;
-  out->status = SegmentStatus::kBadInput;
-  out->flags = 0;
-  out->chain.clear();
-  out->chainCode.clear();
-  out->bbox = cv::Rect();
-  out->area = 0;
-  out->blobs = 0;
+  clearResult(out);
   out->keyColour = cv::Vec3b(0, 0, 0);
-  out->alpha.release();
-  out->despilled.release();
   if (bgr.empty() || bgr.type() != CV_8UC3) {
     out->mask.release();
-    out->flags = kFlagEmpty;
     out->reason = bgr.empty() ? "bad input: empty image"
                               : str("bad input: need an 8-bit BGR image (OpenCV type ", bgr.type(),
                                     ", ", bgr.channels(), " channels)");
@@ -503,7 +508,6 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   }
   // The mask stays empty (all background) on the early returns below.
   out->mask.create(bgr.size(), CV_8U);
-  out->flags = kFlagEmpty;
   auto emptyMask = [&] { out->mask.setTo(0); };
 
   if (static_cast<int64_t>(bgr.cols) * bgr.rows < o.minPersonAreaPx) {
@@ -556,7 +560,7 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   if (smooth) {
     cv::blur(bgr, m.smoothed, {3, 3});
     // The strip as classified, for the tighter try's tolerance below.
-    (void)estimateKeyColour(m.smoothed, o.keyBorderPx, o.minKeySaturation, &m.strip);
+    borderStrip(m.smoothed, o.keyBorderPx, &m.strip);
   }
   const cv::Mat& classes = smooth ? m.smoothed : bgr;
   m.segmentPerson(bgr, classes, out);
@@ -570,7 +574,7 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   const bool stackedOthers = (out->flags & kFlagSeveralBlobs) && m.sideBlobs.empty();
   if (o.keyMode == KeyMode::kAuto && !m.plateMode() &&
       ((out->flags & (kFlagCameApart | kFlagJoinedPieces)) || stackedOthers)) {
-    const double standard = m.weak, tight = m.tightWeak();
+    const double standard = o.weakThreshold, tight = m.tightWeak();
     if (tight < standard - 0.01) {
       const std::vector<cv::Rect> beside = m.sideBlobs;
       {
@@ -615,15 +619,7 @@ void Segmenter::Impl::segmentPerson(const cv::Mat& bgr, const cv::Mat& classes,
                                     Segmentation* out) {
   Impl& m = *this;
   const SegmenterOptions& o = m.o;
-  out->status = SegmentStatus::kBadInput;
-  out->flags = kFlagEmpty;
-  out->chain.clear();
-  out->chainCode.clear();
-  out->bbox = cv::Rect();
-  out->area = 0;
-  out->blobs = 0;
-  out->alpha.release();
-  out->despilled.release();
+  clearResult(out);
   out->mask.create(bgr.size(), CV_8U);
   out->mask.setTo(0);
 
@@ -676,21 +672,6 @@ void Segmenter::Impl::segmentPerson(const cv::Mat& bgr, const cv::Mat& classes,
   }
   std::vector<std::string> reasons;
   const double personApprox = blobs[0].area;
-  // Large blobs standing beside the person (on the floor too, columns hardly in common: a
-  // second person, a prop), which a tighter try must not take in through a floor shadow. A
-  // piece of the person cut off by its clothes, like an arm beside the legs, ends well above
-  // the floor.
-  m.sideBlobs.clear();
-  {
-    const cv::Rect p0 = cv::boundingRect(m.contours[static_cast<size_t>(blobs[0].index)]);
-    for (size_t i = 1; i < blobs.size(); ++i) {
-      if (blobs[i].area < o.secondBlobFraction * personApprox) continue;
-      const cv::Rect r = cv::boundingRect(m.contours[static_cast<size_t>(blobs[i].index)]);
-      const int cols = std::min(r.br().x, p0.br().x) - std::max(r.x, p0.x);
-      const bool onTheFloor = std::abs(r.br().y - p0.br().y) <= 0.15 * p0.height;
-      if (cols < 0.5 * std::min(r.width, p0.width) && onTheFloor) m.sideBlobs.push_back(r);
-    }
-  }
   // Pieces of the person: blobs one above the other, a thin band apart (a belt or stripes in
   // the key's colour cut the person across), are joined to the largest, piece by piece.
   std::vector<char> joined(blobs.size(), 0);
@@ -703,6 +684,19 @@ void Segmenter::Impl::segmentPerson(const cv::Mat& bgr, const cv::Mat& classes,
     rects[i] = cv::boundingRect(c);
     if (i == 0 || blobs[i].area < o.secondBlobFraction * personApprox) continue;
     for (size_t k = 0; k < 16; ++k) samples[i].push_back(c[k * c.size() / 16]);
+  }
+  // Large blobs standing beside the person (on the floor too, columns hardly in common: a
+  // second person, a prop), which a tighter try must not take in through a floor shadow. A
+  // piece of the person cut off by its clothes, like an arm beside the legs, ends well above
+  // the floor.
+  m.sideBlobs.clear();
+  for (size_t i = 1; i < blobs.size(); ++i) {
+    if (blobs[i].area < o.secondBlobFraction * personApprox) continue;
+    const cv::Rect& r = rects[i];
+    const cv::Rect& p0 = rects[0];
+    const int cols = std::min(r.br().x, p0.br().x) - std::max(r.x, p0.x);
+    const bool onTheFloor = std::abs(r.br().y - p0.br().y) <= 0.15 * p0.height;
+    if (cols < 0.5 * std::min(r.width, p0.width) && onTheFloor) m.sideBlobs.push_back(r);
   }
   joined[0] = 1;
   cv::Rect pr = rects[0];

@@ -189,6 +189,10 @@ class Segmenter {
 Result<cv::Vec3b> estimateKeyColour(const cv::Mat& bgr, int borderPx, double minSaturation = 0.08,
                                     std::vector<cv::Vec3b>* strip = nullptr);
 
+// The pixels of the border strip estimateKeyColour looks at (`strip` is cleared first; empty
+// for an image that is not BGR8).
+void borderStrip(const cv::Mat& bgr, int borderPx, std::vector<cv::Vec3b>* strip);
+
 // Normalised chroma distance of `bgr` from `key` (see the top of this file).
 double chromaDistance(cv::Vec3b bgr, cv::Vec3b key, double darkBias = 4.0);
 
