@@ -37,8 +37,8 @@ args:
     default: "false"
     description: start again after the last frame set
   - name: image_subscribers
-    default: "4"
-    description: image subscriptions the camera waits for before its first frame (one per view)
+    default: "8"
+    description: image subscriptions the camera waits for before its first frame (two per view, the segmenter's and the feature-detector's)
 master:
   start: auto
 include:

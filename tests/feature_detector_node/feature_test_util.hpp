@@ -19,6 +19,7 @@ struct StudioSet {
   std::vector<std::string> views;                      // front, left, back, right
   std::vector<msgs::CameraCalibration> calibrations;   // per view
   std::vector<msgs::Silhouette> silhouettes;           // per view, seq 0, stamp 0
+  std::vector<msgs::Image> images;                     // per view, seq 0, stamp 0 (raw bgr8)
   std::vector<cv::Mat> truthMasks;                     // per view
   std::vector<std::vector<ViewPoint>> truthLandmarks;  // per view, subject landmark order
   std::vector<std::string> landmarkNames;              // subject landmark order
@@ -49,6 +50,7 @@ inline const StudioSet& studioSet() {
       img.mutable_header()->set_seq(0);
       img.mutable_header()->set_stamp_ns(0);
       s.silhouettes.push_back(seg->process(cams[i].name, img).silhouette);
+      s.images.push_back(img);
       s.truthMasks.push_back(frame.views[i].render.mask);
       s.truthLandmarks.push_back(frame.views[i].landmarks);
     }
@@ -63,6 +65,14 @@ inline msgs::Silhouette silhouetteOf(size_t i, uint64_t seq) {
   s.mutable_header()->set_seq(seq);
   s.mutable_header()->set_stamp_ns(static_cast<int64_t>(seq) * 40'000'000);
   return s;
+}
+
+// The camera image of view `i` as frame set `seq` (the silhouette's header).
+inline msgs::Image imageOf(size_t i, uint64_t seq) {
+  msgs::Image m = studioSet().images[i];
+  m.mutable_header()->set_seq(seq);
+  m.mutable_header()->set_stamp_ns(static_cast<int64_t>(seq) * 40'000'000);
+  return m;
 }
 
 }  // namespace modelcap::fdtest

@@ -1,6 +1,6 @@
 // modelcap-feature-detector's wiring over real sockets: a master, the feature-detector node and
-// a fake segmenter (calibrations latched, silhouettes) in one process, each node on its own
-// thread. Three frame sets in, one BodyFeatures per silhouette out, in order, also for a set
+// a fake segmenter (calibrations latched, camera images, silhouettes) in one process, each node
+// on its own thread. Three frame sets in, one BodyFeatures per silhouette out, in order, also for a set
 // with a broken silhouette.
 #include <gtest/gtest.h>
 
@@ -52,10 +52,14 @@ TEST(FeatureDetectorGraph, OneFeaturesMessagePerSilhouetteInOrder) {
   {
     Node seg(opts("segmenter", address));
     std::vector<Publisher<msgs::Silhouette>> sils;
+    std::vector<Publisher<msgs::Image>> imgs;  // the camera's, here from the same node
     std::vector<Publisher<msgs::CameraCalibration>> cals;
     std::vector<Subscription> subs;
     for (const auto& v : set.views) {
       auto s = seg.advertise<msgs::Silhouette>("silhouette/" + v);
+      auto im = seg.advertise<msgs::Image>("camera/" + v + "/image");
+      ASSERT_TRUE(im.isOk());
+      imgs.push_back(std::move(*im));
       auto c =
           seg.advertise<msgs::CameraCalibration>("camera/" + v + "/calibration", QoS::latched(1));
       ASSERT_TRUE(s.isOk() && c.isOk());
@@ -73,6 +77,7 @@ TEST(FeatureDetectorGraph, OneFeaturesMessagePerSilhouetteInOrder) {
         [&] {
           for (size_t i = 0; i < set.views.size(); ++i) {
             if (sils[i].connectedSubscribers() < 1 || cals[i].connectedSubscribers() < 1 ||
+                imgs[i].connectedSubscribers() < 1 ||
                 subs[i].connectedPublishers() < 1) {
               return false;
             }
@@ -85,6 +90,7 @@ TEST(FeatureDetectorGraph, OneFeaturesMessagePerSilhouetteInOrder) {
     }
     for (uint64_t seq = 1; seq <= 3; ++seq) {
       for (size_t i = 0; i < set.views.size(); ++i) {
+        ASSERT_TRUE(imgs[i].publish(fdtest::imageOf(i, seq)).isOk());
         msgs::Silhouette s = fdtest::silhouetteOf(i, seq);
         if (seq == 2 && i == 0) s.set_mask_png("broken");
         ASSERT_TRUE(sils[i].publish(s).isOk());

@@ -11,6 +11,7 @@
 namespace modelcap {
 namespace {
 
+using fdtest::imageOf;
 using fdtest::silhouetteOf;
 using fdtest::studioSet;
 using Out = FeatureDetectorLogic::Output;
@@ -25,8 +26,23 @@ FeatureDetectorLogic makeLogic(const FeatureDetectorNodeOptions& o = {}, bool ca
   return std::move(*l);
 }
 
-// Feeds frame set `seq` (all four views) and returns what came out.
+// Feeds the camera images of frame set `seq` (all four views); they complete no set here.
+void feedImages(FeatureDetectorLogic& logic, uint64_t seq) {
+  for (size_t i = 0; i < studioSet().views.size(); ++i) {
+    EXPECT_TRUE(logic.onImage(studioSet().views[i], imageOf(i, seq)).empty());
+  }
+}
+
+// The options of the tests of the sets' mechanics, which feed silhouettes alone.
+FeatureDetectorNodeOptions silhouettesOnly() {
+  FeatureDetectorNodeOptions o;
+  o.useImages = false;
+  return o;
+}
+
+// Feeds frame set `seq` (all four views: images, then silhouettes) and returns what came out.
 std::vector<Out> feedSet(FeatureDetectorLogic& logic, uint64_t seq) {
+  feedImages(logic, seq);
   std::vector<Out> all;
   for (size_t i = 0; i < studioSet().views.size(); ++i) {
     auto out = logic.onSilhouette(studioSet().views[i], silhouetteOf(i, seq));
@@ -50,6 +66,7 @@ bool detected(const msgs::BodyFeatures& m) {
 TEST(FeatureDetectorNode, TheStudioSetGivesOneMessagePerViewOnItsLastSilhouette) {
   FeatureDetectorLogic logic = makeLogic();
   const auto& s = studioSet();
+  feedImages(logic, 7);
   for (size_t i = 0; i + 1 < s.views.size(); ++i) {
     EXPECT_TRUE(logic.onSilhouette(s.views[i], silhouetteOf(i, 7)).empty());
   }
@@ -143,7 +160,7 @@ TEST(FeatureDetectorNode, OutputIsAFunctionOfTheInput) {
 }
 
 TEST(FeatureDetectorNode, AnIncompleteSetIsDetectedWhenPendingSetsNewerOnesStarted) {
-  FeatureDetectorNodeOptions o;
+  FeatureDetectorNodeOptions o = silhouettesOnly();
   o.pendingSets = 2;
   FeatureDetectorLogic logic = makeLogic(o);
   EXPECT_TRUE(logic.onSilhouette("front", silhouetteOf(0, 1)).empty());
@@ -183,7 +200,7 @@ TEST(FeatureDetectorNode, AnIncompleteSetIsDetectedWhenPendingSetsNewerOnesStart
 }
 
 TEST(FeatureDetectorNode, ThePendingSetsStayBoundedWhenAViewNeverComes) {
-  FeatureDetectorNodeOptions o;
+  FeatureDetectorNodeOptions o = silhouettesOnly();
   o.pendingSets = 3;
   FeatureDetectorLogic logic = makeLogic(o);
   size_t published = 0;
@@ -219,6 +236,7 @@ TEST(FeatureDetectorNode, AViewOutsideViewsGivesNothing) {
 void expectBadFront(const msgs::Silhouette& front, msgs::BodyFeatures::Status want,
                     const std::string& reasonHas) {
   FeatureDetectorLogic logic = makeLogic();
+  feedImages(logic, front.header().seq());
   std::vector<Out> out = logic.onSilhouette("front", front);
   for (size_t i = 1; i < 4; ++i) {
     auto more = logic.onSilhouette(studioSet().views[i], silhouetteOf(i, front.header().seq()));
@@ -297,6 +315,7 @@ TEST(FeatureDetectorNode, KeyColouredClothesArePassedOn) {
   FeatureDetectorLogic logic = makeLogic();
   msgs::Silhouette front = silhouetteOf(0, 1);
   front.set_flags(front.flags() | msgs::Silhouette::FLAG_JOINED_PIECES);
+  feedImages(logic, 1);
   std::vector<Out> out = logic.onSilhouette("front", front);
   for (size_t i = 1; i < 4; ++i) {
     auto more = logic.onSilhouette(studioSet().views[i], silhouetteOf(i, 1));
@@ -335,7 +354,7 @@ TEST(FeatureDetectorNode, WithoutCalibrationsTheRolesComeFromTheViewNames) {
 }
 
 TEST(FeatureDetectorNode, AViewWithoutCalibrationOrRoleIsBadInputUntilOneComes) {
-  FeatureDetectorNodeOptions o;
+  FeatureDetectorNodeOptions o = silhouettesOnly();
   o.views = {"cam0"};
   FeatureDetectorLogic logic = makeLogic(o, false);
   msgs::Silhouette s = silhouetteOf(0, 1);
@@ -368,7 +387,7 @@ TEST(FeatureDetectorNode, AViewWithoutCalibrationOrRoleIsBadInputUntilOneComes) 
 }
 
 TEST(FeatureDetectorNode, RolesSetByHandWin) {
-  FeatureDetectorNodeOptions o;
+  FeatureDetectorNodeOptions o = silhouettesOnly();
   o.views = {"cam0", "cam2"};
   o.roles = {{"cam0", ViewRole::kFront}, {"cam2", ViewRole::kBack}};
   FeatureDetectorLogic logic = makeLogic(o, false);
@@ -395,12 +414,103 @@ TEST(FeatureDetectorNode, ACalibrationOfAnotherImageSizeIsIgnoredWithANote) {
       << out[1].features.reason();
 }
 
+// The pixels labelled as `part` in a BodyFeatures message.
+int partPixels(const msgs::BodyFeatures& m, BodyPart part) {
+  auto labels = decodeBodyFeaturesLabels(m);
+  EXPECT_TRUE(labels.isOk()) << labels.status().message();
+  return labels.isOk() ? cv::countNonZero(*labels == static_cast<uint8_t>(part)) : 0;
+}
+
+// With use_images (the default) a set waits for its images as well, in any order, and the side
+// views use them: their near arm differs from the one placed from the front view alone.
+TEST(FeatureDetectorNode, ASetWaitsForItsImagesAndTheSideViewsUseThem) {
+  FeatureDetectorLogic logic = makeLogic();
+  const auto& s = studioSet();
+  for (size_t i = 0; i < s.views.size(); ++i) {
+    EXPECT_TRUE(logic.onSilhouette(s.views[i], silhouetteOf(i, 4)).empty());
+  }
+  for (size_t i = 0; i + 1 < s.views.size(); ++i) {
+    EXPECT_TRUE(logic.onImage(s.views[i], imageOf(i, 4)).empty());
+  }
+  EXPECT_EQ(logic.pendingSets(), 1u);
+  const auto out = logic.onImage(s.views.back(), imageOf(s.views.size() - 1, 4));
+  ASSERT_EQ(out.size(), s.views.size());
+  EXPECT_EQ(logic.pendingSets(), 0u);
+  // The same set again: its images are late and dropped, nothing waits.
+  EXPECT_TRUE(logic.onImage(s.views[0], imageOf(0, 4)).empty());
+  EXPECT_EQ(logic.pendingSets(), 0u);
+
+  FeatureDetectorLogic blind = makeLogic(silhouettesOnly());
+  std::vector<Out> alone;
+  for (size_t i = 0; i < s.views.size(); ++i) {
+    for (auto& o : blind.onSilhouette(s.views[i], silhouetteOf(i, 4))) alone.push_back(o);
+  }
+  ASSERT_EQ(alone.size(), out.size());
+  for (size_t k = 0; k < out.size(); ++k) {
+    const std::string& view = out[k].features.header().frame_id();
+    SCOPED_TRACE(view);
+    EXPECT_TRUE(detected(out[k].features)) << out[k].features.reason();
+    EXPECT_EQ(out[k].features.reason(), alone[k].features.reason());
+    const bool side = view == "left" || view == "right";
+    const BodyPart arm = view == "left" ? BodyPart::kLeftArm : BodyPart::kRightArm;
+    if (side) {
+      EXPECT_NE(partPixels(out[k].features, arm), partPixels(alone[k].features, arm));
+    } else {
+      EXPECT_EQ(out[k].features.labels_png(), alone[k].features.labels_png());
+    }
+  }
+}
+
+// A set whose images never come (no camera, silhouettes from elsewhere) is detected when
+// pending_sets newer ones have started, and the reason says what was missing and what to do.
+TEST(FeatureDetectorNode, MissingImagesAreNamedWithTheWayOut) {
+  FeatureDetectorNodeOptions o;
+  o.pendingSets = 1;
+  FeatureDetectorLogic logic = makeLogic(o);
+  const auto& s = studioSet();
+  for (size_t i = 0; i < s.views.size(); ++i) {
+    EXPECT_TRUE(logic.onSilhouette(s.views[i], silhouetteOf(i, 1)).empty());
+  }
+  EXPECT_TRUE(logic.onImage("front", imageOf(0, 1)).empty());
+  const auto out = logic.onSilhouette("front", silhouetteOf(0, 2));
+  ASSERT_EQ(out.size(), s.views.size());
+  for (const Out& x : out) {
+    const std::string& r = x.features.reason();
+    EXPECT_TRUE(detected(x.features)) << r;
+    EXPECT_NE(r.find("no image from left, back, right"), std::string::npos) << r;
+    EXPECT_EQ(r.find("no silhouette"), std::string::npos) << r;
+    EXPECT_NE(r.find("use_images=false"), std::string::npos) << r;
+  }
+}
+
+// An image that cannot be decoded costs the side view its outline, not its features.
+TEST(FeatureDetectorNode, AnUndecodableImageIsNamedAndTheViewStillDetected) {
+  FeatureDetectorLogic logic = makeLogic();
+  const auto& s = studioSet();
+  std::vector<Out> out;
+  for (size_t i = 0; i < s.views.size(); ++i) {
+    msgs::Image im = imageOf(i, 3);
+    if (s.views[i] == "left") im.set_encoding("bogus");
+    for (auto& x : logic.onImage(s.views[i], im)) out.push_back(x);
+    for (auto& x : logic.onSilhouette(s.views[i], silhouetteOf(i, 3))) out.push_back(x);
+  }
+  ASSERT_EQ(out.size(), s.views.size());
+  for (const Out& x : out) {
+    const std::string& r = x.features.reason();
+    EXPECT_TRUE(detected(x.features)) << r;
+    const bool left = x.features.header().frame_id() == "left";
+    EXPECT_EQ(r.find("The image of left is unusable") != std::string::npos, left) << r;
+  }
+}
+
 TEST(FeatureDetectorNode, Parameters) {
   ParamSet p;
   ASSERT_TRUE(p.addOverride("views=front, back").isOk());
   ASSERT_TRUE(p.addOverride("roles=front:front,back:back").isOk());
   ASSERT_TRUE(p.addOverride("pending_sets=7").isOk());
   ASSERT_TRUE(p.addOverride("min_arm_gap=0.08").isOk());
+  ASSERT_TRUE(p.addOverride("use_images=false").isOk());
+  ASSERT_TRUE(p.addOverride("arm_edge_search=5").isOk());
   auto o = declareFeatureDetectorParams(p);
   ASSERT_TRUE(o.isOk()) << o.status().message();
   ASSERT_TRUE(p.check().isOk());
@@ -408,6 +518,8 @@ TEST(FeatureDetectorNode, Parameters) {
   EXPECT_EQ(o->roles.at("back"), ViewRole::kBack);
   EXPECT_EQ(o->pendingSets, 7);
   EXPECT_DOUBLE_EQ(o->features.minArmGap, 0.08);
+  EXPECT_FALSE(o->useImages);
+  EXPECT_EQ(o->features.armEdgeSearch, 5);
   EXPECT_TRUE(o->validate().isOk());
 
   EXPECT_FALSE(parseViewRoles("front").isOk());
@@ -421,6 +533,9 @@ TEST(FeatureDetectorNode, Parameters) {
   bad = {};
   bad.views = {"front", "front"};
   EXPECT_FALSE(bad.validate().isOk());
+  bad = {};
+  bad.features.armEdgeSearch = 50;
+  EXPECT_NE(bad.validate().message().find("arm_edge_search"), std::string::npos);
   bad = {};
   bad.roles = {{"cam9", ViewRole::kLeft}};
   EXPECT_FALSE(bad.validate().isOk());

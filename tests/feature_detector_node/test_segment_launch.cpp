@@ -40,7 +40,7 @@ TEST(SegmentLaunch, CameraSegmenterFeatureDetectorDownstreamFirst) {
   EXPECT_EQ(param(cam, "source"), "studio");
   EXPECT_EQ(param(cam, "subject"), "1");
   EXPECT_EQ(param(cam, "motion"), "still");
-  EXPECT_EQ(param(cam, "wait_for_subscribers"), "4");
+  EXPECT_EQ(param(cam, "wait_for_subscribers"), "8");
 }
 
 TEST(SegmentLaunch, ArgumentsReachTheNodes) {

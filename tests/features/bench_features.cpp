@@ -41,6 +41,7 @@ const Views& views() {
       s.camera = &cam;
       s.mask = out.segs[i].mask;
       s.chain = out.segs[i].chain;
+      s.image = f.views[i].render.colour;  // side views refine the near arm's outline in it
       out.views.push_back(s);
     }
     return out;

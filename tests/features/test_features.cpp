@@ -63,6 +63,7 @@ const Scene& scene(uint64_t seed, const std::string& realism = "clean",
     vs.mask = s->segs[v].mask;
     vs.chain = s->segs[v].chain;
     vs.hasPerson = s->segs[v].hasPerson();
+    vs.image = s->frame.views[v].render.colour;
     s->views.push_back(vs);
   }
   FeatureDetector().detect(s->views, &s->features);
@@ -129,6 +130,12 @@ TEST(Options, ValidateNamesTheField) {
   o = {};
   o.neckFraction = 0.4;
   EXPECT_NE(o.validate().message().find("neck_fraction"), std::string::npos);
+  o = {};
+  o.armEdgeSearch = -1;
+  EXPECT_NE(o.validate().message().find("arm_edge_search"), std::string::npos);
+  o = {};
+  o.armEdgeBend = -2;
+  EXPECT_NE(o.validate().message().find("arm_edge_bend"), std::string::npos);
 }
 
 // Landmarks of several subjects against the truth, within the mean targets.
@@ -179,11 +186,11 @@ TEST(Studio, PartsMatchTheTruth) {
       const double acc = labelAgreement(s.features[v].labels, truth, both, &n);
       std::printf("[features] subject %llu %-6s part accuracy %.2f %% of %d px\n",
                   static_cast<unsigned long long>(seed), s.features[v].view.c_str(), 100 * acc, n);
-      // Measured over 24 subjects: front 97.3 %, back 97.4 %, sides 95.1 % (the near arm lies on
-      // the torso there and is placed from the front view, the far leg shows only at the foot).
-      // Subjects 1-3: sides 93.7-96.2 %.
+      // Measured over 24 subjects: front 97.3 %, back 97.4 %, sides 96.8 % (the near arm lies on
+      // the torso there: placed from the front view, its outline found in the image; the far
+      // leg shows only at the foot).
       const bool side = s.features[v].role == ViewRole::kLeft || s.features[v].role == ViewRole::kRight;
-      EXPECT_GT(acc, side ? 0.92 : 0.95) << "subject " << seed << " " << s.features[v].view;
+      EXPECT_GT(acc, 0.95) << "subject " << seed << " " << s.features[v].view;
       if (side) {
         // The far foot shows in front of or behind the near one: labelled, and mostly right.
         const BodyPart far = s.features[v].role == ViewRole::kLeft ? BodyPart::kRightLeg
@@ -199,6 +206,72 @@ TEST(Studio, PartsMatchTheTruth) {
       drawFeatures(s.features[v], s.segs[v].chain, &img);
       cv::imwrite(outDir() + "/subject" + std::to_string(seed) + "_" + s.features[v].view + ".png",
                   img);
+    }
+  }
+}
+
+// Pixels of the truth's near arm and of the estimate's that disagree (one is the arm, the
+// other not), within both masks, in side view v.
+int nearArmDisagreement(const Scene& s, size_t v, const ViewFeatures& f) {
+  std::vector<std::string> segOf;
+  for (const auto& row : partLabelTable(s.studio->subject().skeleton)) {
+    if (segOf.size() <= static_cast<size_t>(row.id)) segOf.resize(static_cast<size_t>(row.id) + 1);
+    segOf[static_cast<size_t>(row.id)] = row.segment;
+  }
+  const cv::Mat truth = truthParts(s.frame.views[v].render.labels, segOf, 0);
+  const auto arm = static_cast<uint8_t>(f.role == ViewRole::kLeft ? BodyPart::kLeftArm
+                                                                   : BodyPart::kRightArm);
+  cv::Mat both;
+  cv::bitwise_and(s.segs[v].mask != 0, s.frame.views[v].render.mask != 0, both);
+  cv::Mat differ;
+  cv::bitwise_xor(truth == arm, f.labels == arm, differ);
+  return cv::countNonZero(differ & both);
+}
+
+// The near arm lies on the torso in the side views, where the silhouette cannot show it; the
+// colour image shows its outline. With the image, the arm's pixels agree much better with the
+// truth than with the shape from the front view alone.
+TEST(Studio, TheImageShowsTheNearArmsOutline) {
+  for (uint64_t seed : {1, 2, 3}) {
+    const Scene& s = scene(seed);
+    std::vector<ViewSilhouette> blind = s.views;
+    for (ViewSilhouette& v : blind) v.image = cv::Mat();
+    std::vector<ViewFeatures> without;
+    FeatureDetector().detect(blind, &without);
+    for (size_t v = 0; v < s.views.size(); ++v) {
+      if (s.features[v].role != ViewRole::kLeft && s.features[v].role != ViewRole::kRight) {
+        // Front and back views do not use the image.
+        EXPECT_EQ(cv::countNonZero(s.features[v].labels != without[v].labels), 0);
+        continue;
+      }
+      const int with = nearArmDisagreement(s, v, s.features[v]);
+      const int alone = nearArmDisagreement(s, v, without[v]);
+      std::printf("[features] subject %llu %-6s near arm: %d px wrong with the image, %d without\n",
+                  static_cast<unsigned long long>(seed), s.features[v].view.c_str(), with, alone);
+      EXPECT_LT(with, 0.7 * alone) << "subject " << seed << " " << s.features[v].view;
+      EXPECT_EQ(s.features[v].reason, without[v].reason);
+    }
+  }
+}
+
+// An image that does not fit the mask (wrong size, grey) is not used, and the reason says so;
+// the features are those without an image.
+TEST(BadInput, AnImageThatDoesNotFitIsNotUsed) {
+  const Scene& s = scene(1);
+  std::vector<ViewSilhouette> blind = s.views;
+  for (ViewSilhouette& v : blind) v.image = cv::Mat();
+  std::vector<ViewFeatures> without;
+  FeatureDetector().detect(blind, &without);
+  for (const cv::Mat& wrong :
+       {cv::Mat(cv::Mat::zeros(240, 320, CV_8UC3)), cv::Mat(cv::Mat::zeros(480, 640, CV_8U))}) {
+    std::vector<ViewSilhouette> views = s.views;
+    for (ViewSilhouette& v : views) v.image = wrong;
+    std::vector<ViewFeatures> got;
+    FeatureDetector().detect(views, &got);
+    for (size_t v = 0; v < got.size(); ++v) {
+      EXPECT_NE(got[v].reason.find("not an 8-bit BGR image of the mask's size"), std::string::npos)
+          << got[v].reason;
+      EXPECT_EQ(cv::countNonZero(got[v].labels != without[v].labels), 0) << got[v].view;
     }
   }
 }

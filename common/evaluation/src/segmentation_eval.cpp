@@ -176,6 +176,7 @@ Result<std::vector<ViewEvaluation>> evaluateCapture(const std::string& dir,
       s.role = viewRoleOf(cam);
       s.camera = &cam;
       s.mask = seg.mask;
+      s.image = *img;
       s.chain = seg.chain;
       s.hasPerson = seg.hasPerson();
       s.segmenterReason = seg.reason;

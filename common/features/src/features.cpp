@@ -193,6 +193,7 @@ struct Prepared {
   cv::Mat mask;  // 0/255
   std::vector<cv::Point> chain;
   cv::Rect box;  // of the chain: every pixel of the person is inside
+  cv::Mat image;  // the colour image (CV_8UC3, the mask's size) or empty
   int height = 0;
   double cx = 0;  // column of the body's axis (mask centroid)
 };
@@ -259,6 +260,16 @@ bool prepare(const ViewSilhouette& v, ViewFeatures* out, Prepared* pr) {
     out->status = FeatureStatus::kBadInput;
     out->reason = "the border chain is not closed and 8-connected";
     return false;
+  }
+  if (!v.image.empty() &&
+      (v.image.type() != CV_8UC3 || v.image.size() != v.mask.size())) {
+    addReason(out, str("The colour image given with the silhouette is ", v.image.cols, "x",
+                       v.image.rows, " with ", v.image.channels(),
+                       " channel(s), not an 8-bit BGR image of the mask's size (", v.mask.cols,
+                       "x", v.mask.rows, "), so it is not used: give the camera image the "
+                       "silhouette was cut from."));
+  } else {
+    pr->image = v.image;
   }
   pr->box = cv::boundingRect(pr->chain);
   pr->height = pr->box.height;
@@ -601,6 +612,15 @@ Status FeatureOptions::validate() const {
                  frac(crotchFraction, "crotch_fraction", 0.0, 1.0),
                  frac(estimatedConfidence, "estimated_confidence", 0.0, 0.5)}) {
     if (!s.isOk()) return s;
+  }
+  if (armEdgeSearch < 0 || armEdgeSearch > 20) {
+    return invalidArgument(str("features: arm_edge_search = ", armEdgeSearch,
+                               " must be in 0..20 pixels (0: do not use the colour image)"));
+  }
+  if (armEdgeMin < 0 || !(armEdgePrior >= 0) || !(armEdgeBend >= 0)) {
+    return invalidArgument(str("features: arm_edge_min (", armEdgeMin, "), arm_edge_prior (",
+                               armEdgePrior, ") and arm_edge_bend (", armEdgeBend,
+                               ") must not be negative"));
   }
   if (!(neckFraction < armpitFraction && armpitFraction < crotchFraction)) {
     return invalidArgument(
@@ -1237,14 +1257,138 @@ double pixelsPerMetre(const Camera& cam, const Eigen::Vector3d& x) {
   return z > 1e-6 ? cam.K(1, 1) / z : 0.0;
 }
 
+// The colour step between columns x - 1 and x of `image` (BGR): the absolute differences of
+// B, G and R summed, over rows y - 1 .. y + 1 where both pixels are on the mask; -1 when
+// either pixel of row y is off it (the silhouette's own border is not a boundary between two
+// parts).
+int colourStep(const cv::Mat& image, const cv::Mat& mask, int y, int x) {
+  if (x < 1 || x >= image.cols || !mask.at<uint8_t>(y, x - 1) || !mask.at<uint8_t>(y, x)) {
+    return -1;
+  }
+  int sum = 0;
+  for (int r = std::max(0, y - 1); r <= std::min(image.rows - 1, y + 1); ++r) {
+    if (!mask.at<uint8_t>(r, x - 1) || !mask.at<uint8_t>(r, x)) continue;
+    const cv::Vec3b* row = image.ptr<cv::Vec3b>(r);
+    for (int c = 0; c < 3; ++c) sum += std::abs(int{row[x - 1][c]} - int{row[x][c]});
+  }
+  return sum;
+}
+
+// The near arm's outline where it lies on the torso or thigh (which the silhouette cannot
+// show), from the colour image: each of the arm's two edges moves, row by row, by an offset of
+// at most o.armEdgeSearch pixels onto the strongest colour steps, as one smooth path over the
+// rows (a dynamic programme: each pixel of offset from the shape the front view gives costs
+// armEdgePrior, each pixel of change between rows armEdgeBend; a step below armEdgeMin counts
+// nothing), so that the texture of clothes does not pull single rows away. Pixels the arm
+// gives up get back their label from `before` (the labels under the arm); pixels it gains
+// become the arm's unless they are the head's.
+void refineArmEdges(const cv::Mat& image, const cv::Mat& mask, const cv::Mat& before,
+                    const cv::Rect& box, BodyPart part, const FeatureOptions& o, cv::Mat* labels) {
+  const int reach = o.armEdgeSearch;
+  const int states = 2 * reach + 1;
+  const auto arm = static_cast<uint8_t>(part);
+  const int y0 = box.y;
+  const int rows = box.height;
+  if (rows <= 0) return;
+  // The tube's run in each row: [lo, hi], -1 where the row has none.
+  std::vector<int> lo(static_cast<size_t>(rows), -1), hi(static_cast<size_t>(rows), -1);
+  for (int r = 0; r < rows; ++r) {
+    const uint8_t* l = labels->ptr<uint8_t>(y0 + r);
+    for (int x = box.x; x < box.br().x; ++x) {
+      if (l[x] != arm) continue;
+      if (lo[static_cast<size_t>(r)] < 0) lo[static_cast<size_t>(r)] = x;
+      hi[static_cast<size_t>(r)] = x;
+    }
+  }
+  // One edge: `boundary(r)` is the column c where the arm begins (left edge) or ends before
+  // (right edge) in row r, or -1 where that edge is the silhouette's own border or absent.
+  // Returns the offset per row (0 where the edge is not refined).
+  auto solve = [&](auto boundary) {
+    std::vector<int> best(static_cast<size_t>(rows), 0);
+    std::vector<double> value(static_cast<size_t>(states)), next(static_cast<size_t>(states));
+    std::vector<int> from(static_cast<size_t>(rows * states), 0);
+    int r = 0;
+    while (r < rows) {
+      if (boundary(r) < 0) {
+        ++r;
+        continue;
+      }
+      const int start = r;
+      for (; r < rows && boundary(r) >= 0; ++r) {
+        const int c = boundary(r);
+        for (int k = 0; k < states; ++k) {
+          const int off = k - reach;
+          const int step = colourStep(image, mask, y0 + r, c + off);
+          const double gain = (step >= o.armEdgeMin ? step : 0) - o.armEdgePrior * std::abs(off);
+          double prev = 0;
+          int arg = k;
+          if (r > start) {
+            prev = -1e300;
+            for (int j = 0; j < states; ++j) {
+              const double v = value[static_cast<size_t>(j)] - o.armEdgeBend * std::abs(j - k);
+              if (v > prev) {
+                prev = v;
+                arg = j;
+              }
+            }
+          }
+          next[static_cast<size_t>(k)] = prev + gain;
+          from[static_cast<size_t>(r * states + k)] = arg;
+        }
+        std::swap(value, next);
+      }
+      int k = static_cast<int>(std::max_element(value.begin(), value.end()) - value.begin());
+      for (int q = r - 1; q >= start; --q) {
+        best[static_cast<size_t>(q)] = k - reach;
+        k = from[static_cast<size_t>(q * states + k)];
+      }
+    }
+    return best;
+  };
+  auto inside = [&](int r, int x) {
+    return x >= 0 && x < mask.cols && mask.at<uint8_t>(y0 + r, x) != 0;
+  };
+  const std::vector<int> left = solve([&](int r) {
+    const int x = lo[static_cast<size_t>(r)];
+    return x >= 0 && inside(r, x - 1) ? x : -1;
+  });
+  const std::vector<int> right = solve([&](int r) {
+    const int x = hi[static_cast<size_t>(r)];
+    return x >= 0 && inside(r, x + 1) ? x + 1 : -1;
+  });
+  for (int r = 0; r < rows; ++r) {
+    const int a = lo[static_cast<size_t>(r)], z = hi[static_cast<size_t>(r)];
+    if (a < 0) continue;
+    const int newLo = a + left[static_cast<size_t>(r)];
+    const int newHi = z + right[static_cast<size_t>(r)];
+    if (newHi < newLo) continue;
+    uint8_t* l = labels->ptr<uint8_t>(y0 + r);
+    const uint8_t* m = mask.ptr<uint8_t>(y0 + r);
+    const uint8_t* b = before.ptr<uint8_t>(r);  // column x at b[x - box.x]
+    auto take = [&](int x) {
+      if (x >= box.x && x < box.br().x && m[x] &&
+          b[x - box.x] != static_cast<uint8_t>(BodyPart::kHead)) {
+        l[x] = arm;
+      }
+    };
+    auto giveBack = [&](int x) { l[x] = b[x - box.x]; };
+    for (int x = newLo; x < a; ++x) take(x);
+    for (int x = a; x < newLo; ++x) giveBack(x);
+    for (int x = z + 1; x <= newHi; ++x) take(x);
+    for (int x = newHi + 1; x <= z; ++x) giveBack(x);
+  }
+}
+
 // The side view's near arm: the front view's arm lifted onto the body's frontal plane and
 // projected into the side view, as a tube from the shoulder's top to the hand tip whose radius
 // follows the arm's thickness profile (seen from the front; the arm is about as deep as wide).
 // Its top is the deltoid's dome; the relaxed arm hangs with the hand a little forward of the
 // shoulder; the hand shows its breadth and narrows to the finger tips.
+// With the colour image, its two edges are then moved onto the outline the image shows
+// (refineArmEdges).
 void labelNearArm(const ViewFeatures& from, const Camera& fromCam, const BodyAxis& axis,
-                  const Camera& toCam, const cv::Mat& mask, const FeatureOptions& o,
-                  ViewFeatures* to) {
+                  const Camera& toCam, const cv::Mat& mask, const cv::Mat& image,
+                  const FeatureOptions& o, ViewFeatures* to) {
   const bool left = to->role == ViewRole::kLeft;
   const ArmAxis& arm = from.arms[left ? 0 : 1];
   if (!arm.valid) return;
@@ -1296,6 +1440,8 @@ void labelNearArm(const ViewFeatures& from, const Camera& fromCam, const BodyAxi
                                 cv::Point(static_cast<int>(std::max(top->x, tip->x) + reach + 2),
                                           static_cast<int>(std::max(top->y, tip->y) + reach + 2))) &
                        cv::Rect(0, 0, mask.cols, mask.rows);
+  const bool refine = !image.empty() && o.armEdgeSearch > 0;
+  const cv::Mat before = refine ? to->labels(box).clone() : cv::Mat();
   for (int y = box.y; y < box.br().y; ++y) {
     const uint8_t* m = mask.ptr<uint8_t>(y);
     uint8_t* l = to->labels.ptr<uint8_t>(y);
@@ -1313,6 +1459,7 @@ void labelNearArm(const ViewFeatures& from, const Camera& fromCam, const BodyAxi
       if (dot(e, e) <= r * r) l[x] = static_cast<uint8_t>(part);
     }
   }
+  if (refine) refineArmEdges(image, mask, before, box, part, o, &to->labels);
 }
 
 }  // namespace
@@ -1386,7 +1533,7 @@ void FeatureDetector::detect(const std::vector<ViewSilhouette>& views,
     if (axis) {
       labelNearArm((*out)[static_cast<size_t>(reference)],
                    *views[static_cast<size_t>(reference)].camera, *axis, *views[i].camera,
-                   prepared[i].mask, options_, &f);
+                   prepared[i].mask, prepared[i].image, options_, &f);
     }
     finishLabels(prepared[i].chain, prepared[i].box, &f);
     finishStatus(&f);

@@ -148,6 +148,12 @@ Result<FeatureDetectorNodeOptions> declareFeatureDetectorParams(ParamSet& p) {
                             "incomplete frame sets held; older ones are detected as they are");
   o.pngCompression = p.declare("png_compression", o.pngCompression, "labels PNG level 0..9");
   o.bestEffort = p.declare("best_effort", false, "best-effort QoS (live cameras)");
+  o.useImages = p.declare("use_images", o.useImages,
+                          "also take camera/<view>/image: side views find the near arm's outline "
+                          "in it (a set waits for its images); false when no images come");
+  f.armEdgeSearch = p.declare("arm_edge_search", f.armEdgeSearch,
+                              "side views: pixels the near arm's edges may move onto the image's "
+                              "outline (0: off)");
 
   o.views.clear();
   for (const auto& v : split(views, ',')) {
@@ -408,12 +414,51 @@ bool FeatureDetectorLogic::isDone(const SetKey& key) const {
   return std::find(done_.begin(), done_.end(), key) != done_.end();
 }
 
-std::string FeatureDetectorLogic::missingViews(const PendingSet& set) const {
-  std::vector<std::string> missing;
+std::string FeatureDetectorLogic::missing(const PendingSet& set) const {
+  std::vector<std::string> silhouettes, images;
   for (size_t i = 0; i < options_.views.size(); ++i) {
-    if (!set.byView.count(i)) missing.push_back(options_.views[i]);
+    if (!set.byView.count(i)) silhouettes.push_back(options_.views[i]);
+    if (options_.useImages && !set.images.count(i)) images.push_back(options_.views[i]);
   }
-  return join(missing, ", ");
+  std::vector<std::string> parts;
+  if (!silhouettes.empty()) parts.push_back("no silhouette from " + join(silhouettes, ", "));
+  if (!images.empty()) parts.push_back("no image from " + join(images, ", "));
+  return join(parts, "; ");
+}
+
+std::deque<FeatureDetectorLogic::PendingSet>::iterator FeatureDetectorLogic::pendingFor(
+    const SetKey& key, std::vector<Output>* out) {
+  auto it = std::find_if(pending_.begin(), pending_.end(),
+                         [&](const PendingSet& s) { return s.key == key; });
+  if (it != pending_.end()) return it;
+  // A new set; make room first by detecting the oldest incomplete ones as they are.
+  while (static_cast<int>(pending_.size()) >= options_.pendingSets) {
+    PendingSet old = std::move(pending_.front());
+    pending_.pop_front();
+    rememberDone(old.key);
+    for (auto& o : detectSet(old.byView, old.images,
+                             str("Its ", setName(old.key.seq, old.key.stampNs), " was incomplete (",
+                                 missing(old), ") when ", options_.pendingSets,
+                                 " newer sets had started, so it was detected with what came; "
+                                 "check the segmenter and camera of those views",
+                                 options_.useImages && old.images.size() < options_.views.size()
+                                     ? " (or set use_images=false when no images come)."
+                                     : "."))) {
+      out->push_back(std::move(o));
+    }
+  }
+  pending_.push_back(PendingSet{key, {}, {}});
+  return std::prev(pending_.end());
+}
+
+void FeatureDetectorLogic::detectIfComplete(std::deque<PendingSet>::iterator it,
+                                            std::vector<Output>* out) {
+  if (it->byView.size() != options_.views.size()) return;
+  if (options_.useImages && it->images.size() != options_.views.size()) return;
+  PendingSet complete = std::move(*it);
+  pending_.erase(it);
+  rememberDone(complete.key);
+  for (auto& o : detectSet(complete.byView, complete.images, "")) out->push_back(std::move(o));
 }
 
 std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::onSilhouette(
@@ -429,7 +474,7 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::onSilhouette(
   };
 
   if (isDone(key)) {
-    append(detectSet({{index, silhouette}},
+    append(detectSet({{index, silhouette}}, {},
                      str("This silhouette came after its ", name,
                          " was detected, so it was detected without the other views.")));
     return out;
@@ -437,35 +482,28 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::onSilhouette(
   auto it = std::find_if(pending_.begin(), pending_.end(),
                          [&](const PendingSet& s) { return s.key == key; });
   if (it != pending_.end() && it->byView.count(index)) {
-    append(detectSet({{index, silhouette}},
+    append(detectSet({{index, silhouette}}, {},
                      str("A second silhouette of ", view, " for ", name,
                          " was detected on its own; check that the camera's seq numbers are "
                          "unique.")));
     return out;
   }
-  if (it == pending_.end()) {
-    // A new set; make room first by detecting the oldest incomplete ones as they are.
-    while (static_cast<int>(pending_.size()) >= options_.pendingSets) {
-      PendingSet old = std::move(pending_.front());
-      pending_.pop_front();
-      rememberDone(old.key);
-      append(detectSet(
-          old.byView,
-          str("Its ", setName(old.key.seq, old.key.stampNs), " was incomplete (no silhouette from ",
-              missingViews(old), ") when ", options_.pendingSets,
-              " newer sets had started, so it was detected with the views that "
-              "came; check the segmenter and camera of the missing views.")));
-    }
-    pending_.push_back(PendingSet{key, {}});
-    it = std::prev(pending_.end());
-  }
+  it = pendingFor(key, &out);
   it->byView.emplace(index, silhouette);
-  if (it->byView.size() == options_.views.size()) {
-    PendingSet complete = std::move(*it);
-    pending_.erase(it);
-    rememberDone(complete.key);
-    append(detectSet(complete.byView, ""));
-  }
+  detectIfComplete(it, &out);
+  return out;
+}
+
+std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::onImage(const std::string& view,
+                                                                        const msgs::Image& image) {
+  std::vector<Output> out;
+  auto vit = viewIndex_.find(view);
+  if (!options_.useImages || vit == viewIndex_.end()) return out;
+  const SetKey key{image.header().seq(), image.header().stamp_ns()};
+  if (isDone(key)) return out;
+  auto it = pendingFor(key, &out);
+  if (!it->images.emplace(vit->second, image).second) return out;  // a second one: dropped
+  detectIfComplete(it, &out);
   return out;
 }
 
@@ -475,16 +513,17 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::flush() {
     PendingSet old = std::move(pending_.front());
     pending_.pop_front();
     rememberDone(old.key);
-    auto more = detectSet(old.byView, str("Its ", setName(old.key.seq, old.key.stampNs),
-                                          " was incomplete (no silhouette from ", missingViews(old),
-                                          ") at the end of the stream."));
+    auto more = detectSet(old.byView, old.images,
+                          str("Its ", setName(old.key.seq, old.key.stampNs), " was incomplete (",
+                              missing(old), ") at the end of the stream."));
     for (auto& o : more) out.push_back(std::move(o));
   }
   return out;
 }
 
 std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::detectSet(
-    const std::map<size_t, msgs::Silhouette>& byView, const std::string& note) {
+    const std::map<size_t, msgs::Silhouette>& byView, const std::map<size_t, msgs::Image>& images,
+    const std::string& note) {
   // Per view: the result (filled directly when the silhouette is unusable) or an input for
   // the detector.
   struct Item {
@@ -602,6 +641,18 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::detectSet(
     in.keyColouredClothes = (sil.flags() & (msgs::Silhouette::FLAG_JOINED_PIECES |
                                             msgs::Silhouette::FLAG_KEY_LIKE_CLOTHES)) != 0;
     in.cameApart = (sil.flags() & msgs::Silhouette::FLAG_CAME_APART) != 0;
+    // Only side views use the colour image (the near arm's outline on the torso).
+    if (auto im = images.find(index);
+        im != images.end() && (*role == ViewRole::kLeft || *role == ViewRole::kRight)) {
+      if (auto bgr = decodeImage(im->second)) {
+        in.image = std::move(*bgr);  // the detector checks that it fits the mask
+      } else {
+        item.notes = addSentence(item.notes, str("The image of ", view, " is unusable (",
+                                                 bgr.status().message(),
+                                                 "): its near arm is placed from the front view "
+                                                 "alone."));
+      }
+    }
     item.chainLength = static_cast<int>(in.chain.size());
     item.input = static_cast<int>(inputs.size());
     inputs.push_back(std::move(in));
@@ -659,7 +710,7 @@ int runFeatureDetectorNode(Node& node, const FeatureDetectorNodeOptions& options
     }
     pubs.push_back(std::move(*pub));
   }
-  uint64_t silhouettes = 0, published = 0, failed = 0;
+  uint64_t silhouettes = 0, images = 0, published = 0, failed = 0;
   auto publish = [&](std::vector<FeatureDetectorLogic::Output> outputs) {
     for (auto& o : outputs) {
       const auto st = o.features.status();
@@ -704,11 +755,26 @@ int runFeatureDetectorNode(Node& node, const FeatureDetectorNodeOptions& options
       return 1;
     }
     subs.push_back(std::move(*sub));
+    if (!options.useImages) continue;
+    auto img = node.subscribe<msgs::Image>(
+        "camera/" + v + "/image",
+        [&, v](const msgs::Image& im, const MessageInfo&) {
+          ++images;
+          publish(logic->onImage(v, im));
+        },
+        qos);
+    if (!img) {
+      node.error(img.status().message());
+      return 1;
+    }
+    subs.push_back(std::move(*img));
   }
   node.info(str("detecting features in views ", join(options.views, ","), " (sets of ",
-                options.views.size(), ", up to ", options.pendingSets, " pending)"));
+                options.views.size(), options.useImages ? " silhouettes and images" : " silhouettes",
+                ", up to ", options.pendingSets, " pending)"));
   const int rc = node.spin();
-  node.info(str("received ", silhouettes, " silhouettes, published ", published, " features (",
+  node.info(str("received ", silhouettes, " silhouettes and ", images, " images, published ",
+                published, " features (",
                 failed, " not ok), ", logic->pendingSets(), " incomplete sets left"));
   return rc;
 }

@@ -164,6 +164,10 @@ struct ViewSilhouette {
   // Clothes close to the key's colour: bands of it were filled, or a tighter tolerance used.
   bool keyColouredClothes = false;
   bool cameApart = false;  // the person fell into pieces; the mask is the largest one
+  // Optional: the colour image (CV_8UC3 BGR, the mask's size). Side views use it to find the
+  // near arm's outline where it lies on the torso; without it the arm is the shape the front
+  // view gives.
+  cv::Mat image;
 };
 
 struct FeatureOptions {
@@ -204,6 +208,13 @@ struct FeatureOptions {
   // how far forward of the shoulder the relaxed arm's hand hangs (fraction of the stature).
   double armCapRatio = 0.7;
   double handForward = 0.01;
+  // Side views with the colour image: the near arm's edges on the torso move to the strongest
+  // colour step within this many pixels (0: off) when it is at least armEdgeMin (the sum of
+  // the steps of B, G and R over three rows, 0..2295).
+  int armEdgeSearch = 3;
+  int armEdgeMin = 30;
+  double armEdgePrior = 10;
+  double armEdgeBend = 40;
   // Front views: the thighs reach at least up to this height above the sole (the hip joints,
   // a fraction of the stature), however low the crotch hangs.
   double hipHeight = 0.54;

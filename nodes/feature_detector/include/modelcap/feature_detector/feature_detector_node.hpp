@@ -3,17 +3,21 @@
 // Topics (relative to the node's namespace), for each view V of the `views` parameter:
 //   in:  silhouette/V            modelcap.msgs.Silhouette
 //   in:  camera/V/calibration    modelcap.msgs.CameraCalibration, latched
+//   in:  camera/V/image          modelcap.msgs.Image (when use_images is set, the default):
+//                                side views find the near arm's outline on the torso in it
 //   out: features/V              modelcap.msgs.BodyFeatures, one per silhouette received,
 //                                even when nothing could be found (status and reason say why)
 //
-// Frame sets: the silhouettes of one set share header.seq and header.stamp_ns. A set is
-// detected once every view has sent its silhouette, all views together, so the side views'
-// part limits come from the front/back view through the calibrations. A set still missing a
-// view when `pending_sets` newer sets have started is detected with the views it has (their
-// reasons name the missing views); a silhouette of a set that was already detected, or a
-// second one of a view within a set, is detected on its own. So nothing waits forever and
-// at most `pending_sets` sets are held. A set that is still incomplete when the stream
-// ends is not published.
+// Frame sets: the silhouettes (and images) of one set share header.seq and header.stamp_ns.
+// A set is detected once every view has sent its silhouette and, with use_images, its image,
+// all views together, so the side views' part limits come from the front/back view through
+// the calibrations. A set still missing something when `pending_sets` newer sets have started
+// is detected with what it has (the reasons say what was missing); a silhouette of a set that
+// was already detected, or a second one of a view within a set, is detected on its own; a
+// late or second image is dropped. So nothing waits forever and at most `pending_sets` sets
+// are held. A set that is still incomplete when the stream ends is not published. Without
+// camera images (silhouettes from elsewhere) set use_images=false, or every set waits for
+// `pending_sets` newer ones.
 //
 // View roles (front/back/left/right) come from the calibration (viewRoleOf) unless the
 // `roles` parameter sets them; without either, a view named like a role takes that role
@@ -52,7 +56,10 @@ struct FeatureDetectorNodeOptions {
   // newer set would exceed this. >= 1.
   int pendingSets = 4;
   int pngCompression = 1;   // 0..9 for labels_png
-  bool bestEffort = false;  // QoS of the silhouette subscriptions and the features
+  bool bestEffort = false;  // QoS of the silhouette and image subscriptions and the features
+  // Also subscribe to camera/<view>/image: side views find the near arm's outline in the
+  // colour image (FeatureOptions::armEdgeSearch); a set waits for its images too.
+  bool useImages = true;
 
   Status validate() const;
 };
@@ -98,6 +105,10 @@ class FeatureDetectorLogic {
   // A silhouette of `view`: returns the features to publish now (none while its set waits
   // for the other views), in set order, each set's views in `views` order.
   std::vector<Output> onSilhouette(const std::string& view, const msgs::Silhouette& silhouette);
+  // The camera image of `view` (with use_images): the same, for the set it belongs to (by
+  // header.seq and header.stamp_ns). Ignored without use_images, and when its set was
+  // already detected or already has an image of this view.
+  std::vector<Output> onImage(const std::string& view, const msgs::Image& image);
   // Detects every pending set with what it has (end of a stream, shutdown).
   std::vector<Output> flush();
 
@@ -116,19 +127,27 @@ class FeatureDetectorLogic {
   struct PendingSet {
     SetKey key;
     std::map<size_t, msgs::Silhouette> byView;  // view index -> silhouette
+    std::map<size_t, msgs::Image> images;       // view index -> camera image
   };
   struct CameraState {
     std::optional<Camera> camera;
     std::string error;  // last calibration error, empty when fine
   };
 
-  // Detects the silhouettes of one set (view index -> silhouette); `note` is appended to
-  // every reason (empty: none).
+  // Detects the silhouettes of one set (view index -> silhouette, with the images that came);
+  // `note` is appended to every reason (empty: none).
   std::vector<Output> detectSet(const std::map<size_t, msgs::Silhouette>& byView,
+                                const std::map<size_t, msgs::Image>& images,
                                 const std::string& note);
+  // The pending set of `key`, started when there is none (the oldest incomplete ones are
+  // detected as they are first, into `out`, to keep at most pending_sets).
+  std::deque<PendingSet>::iterator pendingFor(const SetKey& key, std::vector<Output>* out);
+  // Detects `it` into `out` when it has everything it waits for.
+  void detectIfComplete(std::deque<PendingSet>::iterator it, std::vector<Output>* out);
   void rememberDone(const SetKey& key);
   bool isDone(const SetKey& key) const;
-  std::string missingViews(const PendingSet& set) const;
+  // What `set` still waits for: "no silhouette from left; no image from left, right".
+  std::string missing(const PendingSet& set) const;
 
   FeatureDetectorNodeOptions options_;
   FeatureDetector detector_;
