@@ -2,7 +2,8 @@
 #
 #   modelcap launch launch/segment.yaml                                  # studio, subject 1, still
 #   modelcap launch launch/segment.yaml subject:=4 motion:=arm-raise
-#   modelcap launch launch/segment.yaml source:=folder path:=/data/capture views:=front,back
+#   modelcap launch launch/segment.yaml source:=folder path:=/data/capture views:=front,back \
+#       image_subscribers:=4
 #
 # Topics: /camera/<view>/image and /camera/<view>/calibration (latched), /groundtruth/...
 # (studio only), /silhouette/<view>, /features/<view>. Watch them with e.g.

@@ -1,6 +1,7 @@
 # The segment pipeline without its camera: /camera/<view>/image and the latched
 # /camera/<view>/calibration -> segmenter -> /silhouette/<view> -> feature-detector ->
-# /features/<view>. launch/segment.yaml adds the camera; bag replays (the golden test in
+# /features/<view>; the feature-detector takes /camera/<view>/image too (the side views' near
+# arm outline). launch/segment.yaml adds the camera; bag replays (the golden test in
 # tests/feature_detector_node, `make demo`) play the camera topics from a bag into it:
 #
 #   modelcap bag replay launch/segment_nodes.yaml bags/studio_still.mcap \

@@ -461,6 +461,98 @@ TEST(FeatureDetectorNode, ASetWaitsForItsImagesAndTheSideViewsUseThem) {
   }
 }
 
+// Counts the outputs whose reason holds `text`.
+int reasonsWith(const std::vector<Out>& out, const std::string& text) {
+  int n = 0;
+  for (const Out& o : out) n += o.features.reason().find(text) != std::string::npos;
+  return n;
+}
+
+// The camera's images usually come well before their silhouettes (the segmenter is slower):
+// they wait in a buffer and start no set, so a segmenter pending_sets sets behind loses nothing.
+TEST(FeatureDetectorNode, ImagesFarAheadOfTheirSilhouettesAreKept) {
+  FeatureDetectorLogic logic = makeLogic();
+  const auto& s = studioSet();
+  const int sets = logic.options().pendingSets + 2;
+  for (int seq = 1; seq <= sets; ++seq) feedImages(logic, static_cast<uint64_t>(seq));
+  EXPECT_EQ(logic.pendingSets(), 0u);
+  std::vector<Out> out;
+  for (int seq = 1; seq <= sets; ++seq) {
+    for (size_t i = 0; i < s.views.size(); ++i) {
+      for (auto& o : logic.onSilhouette(s.views[i], silhouetteOf(i, static_cast<uint64_t>(seq)))) {
+        out.push_back(std::move(o));
+      }
+    }
+  }
+  ASSERT_EQ(out.size(), s.views.size() * static_cast<size_t>(sets));
+  for (size_t k = 0; k < out.size(); ++k) {
+    EXPECT_EQ(out[k].features.header().seq(), k / s.views.size() + 1);
+    EXPECT_TRUE(detected(out[k].features)) << out[k].features.reason();
+  }
+  EXPECT_EQ(reasonsWith(out, "image"), 0);
+  EXPECT_EQ(reasonsWith(out, "without the other views"), 0);
+}
+
+// A lost image holds its set back only until a newer image of that view shows it is not
+// coming; the set is then detected, its side view placed from the front view, with a reason.
+TEST(FeatureDetectorNode, ALostImageHoldsItsSetOnlyUntilANewerOneComes) {
+  FeatureDetectorLogic logic = makeLogic();
+  const auto& s = studioSet();
+  std::vector<Out> out;
+  for (uint64_t seq = 1; seq <= 3; ++seq) {
+    for (size_t i = 0; i < s.views.size(); ++i) {
+      if (!(seq == 1 && s.views[i] == "left")) {
+        for (auto& o : logic.onImage(s.views[i], imageOf(i, seq))) out.push_back(std::move(o));
+      }
+    }
+    for (size_t i = 0; i < s.views.size(); ++i) {
+      for (auto& o : logic.onSilhouette(s.views[i], silhouetteOf(i, seq))) out.push_back(o);
+    }
+    if (seq == 1) EXPECT_TRUE(out.empty());  // still waiting for the left image
+  }
+  EXPECT_EQ(logic.pendingSets(), 0u);
+  ASSERT_EQ(out.size(), 12u);
+  for (size_t k = 0; k < out.size(); ++k) {
+    const auto& f = out[k].features;
+    EXPECT_EQ(f.header().seq(), k / 4 + 1);
+    EXPECT_TRUE(detected(f)) << f.reason();
+    const bool lost = f.header().seq() == 1 && f.header().frame_id() == "left";
+    EXPECT_EQ(f.reason().find("No image of left came for this set") != std::string::npos, lost)
+        << f.reason();
+  }
+}
+
+// A set missing a silhouette is detected when pending_sets newer sets have started, even when
+// those newer sets were complete and left at once (they do not fill the queue).
+TEST(FeatureDetectorNode, ALostSilhouetteHoldsItsSetForPendingSetsNewerOnes) {
+  FeatureDetectorLogic logic = makeLogic();
+  const auto& s = studioSet();
+  const uint64_t wait = static_cast<uint64_t>(logic.options().pendingSets);
+  std::vector<Out> out;
+  for (uint64_t seq = 1; seq <= wait + 1; ++seq) {
+    feedImages(logic, seq);
+    for (size_t i = 0; i < s.views.size(); ++i) {
+      if (seq == 1 && i == 0) continue;  // the front silhouette of set 1 is lost
+      for (auto& o : logic.onSilhouette(s.views[i], silhouetteOf(i, seq))) out.push_back(o);
+    }
+  }
+  EXPECT_EQ(logic.pendingSets(), 0u);
+  ASSERT_EQ(out.size(), 4 * wait + 3);
+  EXPECT_EQ(reasonsWith(out, "incomplete (no silhouette from front)"), 3);
+  // Set 1 came out when set pending_sets + 1 started, before that set's own features.
+  for (size_t k = 0; k < out.size(); ++k) {
+    const uint64_t seq = out[k].features.header().seq();
+    if (seq == 1) EXPECT_GE(k, 4 * (wait - 1));
+  }
+}
+
+TEST(FeatureDetectorNode, AnImageOfAViewOutsideViewsOrOfAFrontViewWaitsNowhere) {
+  FeatureDetectorLogic logic = makeLogic();
+  EXPECT_TRUE(logic.onImage("top", imageOf(0, 1)).empty());
+  EXPECT_TRUE(logic.onImage("front", imageOf(0, 1)).empty());
+  EXPECT_EQ(logic.pendingSets(), 0u);
+}
+
 // A set whose images never come (no camera, silhouettes from elsewhere) is detected when
 // pending_sets newer ones have started, and the reason says what was missing and what to do.
 TEST(FeatureDetectorNode, MissingImagesAreNamedWithTheWayOut) {
@@ -477,7 +569,8 @@ TEST(FeatureDetectorNode, MissingImagesAreNamedWithTheWayOut) {
   for (const Out& x : out) {
     const std::string& r = x.features.reason();
     EXPECT_TRUE(detected(x.features)) << r;
-    EXPECT_NE(r.find("no image from left, back, right"), std::string::npos) << r;
+    // Only the side views use their images; the front one came and was not needed.
+    EXPECT_NE(r.find("no image from left, right"), std::string::npos) << r;
     EXPECT_EQ(r.find("no silhouette"), std::string::npos) << r;
     EXPECT_NE(r.find("use_images=false"), std::string::npos) << r;
   }
@@ -499,7 +592,7 @@ TEST(FeatureDetectorNode, AnUndecodableImageIsNamedAndTheViewStillDetected) {
     const std::string& r = x.features.reason();
     EXPECT_TRUE(detected(x.features)) << r;
     const bool left = x.features.header().frame_id() == "left";
-    EXPECT_EQ(r.find("The image of left is unusable") != std::string::npos, left) << r;
+    EXPECT_EQ(r.find("The image of left cannot be read") != std::string::npos, left) << r;
   }
 }
 

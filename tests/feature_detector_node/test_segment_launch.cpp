@@ -45,7 +45,7 @@ TEST(SegmentLaunch, CameraSegmenterFeatureDetectorDownstreamFirst) {
 
 TEST(SegmentLaunch, ArgumentsReachTheNodes) {
   auto args = parseLaunchArgs(
-      {"source:=folder", "path:=/data/cap", "views:=front,back", "image_subscribers:=2"});
+      {"source:=folder", "path:=/data/cap", "views:=front,back", "image_subscribers:=4"});
   ASSERT_TRUE(args.isOk());
   auto plan = loadLaunchFile(kLaunch + "segment.yaml", *args, withBuiltExecutables());
   ASSERT_TRUE(plan.isOk()) << plan.status().toString();
@@ -53,7 +53,7 @@ TEST(SegmentLaunch, ArgumentsReachTheNodes) {
   for (const auto& n : plan->nodes) EXPECT_EQ(param(n, "views"), "front,back") << n.name;
   EXPECT_EQ(param(plan->nodes[2], "source"), "folder");
   EXPECT_EQ(param(plan->nodes[2], "path"), "/data/cap");
-  EXPECT_EQ(param(plan->nodes[2], "wait_for_subscribers"), "2");
+  EXPECT_EQ(param(plan->nodes[2], "wait_for_subscribers"), "4");
 }
 
 TEST(SegmentLaunch, TheReplayGraphHasNoCamera) {

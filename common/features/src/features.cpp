@@ -1170,7 +1170,6 @@ void finishStatus(ViewFeatures* out) {
   if (out->reason.empty()) out->reason = "ok";
 }
 
-bool isSide(ViewRole r) { return r == ViewRole::kLeft || r == ViewRole::kRight; }
 
 // The subject's vertical axis in the world, from the body's column in two views: each column
 // (through the head top) spans a plane through its camera; the axis is where they meet.
@@ -1366,16 +1365,23 @@ void refineArmEdges(const cv::Mat& image, const cv::Mat& mask, const cv::Mat& be
     const uint8_t* m = mask.ptr<uint8_t>(y0 + r);
     const uint8_t* b = before.ptr<uint8_t>(r);  // column x at b[x - box.x]
     auto take = [&](int x) {
+      // Never into the head: its outline against the neck and the chin are strong colour
+      // steps near the arm's top (the tube from the front view may cover head-labelled
+      // pixels there; letting the image extend it too costs 0.03 points on noisy sets).
       if (x >= box.x && x < box.br().x && m[x] &&
           b[x - box.x] != static_cast<uint8_t>(BodyPart::kHead)) {
         l[x] = arm;
       }
     };
     auto giveBack = [&](int x) { l[x] = b[x - box.x]; };
-    for (int x = newLo; x < a; ++x) take(x);
-    for (int x = a; x < newLo; ++x) giveBack(x);
-    for (int x = z + 1; x <= newHi; ++x) take(x);
-    for (int x = newHi + 1; x <= z; ++x) giveBack(x);
+    // The run becomes [newLo, newHi]: what it left of [a, z] goes back, what it gained
+    // outside [a, z] becomes the arm's (both edges may move past a narrow run).
+    for (int x = a; x <= z; ++x) {
+      if (x < newLo || x > newHi) giveBack(x);
+    }
+    for (int x = newLo; x <= newHi; ++x) {
+      if (x < a || x > z) take(x);
+    }
   }
 }
 
@@ -1493,7 +1499,7 @@ void FeatureDetector::detect(const std::vector<ViewSilhouette>& views,
     return (seesKeyPoints(g) ? 2 : 0) + (g.role == ViewRole::kFront ? 1 : 0);
   };
   for (size_t i = 0; i < views.size(); ++i) {
-    if (isSide(views[i].role)) continue;
+    if (isSideRole(views[i].role)) continue;
     ViewFeatures& f = (*out)[i];
     if (!prepare(views[i], &f, &prepared[i])) continue;
     f.status = FeatureStatus::kPartial;
@@ -1505,7 +1511,7 @@ void FeatureDetector::detect(const std::vector<ViewSilhouette>& views,
     }
   }
   for (size_t i = 0; i < views.size(); ++i) {
-    if (!isSide(views[i].role)) continue;
+    if (!isSideRole(views[i].role)) continue;
     ViewFeatures& f = (*out)[i];
     if (!prepare(views[i], &f, &prepared[i])) continue;
     f.status = FeatureStatus::kPartial;

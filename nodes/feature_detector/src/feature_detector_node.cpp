@@ -370,6 +370,7 @@ Result<FeatureDetectorLogic> FeatureDetectorLogic::create(
   logic.detector_ = FeatureDetector(options.features);
   for (size_t i = 0; i < options.views.size(); ++i) logic.viewIndex_[options.views[i]] = i;
   logic.cameras_.resize(options.views.size());
+  logic.images_.resize(options.views.size());
   return logic;
 }
 
@@ -414,11 +415,42 @@ bool FeatureDetectorLogic::isDone(const SetKey& key) const {
   return std::find(done_.begin(), done_.end(), key) != done_.end();
 }
 
+FeatureDetectorLogic::PendingSet* FeatureDetectorLogic::findPending(const SetKey& key) {
+  auto it = std::find_if(pending_.begin(), pending_.end(),
+                         [&](const PendingSet& s) { return s.key == key; });
+  return it == pending_.end() ? nullptr : &*it;
+}
+
+bool FeatureDetectorLogic::usesImage(size_t index) const {
+  if (!options_.useImages) return false;
+  const auto role = roleOf(options_.views[index]);
+  return role && isSideRole(*role);
+}
+
+const msgs::Image* FeatureDetectorLogic::imageFor(size_t index, const SetKey& key) const {
+  for (const auto& [k, image] : images_[index]) {
+    if (k == key) return &image;
+  }
+  return nullptr;
+}
+
 std::string FeatureDetectorLogic::missing(const PendingSet& set) const {
   std::vector<std::string> silhouettes, images;
   for (size_t i = 0; i < options_.views.size(); ++i) {
-    if (!set.byView.count(i)) silhouettes.push_back(options_.views[i]);
-    if (options_.useImages && !set.images.count(i)) images.push_back(options_.views[i]);
+    auto sil = set.byView.find(i);
+    if (sil == set.byView.end()) {
+      silhouettes.push_back(options_.views[i]);
+      continue;
+    }
+    // An image is waited for while it can still come: no newer image of the view came yet.
+    if (!usesImage(i) || sil->second.status() != msgs::Silhouette::STATUS_OK ||
+        imageFor(i, set.key)) {
+      continue;
+    }
+    const auto& buffer = images_[i];
+    if (buffer.empty() || buffer.back().first.seq <= set.key.seq) {
+      images.push_back(options_.views[i]);
+    }
   }
   std::vector<std::string> parts;
   if (!silhouettes.empty()) parts.push_back("no silhouette from " + join(silhouettes, ", "));
@@ -426,39 +458,43 @@ std::string FeatureDetectorLogic::missing(const PendingSet& set) const {
   return join(parts, "; ");
 }
 
-std::deque<FeatureDetectorLogic::PendingSet>::iterator FeatureDetectorLogic::pendingFor(
-    const SetKey& key, std::vector<Output>* out) {
-  auto it = std::find_if(pending_.begin(), pending_.end(),
-                         [&](const PendingSet& s) { return s.key == key; });
-  if (it != pending_.end()) return it;
-  // A new set; make room first by detecting the oldest incomplete ones as they are.
-  while (static_cast<int>(pending_.size()) >= options_.pendingSets) {
+FeatureDetectorLogic::PendingSet& FeatureDetectorLogic::startSet(const SetKey& key,
+                                                                 std::vector<Output>* out) {
+  ++started_;
+  // The sets that have waited for pending_sets newer ones are detected as they are.
+  while (!pending_.empty() &&
+         started_ - pending_.front().started >= static_cast<uint64_t>(options_.pendingSets)) {
     PendingSet old = std::move(pending_.front());
     pending_.pop_front();
     rememberDone(old.key);
-    for (auto& o : detectSet(old.byView, old.images,
-                             str("Its ", setName(old.key.seq, old.key.stampNs), " was incomplete (",
-                                 missing(old), ") when ", options_.pendingSets,
-                                 " newer sets had started, so it was detected with what came; "
-                                 "check the segmenter and camera of those views",
-                                 options_.useImages && old.images.size() < options_.views.size()
-                                     ? " (or set use_images=false when no images come)."
-                                     : "."))) {
+    const std::string what = missing(old);
+    for (auto& o : detectSet(
+             old.key, old.byView,
+             str("Its ", setName(old.key.seq, old.key.stampNs), " was incomplete (", what,
+                 ") when ", options_.pendingSets,
+                 " newer sets had started, so it was detected with what came; check the "
+                 "segmenter and camera of those views",
+                 what.find("no image") != std::string::npos
+                     ? " (or set use_images=false when no images come)."
+                     : "."))) {
       out->push_back(std::move(o));
     }
   }
-  pending_.push_back(PendingSet{key, {}, {}});
-  return std::prev(pending_.end());
+  pending_.push_back(PendingSet{key, started_, {}});
+  return pending_.back();
 }
 
-void FeatureDetectorLogic::detectIfComplete(std::deque<PendingSet>::iterator it,
-                                            std::vector<Output>* out) {
-  if (it->byView.size() != options_.views.size()) return;
-  if (options_.useImages && it->images.size() != options_.views.size()) return;
-  PendingSet complete = std::move(*it);
-  pending_.erase(it);
-  rememberDone(complete.key);
-  for (auto& o : detectSet(complete.byView, complete.images, "")) out->push_back(std::move(o));
+void FeatureDetectorLogic::detectComplete(std::vector<Output>* out) {
+  for (size_t k = 0; k < pending_.size();) {
+    if (pending_[k].byView.size() != options_.views.size() || !missing(pending_[k]).empty()) {
+      ++k;
+      continue;
+    }
+    PendingSet complete = std::move(pending_[k]);
+    pending_.erase(pending_.begin() + static_cast<std::ptrdiff_t>(k));
+    rememberDone(complete.key);
+    for (auto& o : detectSet(complete.key, complete.byView, "")) out->push_back(std::move(o));
+  }
 }
 
 std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::onSilhouette(
@@ -469,28 +505,23 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::onSilhouette(
   const size_t index = vit->second;
   const SetKey key{silhouette.header().seq(), silhouette.header().stamp_ns()};
   const std::string name = setName(key.seq, key.stampNs);
-  auto append = [&out](std::vector<Output> more) {
-    for (auto& o : more) out.push_back(std::move(o));
+  auto alone = [&](const std::string& why) {
+    for (auto& o : detectSet(key, {{index, silhouette}}, why)) out.push_back(std::move(o));
   };
-
   if (isDone(key)) {
-    append(detectSet({{index, silhouette}}, {},
-                     str("This silhouette came after its ", name,
-                         " was detected, so it was detected without the other views.")));
+    alone(str("This silhouette came after its ", name,
+              " was detected, so it was detected without the other views."));
     return out;
   }
-  auto it = std::find_if(pending_.begin(), pending_.end(),
-                         [&](const PendingSet& s) { return s.key == key; });
-  if (it != pending_.end() && it->byView.count(index)) {
-    append(detectSet({{index, silhouette}}, {},
-                     str("A second silhouette of ", view, " for ", name,
-                         " was detected on its own; check that the camera's seq numbers are "
-                         "unique.")));
+  PendingSet* set = findPending(key);
+  if (set && set->byView.count(index)) {
+    alone(str("A second silhouette of ", view, " for ", name,
+              " was detected on its own; check that the camera's seq numbers are unique."));
     return out;
   }
-  it = pendingFor(key, &out);
-  it->byView.emplace(index, silhouette);
-  detectIfComplete(it, &out);
+  if (!set) set = &startSet(key, &out);
+  set->byView.emplace(index, silhouette);
+  detectComplete(&out);
   return out;
 }
 
@@ -498,12 +529,15 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::onImage(const st
                                                                         const msgs::Image& image) {
   std::vector<Output> out;
   auto vit = viewIndex_.find(view);
-  if (!options_.useImages || vit == viewIndex_.end()) return out;
+  if (vit == viewIndex_.end() || !usesImage(vit->second)) return out;
+  const size_t index = vit->second;
   const SetKey key{image.header().seq(), image.header().stamp_ns()};
-  if (isDone(key)) return out;
-  auto it = pendingFor(key, &out);
-  if (!it->images.emplace(vit->second, image).second) return out;  // a second one: dropped
-  detectIfComplete(it, &out);
+  if (isDone(key) || imageFor(index, key)) return out;  // late, or a second one: dropped
+  auto& buffer = images_[index];
+  buffer.emplace_back(key, image);
+  while (buffer.size() > 2 * static_cast<size_t>(options_.pendingSets) + 2) buffer.pop_front();
+  // This image completes its own set, or (being newer) sets that waited for a lost one.
+  detectComplete(&out);
   return out;
 }
 
@@ -513,7 +547,7 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::flush() {
     PendingSet old = std::move(pending_.front());
     pending_.pop_front();
     rememberDone(old.key);
-    auto more = detectSet(old.byView, old.images,
+    auto more = detectSet(old.key, old.byView,
                           str("Its ", setName(old.key.seq, old.key.stampNs), " was incomplete (",
                               missing(old), ") at the end of the stream."));
     for (auto& o : more) out.push_back(std::move(o));
@@ -522,7 +556,7 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::flush() {
 }
 
 std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::detectSet(
-    const std::map<size_t, msgs::Silhouette>& byView, const std::map<size_t, msgs::Image>& images,
+    const SetKey& key, const std::map<size_t, msgs::Silhouette>& byView,
     const std::string& note) {
   // Per view: the result (filled directly when the silhouette is unusable) or an input for
   // the detector.
@@ -642,15 +676,19 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::detectSet(
                                             msgs::Silhouette::FLAG_KEY_LIKE_CLOTHES)) != 0;
     in.cameApart = (sil.flags() & msgs::Silhouette::FLAG_CAME_APART) != 0;
     // Only side views use the colour image (the near arm's outline on the torso).
-    if (auto im = images.find(index);
-        im != images.end() && (*role == ViewRole::kLeft || *role == ViewRole::kRight)) {
-      if (auto bgr = decodeImage(im->second)) {
+    if (usesImage(index)) {
+      const msgs::Image* image = imageFor(index, key);
+      auto bgr = image ? decodeImage(*image) : Result<cv::Mat>(notFound("no image"));
+      if (bgr) {
         in.image = std::move(*bgr);  // the detector checks that it fits the mask
       } else {
-        item.notes = addSentence(item.notes, str("The image of ", view, " is unusable (",
-                                                 bgr.status().message(),
-                                                 "): its near arm is placed from the front view "
-                                                 "alone."));
+        item.notes = addSentence(
+            item.notes,
+            image ? str("The image of ", view, " cannot be read (", bgr.status().message(),
+                        "), so its near arm is placed from the front view alone.")
+                  : str("No image of ", view, " came for this set, so its near arm is placed "
+                        "from the front view alone (set use_images=false when no images "
+                        "come)."));
       }
     }
     item.chainLength = static_cast<int>(in.chain.size());

@@ -46,6 +46,8 @@ Result<ViewRole> parseViewRole(std::string_view text);
 ViewRole viewRoleOf(const Camera& camera, double* angleDeg = nullptr);
 // True when the subject's left side is on the image's right (front view).
 bool subjectLeftOnImageRight(ViewRole role);
+// Left and right views: they see the subject from the side.
+inline bool isSideRole(ViewRole role) { return role == ViewRole::kLeft || role == ViewRole::kRight; }
 
 // The seven major body parts; values of the label image (BodyFeatures.Part).
 enum class BodyPart : uint8_t {

@@ -4,20 +4,24 @@
 //   in:  silhouette/V            modelcap.msgs.Silhouette
 //   in:  camera/V/calibration    modelcap.msgs.CameraCalibration, latched
 //   in:  camera/V/image          modelcap.msgs.Image (when use_images is set, the default):
-//                                side views find the near arm's outline on the torso in it
+//                                side views find the near arm's outline on the torso in it;
+//                                the images of front and back views are dropped on arrival
 //   out: features/V              modelcap.msgs.BodyFeatures, one per silhouette received,
 //                                even when nothing could be found (status and reason say why)
 //
 // Frame sets: the silhouettes (and images) of one set share header.seq and header.stamp_ns.
-// A set is detected once every view has sent its silhouette and, with use_images, its image,
-// all views together, so the side views' part limits come from the front/back view through
-// the calibrations. A set still missing something when `pending_sets` newer sets have started
-// is detected with what it has (the reasons say what was missing); a silhouette of a set that
+// A set starts with its first silhouette and is detected once every view has sent its
+// silhouette and, with use_images, every side view with a person has its image (or a newer
+// image of that view came instead: that one was lost), all views together, so the side
+// views' part limits and near arms come from the front/back view through the calibrations.
+// Images wait in a small buffer per view (they usually come before their silhouettes), so an
+// image starts no set. A set still waiting when `pending_sets` newer sets have started is
+// detected with what it has (the reasons say what was missing); a silhouette of a set that
 // was already detected, or a second one of a view within a set, is detected on its own; a
-// late or second image is dropped. So nothing waits forever and at most `pending_sets` sets
-// are held. A set that is still incomplete when the stream ends is not published. Without
-// camera images (silhouettes from elsewhere) set use_images=false, or every set waits for
-// `pending_sets` newer ones.
+// late or second image is dropped. So nothing waits longer than `pending_sets` sets and at
+// most `pending_sets` sets are held. A set that is still incomplete when the stream ends is
+// not published. Without camera images (silhouettes from elsewhere) set use_images=false, or
+// every set waits for `pending_sets` newer ones.
 //
 // View roles (front/back/left/right) come from the calibration (viewRoleOf) unless the
 // `roles` parameter sets them; without either, a view named like a role takes that role
@@ -103,11 +107,12 @@ class FeatureDetectorLogic {
   // error and named in that view's reasons until a good one arrives.
   void onCalibration(const std::string& view, const msgs::CameraCalibration& calibration);
   // A silhouette of `view`: returns the features to publish now (none while its set waits
-  // for the other views), in set order, each set's views in `views` order.
+  // for the other views or its images), in set order, each set's views in `views` order.
   std::vector<Output> onSilhouette(const std::string& view, const msgs::Silhouette& silhouette);
-  // The camera image of `view` (with use_images): the same, for the set it belongs to (by
-  // header.seq and header.stamp_ns). Ignored without use_images, and when its set was
-  // already detected or already has an image of this view.
+  // The camera image of `view` (with use_images): kept for the set it belongs to (by
+  // header.seq and header.stamp_ns); returns the sets it completes. Ignored without
+  // use_images, for views that are not side views, and when its set was already detected
+  // or the image is a second one.
   std::vector<Output> onImage(const std::string& view, const msgs::Image& image);
   // Detects every pending set with what it has (end of a stream, shutdown).
   std::vector<Output> flush();
@@ -126,27 +131,33 @@ class FeatureDetectorLogic {
   };
   struct PendingSet {
     SetKey key;
+    uint64_t started = 0;                        // sets started before it, counting it
     std::map<size_t, msgs::Silhouette> byView;  // view index -> silhouette
-    std::map<size_t, msgs::Image> images;       // view index -> camera image
   };
   struct CameraState {
     std::optional<Camera> camera;
     std::string error;  // last calibration error, empty when fine
   };
 
-  // Detects the silhouettes of one set (view index -> silhouette, with the images that came);
-  // `note` is appended to every reason (empty: none).
-  std::vector<Output> detectSet(const std::map<size_t, msgs::Silhouette>& byView,
-                                const std::map<size_t, msgs::Image>& images,
+  // Detects the silhouettes of one set (view index -> silhouette) of `key`, with the side
+  // views' images from the buffer; `note` is appended to every reason (empty: none).
+  std::vector<Output> detectSet(const SetKey& key,
+                                const std::map<size_t, msgs::Silhouette>& byView,
                                 const std::string& note);
-  // The pending set of `key`, started when there is none (the oldest incomplete ones are
-  // detected as they are first, into `out`, to keep at most pending_sets).
-  std::deque<PendingSet>::iterator pendingFor(const SetKey& key, std::vector<Output>* out);
-  // Detects `it` into `out` when it has everything it waits for.
-  void detectIfComplete(std::deque<PendingSet>::iterator it, std::vector<Output>* out);
+  // Starts a set for `key`; first detects, into `out`, the sets that have waited for
+  // pending_sets newer ones.
+  PendingSet& startSet(const SetKey& key, std::vector<Output>* out);
+  // Detects, into `out`, every pending set that has all it waits for, oldest first.
+  void detectComplete(std::vector<Output>* out);
   void rememberDone(const SetKey& key);
   bool isDone(const SetKey& key) const;
-  // What `set` still waits for: "no silhouette from left; no image from left, right".
+  PendingSet* findPending(const SetKey& key);
+  // Whether view `index` gives the detector its image (use_images, a side view).
+  bool usesImage(size_t index) const;
+  // The buffered image of view `index` for `key`, or null.
+  const msgs::Image* imageFor(size_t index, const SetKey& key) const;
+  // What `set` still waits for, e.g. "no silhouette from left; no image from right"; empty
+  // when it is complete.
   std::string missing(const PendingSet& set) const;
 
   FeatureDetectorNodeOptions options_;
@@ -154,6 +165,9 @@ class FeatureDetectorLogic {
   std::map<std::string, size_t> viewIndex_;
   std::vector<CameraState> cameras_;  // by view index
   std::deque<PendingSet> pending_;    // oldest first
+  uint64_t started_ = 0;              // sets started so far
+  // Per view: the latest images, oldest first, at most 2 * pending_sets + 2.
+  std::vector<std::deque<std::pair<SetKey, msgs::Image>>> images_;
   std::deque<SetKey> done_;           // recently detected sets, bounded
 };
 
