@@ -24,7 +24,10 @@ struct Walk {
   std::vector<int> orig;  // index of p[i] in the input chain
 
   int n() const { return static_cast<int>(p.size()); }
-  int wrap(int i) const { return ((i % n()) + n()) % n(); }
+  int wrap(int i) const {
+    const int k = n();
+    return i >= 0 && i < k ? i : ((i % k) + k) % k;
+  }
   const cv::Point& at(int i) const { return p[static_cast<size_t>(wrap(i))]; }
 };
 
@@ -116,24 +119,24 @@ void setPoint(ViewFeatures* out, Landmark l, cv::Point2d px, double conf, bool f
 // Marks the pixels of the 4-connected components of `cutMask` (the mask cut along the arms'
 // lines) that contain the seeds with their parts in `labels`; only inside `roi`, which holds
 // the person. A seed off the mask marks nothing.
+// Each component is flood-filled from its seed, so only its own bounding box is visited.
 void labelComponents(const cv::Mat& cutMask, const std::vector<std::pair<cv::Point, BodyPart>>& seeds,
                      const cv::Rect& roi, cv::Mat* labels) {
   if (seeds.empty()) return;
-  cv::Mat comp;
-  cv::connectedComponents(cutMask(roi), comp, 4, CV_32S);
-  std::vector<std::pair<int, BodyPart>> ids;
+  cv::Mat fill = cutMask(roi).clone();  // 255 on the mask; a filled component gets its mark
+  uint8_t mark = 0;
+  std::vector<std::pair<cv::Rect, BodyPart>> filled;  // in `fill`'s coordinates
   for (const auto& [seed, part] : seeds) {
-    if (roi.contains(seed) && cutMask.at<uint8_t>(seed)) ids.push_back({comp.at<int>(seed - roi.tl()), part});
+    if (!roi.contains(seed)) continue;
+    const cv::Point p = seed - roi.tl();
+    if (fill.at<uint8_t>(p) != 255) continue;  // off the mask (or a component already filled)
+    cv::Rect box;
+    cv::floodFill(fill, p, cv::Scalar(++mark), &box, cv::Scalar(0), cv::Scalar(0), 4);
+    filled.push_back({box, part});
   }
-  for (int y = 0; y < comp.rows; ++y) {
-    const int* c = comp.ptr<int>(y);
-    uint8_t* l = labels->ptr<uint8_t>(y + roi.y) + roi.x;
-    for (int x = 0; x < comp.cols; ++x) {
-      if (!c[x]) continue;
-      for (const auto& [id, part] : ids) {
-        if (c[x] == id) l[x] = static_cast<uint8_t>(part);
-      }
-    }
+  for (size_t k = 0; k < filled.size(); ++k) {
+    const auto& [box, part] = filled[k];
+    (*labels)(box + roi.tl()).setTo(static_cast<uint8_t>(part), fill(box) == static_cast<int>(k + 1));
   }
 }
 
@@ -152,11 +155,13 @@ void chainSpans(const std::vector<cv::Point>& chain, const cv::Mat& labels,
 }
 
 void finishLabels(const std::vector<cv::Point>& chain, const cv::Rect& roi, ViewFeatures* out) {
-  out->partArea.fill(0);
-  for (int y = roi.y; y < roi.br().y; ++y) {
+  std::array<int, 256> count{};  // a local histogram: the label writes cannot alias it
+  const int x0 = roi.x, x1 = roi.br().x, y1 = roi.br().y;
+  for (int y = roi.y; y < y1; ++y) {
     const uint8_t* l = out->labels.ptr<uint8_t>(y);
-    for (int x = roi.x; x < roi.br().x; ++x) ++out->partArea[l[x]];
+    for (int x = x0; x < x1; ++x) ++count[l[x]];
   }
+  for (int k = 1; k < kBodyPartCount; ++k) out->partArea[static_cast<size_t>(k)] = count[static_cast<size_t>(k)];
   out->partArea[0] = 0;
   chainSpans(chain, out->labels, &out->spans);
 }
@@ -164,16 +169,18 @@ void finishLabels(const std::vector<cv::Point>& chain, const cv::Rect& roi, View
 // Labels by rows: head above neckY, shoulders to armpitY, torso to crotchY, `legs` below.
 void labelByRows(const cv::Mat& mask, const PartLimits& lim, BodyPart legs, const cv::Rect& roi,
                  cv::Mat* labels) {
-  for (int y = roi.y; y < roi.br().y; ++y) {
+  // Bounds and limits in locals: the label writes (bytes) may alias anything, so the
+  // compiler would reload them for every pixel.
+  const int x0 = roi.x, x1 = roi.br().x, y1 = roi.br().y;
+  const double neck = lim.neckY, armpit = lim.armpitY, crotch = lim.crotchY;
+  for (int y = roi.y; y < y1; ++y) {
     const uint8_t* m = mask.ptr<uint8_t>(y);
     uint8_t* l = labels->ptr<uint8_t>(y);
-    const BodyPart part = y < lim.neckY     ? BodyPart::kHead
-                          : y < lim.armpitY ? BodyPart::kShoulders
-                          : y < lim.crotchY ? BodyPart::kTorso
-                                            : legs;
-    for (int x = roi.x; x < roi.br().x; ++x) {
-      if (m[x]) l[x] = static_cast<uint8_t>(part);
-    }
+    const auto part = static_cast<uint8_t>(y < neck     ? BodyPart::kHead
+                                           : y < armpit ? BodyPart::kShoulders
+                                           : y < crotch ? BodyPart::kTorso
+                                                        : legs);
+    for (int x = x0; x < x1; ++x) l[x] = m[x] ? part : l[x];
   }
 }
 
@@ -872,14 +879,24 @@ void detectFrontBack(const FeatureOptions& o, const Prepared& pr, ViewFeatures* 
   const double rise = back ? o.legRiseBack * H
                            : std::max(o.legRise * H, legSplitY - (sole - o.hipHeight * H));
   const int legTop = std::max(0, static_cast<int>(std::floor(legSplitY - rise)));
-  for (int y = std::max(legTop, pr.box.y); y < pr.box.br().y; ++y) {
+  // A pixel is a leg's when y >= legSplitY - min(rise, slope * off), off its distance from the
+  // crotch's column beyond legCutOffset * H: in each row, columns at least `need` from it.
+  const double offset0 = o.legCutOffset * H;
+  const int bx0 = pr.box.x, bx1 = pr.box.br().x, by1 = pr.box.br().y;
+  const auto partA = static_cast<uint8_t>(legA), partB = static_cast<uint8_t>(legB);
+  for (int y = std::max(legTop, pr.box.y); y < by1; ++y) {
+    const double d = legSplitY - y;  // how far the row is above the split
+    if (d > rise) continue;
+    double need = -1;  // columns with |x - crotch.x| >= need; -1: every column
+    if (d > 0) {
+      if (slope <= 0) continue;
+      need = offset0 + d / slope;
+    }
     const uint8_t* m = pr.mask.ptr<uint8_t>(y);
     uint8_t* l = out->labels.ptr<uint8_t>(y);
-    for (int x = pr.box.x; x < pr.box.br().x; ++x) {
-      if (!m[x]) continue;
-      const double off = std::max(0.0, std::abs(x - crotchPx.x) - o.legCutOffset * H);
-      if (y < legSplitY - std::min(rise, slope * off)) continue;
-      l[x] = static_cast<uint8_t>(x < crotchPx.x ? legA : legB);
+    for (int x = bx0; x < bx1; ++x) {
+      if (!m[x] || (need >= 0 && std::abs(x - crotchPx.x) < need)) continue;
+      l[x] = x < crotchPx.x ? partA : partB;
     }
   }
   // The arms are cut off below the neck, so the head never joins them.
