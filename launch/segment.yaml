@@ -3,7 +3,7 @@
 #   modelcap launch launch/segment.yaml                                  # studio, subject 1, still
 #   modelcap launch launch/segment.yaml subject:=4 motion:=arm-raise
 #   modelcap launch launch/segment.yaml source:=folder path:=/data/capture views:=front,back \
-#       image_subscribers:=4
+#       image_subscribers:=2
 #
 # Topics: /camera/<view>/image and /camera/<view>/calibration (latched), /groundtruth/...
 # (studio only), /silhouette/<view>, /features/<view>. Watch them with e.g.
@@ -38,8 +38,8 @@ args:
     default: "false"
     description: start again after the last frame set
   - name: image_subscribers
-    default: "8"
-    description: image subscriptions the camera waits for before its first frame (two per view, the segmenter's and the feature-detector's)
+    default: "6"
+    description: image subscriptions the camera waits for before its first frame (the segmenter's, one per view, and the feature-detector's, one per side view)
 master:
   start: auto
 include:

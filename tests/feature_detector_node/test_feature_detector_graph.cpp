@@ -77,7 +77,9 @@ TEST(FeatureDetectorGraph, OneFeaturesMessagePerSilhouetteInOrder) {
         [&] {
           for (size_t i = 0; i < set.views.size(); ++i) {
             if (sils[i].connectedSubscribers() < 1 || cals[i].connectedSubscribers() < 1 ||
-                imgs[i].connectedSubscribers() < 1 ||
+                // Only the side views' images are subscribed (front and back ones unused).
+                imgs[i].connectedSubscribers() <
+                    (set.views[i] == "left" || set.views[i] == "right" ? 1u : 0u) ||
                 subs[i].connectedPublishers() < 1) {
               return false;
             }

@@ -546,6 +546,30 @@ TEST(FeatureDetectorNode, ALostSilhouetteHoldsItsSetForPendingSetsNewerOnes) {
   }
 }
 
+// Front and back images are never used: the node subscribes to images only of views that
+// may be side views (by roles, by name, or of no known role before the calibration).
+TEST(FeatureDetectorNode, OnlyViewsThatMayBeSideViewsHaveTheirImagesSubscribed) {
+  auto named = FeatureDetectorLogic::create(FeatureDetectorNodeOptions{});
+  ASSERT_TRUE(named.isOk());
+  EXPECT_FALSE(named->subscribesImage("front"));
+  EXPECT_TRUE(named->subscribesImage("left"));
+  EXPECT_FALSE(named->subscribesImage("back"));
+  EXPECT_TRUE(named->subscribesImage("right"));
+  EXPECT_FALSE(named->subscribesImage("top"));  // not a view of this node
+  FeatureDetectorNodeOptions o;
+  o.views = {"cam0", "cam1", "cam2"};
+  o.roles = {{"cam0", ViewRole::kFront}, {"cam1", ViewRole::kLeft}};
+  auto byRole = FeatureDetectorLogic::create(o);
+  ASSERT_TRUE(byRole.isOk());
+  EXPECT_FALSE(byRole->subscribesImage("cam0"));
+  EXPECT_TRUE(byRole->subscribesImage("cam1"));
+  EXPECT_TRUE(byRole->subscribesImage("cam2"));  // its calibration may make it a side view
+  o.useImages = false;
+  auto none = FeatureDetectorLogic::create(o);
+  ASSERT_TRUE(none.isOk());
+  for (const auto& v : o.views) EXPECT_FALSE(none->subscribesImage(v)) << v;
+}
+
 TEST(FeatureDetectorNode, AnImageOfAViewOutsideViewsOrOfAFrontViewWaitsNowhere) {
   FeatureDetectorLogic logic = makeLogic();
   EXPECT_TRUE(logic.onImage("top", imageOf(0, 1)).empty());

@@ -40,12 +40,12 @@ TEST(SegmentLaunch, CameraSegmenterFeatureDetectorDownstreamFirst) {
   EXPECT_EQ(param(cam, "source"), "studio");
   EXPECT_EQ(param(cam, "subject"), "1");
   EXPECT_EQ(param(cam, "motion"), "still");
-  EXPECT_EQ(param(cam, "wait_for_subscribers"), "8");
+  EXPECT_EQ(param(cam, "wait_for_subscribers"), "6");
 }
 
 TEST(SegmentLaunch, ArgumentsReachTheNodes) {
   auto args = parseLaunchArgs(
-      {"source:=folder", "path:=/data/cap", "views:=front,back", "image_subscribers:=4"});
+      {"source:=folder", "path:=/data/cap", "views:=front,back", "image_subscribers:=2"});
   ASSERT_TRUE(args.isOk());
   auto plan = loadLaunchFile(kLaunch + "segment.yaml", *args, withBuiltExecutables());
   ASSERT_TRUE(plan.isOk()) << plan.status().toString();
@@ -53,7 +53,7 @@ TEST(SegmentLaunch, ArgumentsReachTheNodes) {
   for (const auto& n : plan->nodes) EXPECT_EQ(param(n, "views"), "front,back") << n.name;
   EXPECT_EQ(param(plan->nodes[2], "source"), "folder");
   EXPECT_EQ(param(plan->nodes[2], "path"), "/data/cap");
-  EXPECT_EQ(param(plan->nodes[2], "wait_for_subscribers"), "4");
+  EXPECT_EQ(param(plan->nodes[2], "wait_for_subscribers"), "2");
 }
 
 TEST(SegmentLaunch, TheReplayGraphHasNoCamera) {

@@ -371,6 +371,11 @@ Result<FeatureDetectorLogic> FeatureDetectorLogic::create(
   for (size_t i = 0; i < options.views.size(); ++i) logic.viewIndex_[options.views[i]] = i;
   logic.cameras_.resize(options.views.size());
   logic.images_.resize(options.views.size());
+  // Before any calibration the role is the one set by hand or the view's name, if any.
+  for (const std::string& v : options.views) {
+    const auto role = logic.roleOf(v);
+    logic.imageSubscribed_.push_back(options.useImages && (!role || isSideRole(*role)));
+  }
   return logic;
 }
 
@@ -422,9 +427,14 @@ FeatureDetectorLogic::PendingSet* FeatureDetectorLogic::findPending(const SetKey
 }
 
 bool FeatureDetectorLogic::usesImage(size_t index) const {
-  if (!options_.useImages) return false;
+  if (!imageSubscribed_[index]) return false;
   const auto role = roleOf(options_.views[index]);
   return role && isSideRole(*role);
+}
+
+bool FeatureDetectorLogic::subscribesImage(const std::string& view) const {
+  auto it = viewIndex_.find(view);
+  return it != viewIndex_.end() && imageSubscribed_[it->second];
 }
 
 const msgs::Image* FeatureDetectorLogic::imageFor(size_t index, const SetKey& key) const {
@@ -793,7 +803,7 @@ int runFeatureDetectorNode(Node& node, const FeatureDetectorNodeOptions& options
       return 1;
     }
     subs.push_back(std::move(*sub));
-    if (!options.useImages) continue;
+    if (!logic->subscribesImage(v)) continue;
     auto img = node.subscribe<msgs::Image>(
         "camera/" + v + "/image",
         [&, v](const msgs::Image& im, const MessageInfo&) {

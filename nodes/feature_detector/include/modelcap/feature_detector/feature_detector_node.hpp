@@ -4,8 +4,13 @@
 //   in:  silhouette/V            modelcap.msgs.Silhouette
 //   in:  camera/V/calibration    modelcap.msgs.CameraCalibration, latched
 //   in:  camera/V/image          modelcap.msgs.Image (when use_images is set, the default):
-//                                side views find the near arm's outline on the torso in it;
-//                                the images of front and back views are dropped on arrival
+//                                side views find the near arm's outline on the torso in it.
+//                                Subscribed only for views that may be side views: set by
+//                                `roles`, else named left/right, or of no known role yet
+//                                (their role comes with the calibration; front and back
+//                                images are then dropped on arrival). So front and back
+//                                images stay off the network when the views are named or
+//                                their roles set.
 //   out: features/V              modelcap.msgs.BodyFeatures, one per silhouette received,
 //                                even when nothing could be found (status and reason say why)
 //
@@ -118,6 +123,9 @@ class FeatureDetectorLogic {
   std::vector<Output> flush();
 
   const FeatureDetectorNodeOptions& options() const { return options_; }
+  // Whether the node subscribes to camera/<view>/image (use_images, and the view may be a
+  // side view: see the topics above). Fixed at create().
+  bool subscribesImage(const std::string& view) const;
   size_t pendingSets() const { return pending_.size(); }
   // The role used for `view` now and where it came from ("set", "calibration", "name"), or
   // nullopt when none is known.
@@ -152,7 +160,7 @@ class FeatureDetectorLogic {
   void rememberDone(const SetKey& key);
   bool isDone(const SetKey& key) const;
   PendingSet* findPending(const SetKey& key);
-  // Whether view `index` gives the detector its image (use_images, a side view).
+  // Whether view `index` gives the detector its image (subscribed, and a side view now).
   bool usesImage(size_t index) const;
   // The buffered image of view `index` for `key`, or null.
   const msgs::Image* imageFor(size_t index, const SetKey& key) const;
@@ -164,6 +172,7 @@ class FeatureDetectorLogic {
   FeatureDetector detector_;
   std::map<std::string, size_t> viewIndex_;
   std::vector<CameraState> cameras_;  // by view index
+  std::vector<bool> imageSubscribed_;  // by view index
   std::deque<PendingSet> pending_;    // oldest first
   uint64_t started_ = 0;              // sets started so far
   // Per view: the latest images, oldest first, at most 2 * pending_sets + 2.
