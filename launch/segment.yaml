@@ -39,7 +39,7 @@ args:
     description: start again after the last frame set
   - name: image_subscribers
     default: "6"
-    description: image subscriptions the camera waits for before its first frame (the segmenter's, one per view, and the feature-detector's, one per side view)
+    description: image subscriptions the camera waits for before its first frame (the segmenter's, one per view, and the feature-detector's, one per view that may be a side view - named left or right, or of no role by name - so 8 for views cam0..cam3)
 master:
   start: auto
 include:

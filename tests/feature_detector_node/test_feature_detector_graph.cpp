@@ -78,8 +78,8 @@ TEST(FeatureDetectorGraph, OneFeaturesMessagePerSilhouetteInOrder) {
           for (size_t i = 0; i < set.views.size(); ++i) {
             if (sils[i].connectedSubscribers() < 1 || cals[i].connectedSubscribers() < 1 ||
                 // Only the side views' images are subscribed (front and back ones unused).
-                imgs[i].connectedSubscribers() <
-                    (set.views[i] == "left" || set.views[i] == "right" ? 1u : 0u) ||
+                ((set.views[i] == "left" || set.views[i] == "right") &&
+                 imgs[i].connectedSubscribers() < 1) ||
                 subs[i].connectedPublishers() < 1) {
               return false;
             }
@@ -88,6 +88,9 @@ TEST(FeatureDetectorGraph, OneFeaturesMessagePerSilhouetteInOrder) {
         },
         20000));
     for (size_t i = 0; i < set.views.size(); ++i) {
+      if (set.views[i] == "front" || set.views[i] == "back") {
+        EXPECT_EQ(imgs[i].connectedSubscribers(), 0u) << set.views[i] << " images are not used";
+      }
       ASSERT_TRUE(cals[i].publish(set.calibrations[i]).isOk());
     }
     for (uint64_t seq = 1; seq <= 3; ++seq) {

@@ -508,7 +508,9 @@ TEST(FeatureDetectorNode, ALostImageHoldsItsSetOnlyUntilANewerOneComes) {
     for (size_t i = 0; i < s.views.size(); ++i) {
       for (auto& o : logic.onSilhouette(s.views[i], silhouetteOf(i, seq))) out.push_back(o);
     }
-    if (seq == 1) EXPECT_TRUE(out.empty());  // still waiting for the left image
+    if (seq == 1) {
+      EXPECT_TRUE(out.empty());  // still waiting for the left image
+    }
   }
   EXPECT_EQ(logic.pendingSets(), 0u);
   ASSERT_EQ(out.size(), 12u);
@@ -539,10 +541,12 @@ TEST(FeatureDetectorNode, ALostSilhouetteHoldsItsSetForPendingSetsNewerOnes) {
   EXPECT_EQ(logic.pendingSets(), 0u);
   ASSERT_EQ(out.size(), 4 * wait + 3);
   EXPECT_EQ(reasonsWith(out, "incomplete (no silhouette from front)"), 3);
-  // Set 1 came out when set pending_sets + 1 started, before that set's own features.
+  // Sets 2 .. pending_sets came out complete; set 1 when set pending_sets + 1 started, just
+  // before that set's own features. (So sets leave out of seq order when one is incomplete.)
   for (size_t k = 0; k < out.size(); ++k) {
     const uint64_t seq = out[k].features.header().seq();
-    if (seq == 1) EXPECT_GE(k, 4 * (wait - 1));
+    const size_t first1 = 4 * (wait - 1);
+    EXPECT_EQ(seq == 1, k >= first1 && k < first1 + 3) << "output " << k << " is of set " << seq;
   }
 }
 
@@ -568,6 +572,66 @@ TEST(FeatureDetectorNode, OnlyViewsThatMayBeSideViewsHaveTheirImagesSubscribed) 
   auto none = FeatureDetectorLogic::create(o);
   ASSERT_TRUE(none.isOk());
   for (const auto& v : o.views) EXPECT_FALSE(none->subscribesImage(v)) << v;
+}
+
+// Views without a role by name wait for their calibration; their images are kept meanwhile,
+// so a set whose images came before the calibrations still has them.
+TEST(FeatureDetectorNode, ImagesBeforeTheCalibrationsAreKept) {
+  FeatureDetectorNodeOptions o;
+  o.views = {"cam0", "cam1", "cam2", "cam3"};
+  FeatureDetectorLogic logic = makeLogic(o, /*calibrate=*/false);
+  const auto& s = studioSet();
+  for (size_t i = 0; i < 4; ++i) EXPECT_TRUE(logic.onImage(o.views[i], imageOf(i, 1)).empty());
+  for (size_t i = 0; i < 4; ++i) EXPECT_TRUE(logic.onCalibration(o.views[i], s.calibrations[i]).empty());
+  std::vector<Out> out;
+  for (size_t i = 0; i < 4; ++i) {
+    for (auto& x : logic.onSilhouette(o.views[i], silhouetteOf(i, 1))) out.push_back(x);
+  }
+  ASSERT_EQ(out.size(), 4u);
+  for (const Out& x : out) {
+    EXPECT_TRUE(detected(x.features)) << x.features.reason();
+    EXPECT_EQ(x.features.reason().find("image"), std::string::npos) << x.features.reason();
+  }
+}
+
+// Silhouettes more than the buffer behind the images lose the side views' outlines, and the
+// reason says why and what to do (not that no image came).
+TEST(FeatureDetectorNode, ImagesDroppedFromTheBufferAreNamedAsSuch) {
+  FeatureDetectorNodeOptions o;
+  o.pendingSets = 1;  // a buffer of 4 images per view
+  FeatureDetectorLogic logic = makeLogic(o);
+  const auto& s = studioSet();
+  for (uint64_t seq = 1; seq <= 6; ++seq) feedImages(logic, seq);
+  std::vector<Out> out;
+  for (size_t i = 0; i < s.views.size(); ++i) {
+    for (auto& x : logic.onSilhouette(s.views[i], silhouetteOf(i, 1))) out.push_back(x);
+  }
+  ASSERT_EQ(out.size(), 4u);
+  for (const Out& x : out) {
+    const std::string& v = x.features.header().frame_id();
+    const bool side = v == "left" || v == "right";
+    EXPECT_EQ(x.features.reason().find("dropped from the buffer") != std::string::npos, side)
+        << x.features.reason();
+    EXPECT_EQ(x.features.reason().find("No image"), std::string::npos) << x.features.reason();
+  }
+}
+
+// A view named "front" whose calibration makes it a side view has no image subscription: the
+// reason says so and how to fix it.
+TEST(FeatureDetectorNode, ASideViewNamedFrontIsToldToBeRenamed) {
+  FeatureDetectorNodeOptions o;
+  o.views = {"front", "back"};
+  FeatureDetectorLogic logic = makeLogic(o, /*calibrate=*/false);
+  const auto& s = studioSet();
+  EXPECT_FALSE(logic.subscribesImage("front"));
+  logic.onCalibration("front", s.calibrations[1]);  // the left camera's
+  logic.onCalibration("back", s.calibrations[2]);
+  std::vector<Out> out = logic.onSilhouette("front", silhouetteOf(1, 1));
+  for (auto& x : logic.onSilhouette("back", silhouetteOf(2, 1))) out.push_back(x);
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_NE(out[0].features.reason().find("roles=front:left"), std::string::npos)
+      << out[0].features.reason();
+  EXPECT_EQ(out[1].features.reason().find("roles="), std::string::npos);
 }
 
 TEST(FeatureDetectorNode, AnImageOfAViewOutsideViewsOrOfAFrontViewWaitsNowhere) {

@@ -136,6 +136,9 @@ TEST(Options, ValidateNamesTheField) {
   o = {};
   o.armEdgeBend = -2;
   EXPECT_NE(o.validate().message().find("arm_edge_bend"), std::string::npos);
+  o = {};
+  o.legCutSlope = -0.005;  // a cut that falls away from the crotch: not a body
+  EXPECT_NE(o.validate().message().find("leg_cut_slope"), std::string::npos);
 }
 
 // Landmarks of several subjects against the truth, within the mean targets.

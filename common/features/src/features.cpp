@@ -118,8 +118,9 @@ void setPoint(ViewFeatures* out, Landmark l, cv::Point2d px, double conf, bool f
 
 // Marks the pixels of the 4-connected components of `cutMask` (the mask cut along the arms'
 // lines) that contain the seeds with their parts in `labels`; only inside `roi`, which holds
-// the person. A seed off the mask marks nothing.
-// Each component is flood-filled from its seed, so only its own bounding box is visited.
+// the person. A seed off the mask marks nothing; of two seeds in one component (an arm that
+// the cut did not separate) the later one's part wins. Each component is flood-filled from
+// its seed, so only its own bounding box is visited.
 void labelComponents(const cv::Mat& cutMask, const std::vector<std::pair<cv::Point, BodyPart>>& seeds,
                      const cv::Rect& roi, cv::Mat* labels) {
   if (seeds.empty()) return;
@@ -129,7 +130,12 @@ void labelComponents(const cv::Mat& cutMask, const std::vector<std::pair<cv::Poi
   for (const auto& [seed, part] : seeds) {
     if (!roi.contains(seed)) continue;
     const cv::Point p = seed - roi.tl();
-    if (fill.at<uint8_t>(p) != 255) continue;  // off the mask (or a component already filled)
+    const uint8_t v = fill.at<uint8_t>(p);
+    if (v == 0) continue;  // off the mask
+    if (v != 255) {        // in a component already filled: the later seed's part wins
+      filled[static_cast<size_t>(v - 1)].second = part;
+      continue;
+    }
     cv::Rect box;
     cv::floodFill(fill, p, cv::Scalar(++mark), &box, cv::Scalar(0), cv::Scalar(0), 4);
     filled.push_back({box, part});
@@ -598,7 +604,6 @@ Status FeatureOptions::validate() const {
                  frac(minCrotchGap, "min_crotch_gap", 0.0, 0.5),
                  frac(hemRatio, "hem_ratio", 0.0, 1.0),
                  frac(minCrotchHeight, "min_crotch_height", 0.0, 1.0),
-                 frac(legCutSlope, "leg_cut_slope", -0.01, 20.0),
                  frac(armDepthRatio, "arm_depth_ratio", 0.2, 5.0),
                  frac(legCutOffset, "leg_cut_offset", -0.01, 0.2),
                  frac(handLength, "hand_length", 0.0, 0.5),
@@ -619,6 +624,10 @@ Status FeatureOptions::validate() const {
                  frac(crotchFraction, "crotch_fraction", 0.0, 1.0),
                  frac(estimatedConfidence, "estimated_confidence", 0.0, 0.5)}) {
     if (!s.isOk()) return s;
+  }
+  if (!(legCutSlope >= 0 && legCutSlope < 20)) {
+    return invalidArgument(str("features: leg_cut_slope = ", legCutSlope,
+                               " must be in [0, 20) rows per column (0: a level cut)"));
   }
   if (armEdgeSearch < 0 || armEdgeSearch > 20) {
     return invalidArgument(str("features: arm_edge_search = ", armEdgeSearch,

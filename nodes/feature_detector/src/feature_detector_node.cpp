@@ -150,7 +150,8 @@ Result<FeatureDetectorNodeOptions> declareFeatureDetectorParams(ParamSet& p) {
   o.bestEffort = p.declare("best_effort", false, "best-effort QoS (live cameras)");
   o.useImages = p.declare("use_images", o.useImages,
                           "also take camera/<view>/image: side views find the near arm's outline "
-                          "in it (a set waits for its images); false when no images come");
+                          "in it (a set waits for its side views' images); false when no images "
+                          "come");
   f.armEdgeSearch = p.declare("arm_edge_search", f.armEdgeSearch,
                               "side views: pixels the near arm's edges may move onto the image's "
                               "outline (0: off)");
@@ -371,6 +372,8 @@ Result<FeatureDetectorLogic> FeatureDetectorLogic::create(
   for (size_t i = 0; i < options.views.size(); ++i) logic.viewIndex_[options.views[i]] = i;
   logic.cameras_.resize(options.views.size());
   logic.images_.resize(options.views.size());
+  logic.newestImage_.assign(options.views.size(), -1);
+  logic.evictedImage_.assign(options.views.size(), -1);
   // Before any calibration the role is the one set by hand or the view's name, if any.
   for (const std::string& v : options.views) {
     const auto role = logic.roleOf(v);
@@ -396,19 +399,23 @@ std::optional<ViewRole> FeatureDetectorLogic::roleOf(const std::string& view,
   return std::nullopt;
 }
 
-void FeatureDetectorLogic::onCalibration(const std::string& view,
-                                         const msgs::CameraCalibration& calibration) {
+std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::onCalibration(
+    const std::string& view, const msgs::CameraCalibration& calibration) {
+  std::vector<Output> out;
   auto it = viewIndex_.find(view);
-  if (it == viewIndex_.end()) return;
+  if (it == viewIndex_.end()) return out;
   CameraState& c = cameras_[it->second];
   auto camera = fromCalibrationMsg(calibration);
   if (!camera) {
     c.camera.reset();
     c.error = camera.status().message();
-    return;
+  } else {
+    c.camera = std::move(*camera);
+    c.error.clear();
   }
-  c.camera = std::move(*camera);
-  c.error.clear();
+  // The view's role may have changed, and with it what its pending sets wait for.
+  detectComplete(&out);
+  return out;
 }
 
 void FeatureDetectorLogic::rememberDone(const SetKey& key) {
@@ -457,10 +464,7 @@ std::string FeatureDetectorLogic::missing(const PendingSet& set) const {
         imageFor(i, set.key)) {
       continue;
     }
-    const auto& buffer = images_[i];
-    if (buffer.empty() || buffer.back().first.seq <= set.key.seq) {
-      images.push_back(options_.views[i]);
-    }
+    if (newestImage_[i] <= static_cast<int64_t>(set.key.seq)) images.push_back(options_.views[i]);
   }
   std::vector<std::string> parts;
   if (!silhouettes.empty()) parts.push_back("no silhouette from " + join(silhouettes, ", "));
@@ -480,13 +484,15 @@ FeatureDetectorLogic::PendingSet& FeatureDetectorLogic::startSet(const SetKey& k
     const std::string what = missing(old);
     for (auto& o : detectSet(
              old.key, old.byView,
-             str("Its ", setName(old.key.seq, old.key.stampNs), " was incomplete (", what,
-                 ") when ", options_.pendingSets,
-                 " newer sets had started, so it was detected with what came; check the "
-                 "segmenter and camera of those views",
-                 what.find("no image") != std::string::npos
-                     ? " (or set use_images=false when no images come)."
-                     : "."))) {
+             what.empty()
+                 ? std::string()
+                 : str("Its ", setName(old.key.seq, old.key.stampNs), " was incomplete (", what,
+                       ") when ", options_.pendingSets,
+                       " newer sets had started, so it was detected with what came; check the "
+                       "segmenter and camera of those views",
+                       what.find("no image") != std::string::npos
+                           ? " (or set use_images=false when no images come)."
+                           : "."))) {
       out->push_back(std::move(o));
     }
   }
@@ -539,13 +545,20 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::onImage(const st
                                                                         const msgs::Image& image) {
   std::vector<Output> out;
   auto vit = viewIndex_.find(view);
-  if (vit == viewIndex_.end() || !usesImage(vit->second)) return out;
+  // Kept whatever the view's role is now (a calibration may make it a side view).
+  if (vit == viewIndex_.end() || !imageSubscribed_[vit->second]) return out;
   const size_t index = vit->second;
   const SetKey key{image.header().seq(), image.header().stamp_ns()};
+  // Even a late image shows that older ones are not coming.
+  newestImage_[index] = std::max(newestImage_[index], static_cast<int64_t>(key.seq));
   if (isDone(key) || imageFor(index, key)) return out;  // late, or a second one: dropped
   auto& buffer = images_[index];
   buffer.emplace_back(key, image);
-  while (buffer.size() > 2 * static_cast<size_t>(options_.pendingSets) + 2) buffer.pop_front();
+  while (buffer.size() > 2 * static_cast<size_t>(options_.pendingSets) + 2) {
+    evictedImage_[index] =
+        std::max(evictedImage_[index], static_cast<int64_t>(buffer.front().first.seq));
+    buffer.pop_front();
+  }
   // This image completes its own set, or (being newer) sets that waited for a lost one.
   detectComplete(&out);
   return out;
@@ -557,9 +570,12 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::flush() {
     PendingSet old = std::move(pending_.front());
     pending_.pop_front();
     rememberDone(old.key);
+    const std::string what = missing(old);
     auto more = detectSet(old.key, old.byView,
-                          str("Its ", setName(old.key.seq, old.key.stampNs), " was incomplete (",
-                              missing(old), ") at the end of the stream."));
+                          what.empty() ? std::string()
+                                       : str("Its ", setName(old.key.seq, old.key.stampNs),
+                                             " was incomplete (", what,
+                                             ") at the end of the stream."));
     for (auto& o : more) out.push_back(std::move(o));
   }
   return out;
@@ -691,15 +707,31 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::detectSet(
       auto bgr = image ? decodeImage(*image) : Result<cv::Mat>(notFound("no image"));
       if (bgr) {
         in.image = std::move(*bgr);  // the detector checks that it fits the mask
-      } else {
+      } else if (image) {
+        item.notes = addSentence(item.notes, str("The image of ", view, " cannot be read (",
+                                                 bgr.status().message(),
+                                                 "), so its near arm is placed from the front "
+                                                 "view alone."));
+      } else if (evictedImage_[index] >= static_cast<int64_t>(key.seq)) {
         item.notes = addSentence(
             item.notes,
-            image ? str("The image of ", view, " cannot be read (", bgr.status().message(),
-                        "), so its near arm is placed from the front view alone.")
-                  : str("No image of ", view, " came for this set, so its near arm is placed "
-                        "from the front view alone (set use_images=false when no images "
-                        "come)."));
+            str("The image of ", view, " for this set was dropped from the buffer (the "
+                "silhouettes are more than ", 2 * options_.pendingSets + 2,
+                " sets behind the images), so its near arm is placed from the front view "
+                "alone; raise pending_sets or speed up the segmenter."));
+      } else {
+        item.notes = addSentence(
+            item.notes, str("No image of ", view, " came for this set, so its near arm is "
+                            "placed from the front view alone (set use_images=false when no "
+                            "images come)."));
       }
+    } else if (options_.useImages && isSideRole(*role) && !imageSubscribed_[index]) {
+      item.notes = addSentence(
+          item.notes,
+          str("View ", view, " is named like a front or back view but its calibration makes it "
+              "a ", toString(*role), " view, so its images were not subscribed and its near "
+              "arm is placed from the front view alone; rename the view or set roles=", view,
+              ":", toString(*role), "."));
     }
     item.chainLength = static_cast<int>(in.chain.size());
     item.input = static_cast<int>(inputs.size());
@@ -779,7 +811,7 @@ int runFeatureDetectorNode(Node& node, const FeatureDetectorNodeOptions& options
     auto cal = node.subscribe<msgs::CameraCalibration>(
         "camera/" + v + "/calibration",
         [&, v](const msgs::CameraCalibration& c, const MessageInfo&) {
-          logic->onCalibration(v, c);
+          publish(logic->onCalibration(v, c));
           std::string source;
           const auto role = logic->roleOf(v, &source);
           node.info(str("calibration of ", v, ": role ", role ? toString(*role) : "?", " (", source,

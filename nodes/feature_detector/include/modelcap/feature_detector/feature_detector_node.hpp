@@ -24,7 +24,8 @@
 // detected with what it has (the reasons say what was missing); a silhouette of a set that
 // was already detected, or a second one of a view within a set, is detected on its own; a
 // late or second image is dropped. So nothing waits longer than `pending_sets` sets and at
-// most `pending_sets` sets are held. A set that is still incomplete when the stream ends is
+// most `pending_sets` sets are held; a set that waited leaves after newer complete ones (the
+// outputs are then out of seq order, each set's views together). A set that is still incomplete when the stream ends is
 // not published. Without camera images (silhouettes from elsewhere) set use_images=false, or
 // every set waits for `pending_sets` newer ones.
 //
@@ -61,13 +62,14 @@ struct FeatureDetectorNodeOptions {
   // Roles set by hand, by view name; views not named here take the calibration's.
   std::map<std::string, ViewRole> roles;
   FeatureOptions features;
-  // Incomplete frame sets held at most; the oldest is detected with what it has when a
-  // newer set would exceed this. >= 1.
+  // How many newer sets a waiting set waits for: then it is detected with what it has. So at
+  // most this many sets are held. Also sizes the image buffer (2 * pendingSets + 2 per view).
+  // >= 1.
   int pendingSets = 4;
   int pngCompression = 1;   // 0..9 for labels_png
   bool bestEffort = false;  // QoS of the silhouette and image subscriptions and the features
   // Also subscribe to camera/<view>/image: side views find the near arm's outline in the
-  // colour image (FeatureOptions::armEdgeSearch); a set waits for its images too.
+  // colour image (FeatureOptions::armEdgeSearch); a set waits for its side views' images too.
   bool useImages = true;
 
   Status validate() const;
@@ -109,8 +111,10 @@ class FeatureDetectorLogic {
   };
 
   // A calibration of `view` (camera/<view>/calibration). A bad one is remembered as an
-  // error and named in that view's reasons until a good one arrives.
-  void onCalibration(const std::string& view, const msgs::CameraCalibration& calibration);
+  // error and named in that view's reasons until a good one arrives. Returns the sets that a
+  // change of the view's role completed.
+  std::vector<Output> onCalibration(const std::string& view,
+                                    const msgs::CameraCalibration& calibration);
   // A silhouette of `view`: returns the features to publish now (none while its set waits
   // for the other views or its images), in set order, each set's views in `views` order.
   std::vector<Output> onSilhouette(const std::string& view, const msgs::Silhouette& silhouette);
@@ -175,8 +179,10 @@ class FeatureDetectorLogic {
   std::vector<bool> imageSubscribed_;  // by view index
   std::deque<PendingSet> pending_;    // oldest first
   uint64_t started_ = 0;              // sets started so far
-  // Per view: the latest images, oldest first, at most 2 * pending_sets + 2.
+  // Per view: the latest images, oldest first, at most 2 * pending_sets + 2; the newest seq
+  // seen and the newest seq dropped from the buffer (-1: none).
   std::vector<std::deque<std::pair<SetKey, msgs::Image>>> images_;
+  std::vector<int64_t> newestImage_, evictedImage_;
   std::deque<SetKey> done_;           // recently detected sets, bounded
 };
 
