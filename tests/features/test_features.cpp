@@ -192,7 +192,7 @@ TEST(Studio, PartsMatchTheTruth) {
       // Measured over 24 subjects: front 97.3 %, back 97.4 %, sides 96.8 % (the near arm lies on
       // the torso there: placed from the front view, its outline found in the image; the far
       // leg shows only at the foot).
-      const bool side = s.features[v].role == ViewRole::kLeft || s.features[v].role == ViewRole::kRight;
+      const bool side = isSideRole(s.features[v].role);
       EXPECT_GT(acc, 0.95) << "subject " << seed << " " << s.features[v].view;
       if (side) {
         // The far foot shows in front of or behind the near one: labelled, and mostly right.
@@ -242,7 +242,7 @@ TEST(Studio, TheImageShowsTheNearArmsOutline) {
     std::vector<ViewFeatures> without;
     FeatureDetector().detect(blind, &without);
     for (size_t v = 0; v < s.views.size(); ++v) {
-      if (s.features[v].role != ViewRole::kLeft && s.features[v].role != ViewRole::kRight) {
+      if (!isSideRole(s.features[v].role)) {
         // Front and back views do not use the image.
         EXPECT_EQ(cv::countNonZero(s.features[v].labels != without[v].labels), 0);
         continue;
@@ -343,7 +343,7 @@ TEST(Studio, SideViewLimitsAgreeWithTheFrontView) {
   const Scene& s = scene(3);
   for (size_t v : {size_t{1}, size_t{3}}) {
     const ViewFeatures& f = s.features[v];
-    ASSERT_TRUE(f.role == ViewRole::kLeft || f.role == ViewRole::kRight);
+    ASSERT_TRUE(isSideRole(f.role));
     EXPECT_FALSE(f.flags & kFeatureNoReference) << f.reason;
     const auto [pl, a] = truthOf(s, v, Landmark::kLeftArmpit);
     const auto [pr, b] = truthOf(s, v, Landmark::kRightArmpit);

@@ -451,12 +451,19 @@ const msgs::Image* FeatureDetectorLogic::imageFor(size_t index, const SetKey& ke
   return nullptr;
 }
 
-std::string FeatureDetectorLogic::missing(const PendingSet& set) const {
-  std::vector<std::string> silhouettes, images;
+std::string FeatureDetectorLogic::Missing::text() const {
+  std::vector<std::string> parts;
+  if (!silhouettes.empty()) parts.push_back("no silhouette from " + join(silhouettes, ", "));
+  if (!images.empty()) parts.push_back("no image from " + join(images, ", "));
+  return join(parts, "; ");
+}
+
+FeatureDetectorLogic::Missing FeatureDetectorLogic::missing(const PendingSet& set) const {
+  Missing m;
   for (size_t i = 0; i < options_.views.size(); ++i) {
     auto sil = set.byView.find(i);
     if (sil == set.byView.end()) {
-      silhouettes.push_back(options_.views[i]);
+      m.silhouettes.push_back(options_.views[i]);
       continue;
     }
     // An image is waited for while it can still come: no newer image of the view came yet.
@@ -464,12 +471,18 @@ std::string FeatureDetectorLogic::missing(const PendingSet& set) const {
         imageFor(i, set.key)) {
       continue;
     }
-    if (newestImage_[i] <= static_cast<int64_t>(set.key.seq)) images.push_back(options_.views[i]);
+    if (newestImage_[i] <= static_cast<int64_t>(set.key.seq)) m.images.push_back(options_.views[i]);
   }
-  std::vector<std::string> parts;
-  if (!silhouettes.empty()) parts.push_back("no silhouette from " + join(silhouettes, ", "));
-  if (!images.empty()) parts.push_back("no image from " + join(images, ", "));
-  return join(parts, "; ");
+  return m;
+}
+
+std::string FeatureDetectorLogic::incompleteNote(const PendingSet& set, const std::string& when,
+                                                 bool advise) const {
+  const Missing m = missing(set);
+  if (m.empty()) return "";
+  return str("Its ", setName(set.key.seq, set.key.stampNs), " was incomplete (", m.text(), ") ",
+             when,
+             advise && !m.images.empty() ? " (or set use_images=false when no images come)." : ".");
 }
 
 FeatureDetectorLogic::PendingSet& FeatureDetectorLogic::startSet(const SetKey& key,
@@ -481,20 +494,12 @@ FeatureDetectorLogic::PendingSet& FeatureDetectorLogic::startSet(const SetKey& k
     PendingSet old = std::move(pending_.front());
     pending_.pop_front();
     rememberDone(old.key);
-    const std::string what = missing(old);
-    for (auto& o : detectSet(
-             old.key, old.byView,
-             what.empty()
-                 ? std::string()
-                 : str("Its ", setName(old.key.seq, old.key.stampNs), " was incomplete (", what,
-                       ") when ", options_.pendingSets,
-                       " newer sets had started, so it was detected with what came; check the "
-                       "segmenter and camera of those views",
-                       what.find("no image") != std::string::npos
-                           ? " (or set use_images=false when no images come)."
-                           : "."))) {
-      out->push_back(std::move(o));
-    }
+    const std::string note =
+        incompleteNote(old, str("when ", options_.pendingSets,
+                                " newer sets had started, so it was detected with what came; "
+                                "check the segmenter and camera of those views"),
+                       /*advise=*/true);
+    for (auto& o : detectSet(old.key, old.byView, note)) out->push_back(std::move(o));
   }
   pending_.push_back(PendingSet{key, started_, {}});
   return pending_.back();
@@ -502,7 +507,7 @@ FeatureDetectorLogic::PendingSet& FeatureDetectorLogic::startSet(const SetKey& k
 
 void FeatureDetectorLogic::detectComplete(std::vector<Output>* out) {
   for (size_t k = 0; k < pending_.size();) {
-    if (pending_[k].byView.size() != options_.views.size() || !missing(pending_[k]).empty()) {
+    if (!missing(pending_[k]).empty()) {
       ++k;
       continue;
     }
@@ -554,7 +559,7 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::onImage(const st
   if (isDone(key) || imageFor(index, key)) return out;  // late, or a second one: dropped
   auto& buffer = images_[index];
   buffer.emplace_back(key, image);
-  while (buffer.size() > 2 * static_cast<size_t>(options_.pendingSets) + 2) {
+  while (buffer.size() > imageBufferSize()) {
     evictedImage_[index] =
         std::max(evictedImage_[index], static_cast<int64_t>(buffer.front().first.seq));
     buffer.pop_front();
@@ -570,12 +575,7 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::flush() {
     PendingSet old = std::move(pending_.front());
     pending_.pop_front();
     rememberDone(old.key);
-    const std::string what = missing(old);
-    auto more = detectSet(old.key, old.byView,
-                          what.empty() ? std::string()
-                                       : str("Its ", setName(old.key.seq, old.key.stampNs),
-                                             " was incomplete (", what,
-                                             ") at the end of the stream."));
+    auto more = detectSet(old.key, old.byView, incompleteNote(old, "at the end of the stream", false));
     for (auto& o : more) out.push_back(std::move(o));
   }
   return out;
@@ -716,7 +716,7 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::detectSet(
         item.notes = addSentence(
             item.notes,
             str("The image of ", view, " for this set was dropped from the buffer (the "
-                "silhouettes are more than ", 2 * options_.pendingSets + 2,
+                "silhouettes are more than ", imageBufferSize(),
                 " sets behind the images), so its near arm is placed from the front view "
                 "alone; raise pending_sets or speed up the segmenter."));
       } else {

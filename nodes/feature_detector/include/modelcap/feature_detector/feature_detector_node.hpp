@@ -146,6 +146,13 @@ class FeatureDetectorLogic {
     uint64_t started = 0;                        // sets started before it, counting it
     std::map<size_t, msgs::Silhouette> byView;  // view index -> silhouette
   };
+  // What a pending set still waits for (view names).
+  struct Missing {
+    std::vector<std::string> silhouettes, images;
+    bool empty() const { return silhouettes.empty() && images.empty(); }
+    // "no silhouette from left; no image from right"
+    std::string text() const;
+  };
   struct CameraState {
     std::optional<Camera> camera;
     std::string error;  // last calibration error, empty when fine
@@ -168,9 +175,14 @@ class FeatureDetectorLogic {
   bool usesImage(size_t index) const;
   // The buffered image of view `index` for `key`, or null.
   const msgs::Image* imageFor(size_t index, const SetKey& key) const;
-  // What `set` still waits for, e.g. "no silhouette from left; no image from right"; empty
-  // when it is complete.
-  std::string missing(const PendingSet& set) const;
+  // What `set` still waits for; empty when it is complete.
+  Missing missing(const PendingSet& set) const;
+  // The note of a set detected while it was incomplete, "Its frame set ... was incomplete
+  // (...) <when>." (with `advise`, the way out when images are missing); empty when nothing
+  // is missing.
+  std::string incompleteNote(const PendingSet& set, const std::string& when, bool advise) const;
+  // Images kept per view: 2 * pending_sets + 2.
+  size_t imageBufferSize() const { return 2 * static_cast<size_t>(options_.pendingSets) + 2; }
 
   FeatureDetectorNodeOptions options_;
   FeatureDetector detector_;
