@@ -92,12 +92,13 @@ int runAndReport(int argc, char** argv, const std::string& title) {
       std::printf("%-36s %14s %14s %8s %10s %6s\n", r.label.c_str(), "-", "-", "-", "-", "n/a");
       continue;
     }
-    auto get = [&](const Measured& m) {
-      if (r.metric == "real_time") return m.realTimeNs;
-      auto it = m.counters.find(r.metric);
+    auto get = [&](const Measured& m, const std::string& metric) {
+      if (metric == "real_time") return m.realTimeNs;
+      auto it = m.counters.find(metric);
       return it == m.counters.end() ? 0.0 : it->second;
     };
-    double cv = get(c->second), bv = get(b->second);
+    double cv = get(c->second, r.metric);
+    double bv = get(b->second, r.baselineMetric.empty() ? r.metric : r.baselineMetric);
     double ratio = bv > 0 ? cv / bv : 0.0;
     std::string target = "-";
     const char* ok = "-";

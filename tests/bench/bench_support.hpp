@@ -19,6 +19,9 @@ struct Ratio {
   // For a counter, slack is in the counter's unit; for real_time, in slackUnit.
   double slack = 0.0;
   std::string slackUnit;  // "ns", "us" or "ms", for real_time
+  // The baseline's counter when it differs from the candidate's: a benchmark that measures
+  // both in one run (alternating them) reports them as two counters of one benchmark.
+  std::string baselineMetric;
 };
 
 void addRatio(const Ratio& ratio);

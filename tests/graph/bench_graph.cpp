@@ -4,8 +4,9 @@
 // its own ZeroMQ context (I/O thread) as two processes — or two modelcap nodes — have.
 // Every receiver, raw or modelcap, reads the payload it got (one load per cache line), as
 // a consumer does; modelcap's parse into the typed message is on top of that.
-// Repetitions of raw and modelcap are interleaved at random so that a change of load on a
-// shared machine falls on both sides alike.
+// A change of load on a shared machine must fall on both sides alike: throughput
+// repetitions of raw and modelcap are interleaved at random, and the round trips of the two
+// alternate in short blocks within one latency benchmark.
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
 
@@ -14,6 +15,7 @@
 #include <chrono>
 #include <cstring>
 #include <future>
+#include <random>
 #include <thread>
 #include <vector>
 
@@ -163,117 +165,162 @@ void rawThroughput(benchmark::State& state, size_t size, bool tcp) {
 
 int rttCount(size_t size) { return size <= 1024 ? 5000 : 500; }
 
-// Each round trip timed on its own. A preemption on a shared machine lengthens a few round
-// trips by a time slice, which moves a mean a lot and the median not at all: rtt_us is the
-// median round trip, rtt_p99_us shows the tail, and the iteration time is their sum.
+// Round trips are timed one by one. A preemption on a shared machine lengthens a few of them
+// by a time slice, which moves a mean a lot and the median not at all: rtt_us is the median,
+// rtt_p99_us shows the tail.
 class RoundTrips {
  public:
   explicit RoundTrips(int n) { us_.reserve(static_cast<size_t>(n)); }
-  void add(Clock::time_point start) {
-    us_.push_back(std::chrono::duration<double, std::micro>(Clock::now() - start).count());
+  void add(double us) { us_.push_back(us); }
+  double total() const {
+    double t = 0;
+    for (double u : us_) t += u;
+    return t;
   }
-  void report(benchmark::State& state) {
-    double total = 0;
-    for (double u : us_) total += u;
-    state.SetIterationTime(total * 1e-6);
-    state.counters["rtt_us"] = quantile(0.5);
-    state.counters["rtt_p99_us"] = quantile(0.99);
-  }
-
- private:
   double quantile(double q) {
     if (us_.empty()) return 0;
     auto k = us_.begin() + static_cast<std::ptrdiff_t>(q * static_cast<double>(us_.size() - 1));
     std::nth_element(us_.begin(), k, us_.end());
     return *k;
   }
+
+ private:
   std::vector<double> us_;
 };
 
-void modelcapLatency(benchmark::State& state, size_t size, bool tcp) {
-  setTransport(tcp);
-  const int n = rttCount(size);
-  static int serial = 0;
-  const std::string ping = "/bench/ping" + std::to_string(serial), pong = "/bench/pong" + std::to_string(serial);
-  ++serial;
-  msgs::Blob blob;
-  blob.set_data(std::string(size, 'x'));
-  for (auto _ : state) {
-    Node echoNode(nodeOpts("bench_echo"));
-    auto back = echoNode.advertise<msgs::Blob>(pong);
-    std::atomic<bool> stop{false};
-    auto echoSub = echoNode.subscribe<msgs::Blob>(
-        ping, [&](const msgs::Blob& b, const MessageInfo&) { (void)back->publish(b); });
-    Node mainNode(nodeOpts("bench_ping"));
-    int got = 0;
-    auto sub = mainNode.subscribe<msgs::Blob>(pong, [&](const msgs::Blob& b, const MessageInfo&) {
-      benchmark::DoNotOptimize(touch(b.data().data(), b.data().size()));
-      ++got;
-    });
-    auto out = mainNode.advertise<msgs::Blob>(ping);
-    std::thread echo([&] { echoNode.spinUntil([&] { return stop.load(); }, 120000); });
-    // Warm up: both directions connected.
-    (void)out->publish(blob);
-    mainNode.spinUntil([&] { return got >= 1; }, 20000);
-    RoundTrips rt(n);
-    for (int i = 0; i < n; ++i) {
-      auto t0 = Clock::now();
-      int want = got + 1;
-      (void)out->publish(blob);
-      while (got < want) mainNode.spinOnce(100);
-      rt.add(t0);
-    }
-    stop = true;
-    echo.join();
-    rt.report(state);
-  }
+template <typename F>
+double timedUs(F&& f) {
+  auto t0 = Clock::now();
+  f();
+  return std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
 }
 
-void rawLatency(benchmark::State& state, size_t size, bool tcp) {
-  const int n = rttCount(size);
-  std::string payload(size, 'x');
-  for (auto _ : state) {
-    zmq::context_t ctxA(1), ctxB(1);  // the pinging side and the echoing side
-    auto makePair = [&](const std::string& tag, zmq::socket_t& pub, zmq::socket_t& sub,
-                        zmq::context_t& pubCtx, zmq::context_t& subCtx) {
-      pub = zmq::socket_t(pubCtx, zmq::socket_type::xpub);
-      pub.set(zmq::sockopt::xpub_nodrop, 1);
-      pub.set(zmq::sockopt::linger, 0);
-      std::string ep = tcp ? "tcp://127.0.0.1:*" : "ipc:///tmp/modelcap-bench-" + tag + std::to_string(getpid());
-      pub.bind(ep);
-      ep = pub.get(zmq::sockopt::last_endpoint);
-      sub = zmq::socket_t(subCtx, zmq::socket_type::sub);
-      sub.set(zmq::sockopt::linger, 0);
-      sub.set(zmq::sockopt::subscribe, "");
-      sub.connect(ep);
-      zmq::message_t s;
-      (void)pub.recv(s);
-    };
-    zmq::socket_t pingPub, pingSub, pongPub, pongSub;
-    makePair("ping", pingPub, pingSub, ctxA, ctxB);
-    makePair("pong", pongPub, pongSub, ctxB, ctxA);
-    std::thread echo([&] {
-      for (int i = 0; i < n; ++i) {
+// Two modelcap nodes, each with its own ZeroMQ context as two processes have: one publishes
+// a Blob on ping, the other echoes what it receives on pong.
+class ModelcapPingPong {
+ public:
+  // The transport is chosen by setTransport() before the nodes are made.
+  explicit ModelcapPingPong(size_t size)
+      : echoNode_(nodeOpts("bench_echo")), mainNode_(nodeOpts("bench_ping")) {
+    static int serial = 0;
+    const std::string ping = "/bench/ping" + std::to_string(serial), pong = "/bench/pong" + std::to_string(serial);
+    ++serial;
+    blob_.set_data(std::string(size, 'x'));
+    back_ = *echoNode_.advertise<msgs::Blob>(pong);
+    echoSub_ = *echoNode_.subscribe<msgs::Blob>(
+        ping, [this](const msgs::Blob& b, const MessageInfo&) { (void)back_.publish(b); });
+    sub_ = *mainNode_.subscribe<msgs::Blob>(pong, [this](const msgs::Blob& b, const MessageInfo&) {
+      benchmark::DoNotOptimize(touch(b.data().data(), b.data().size()));
+      ++got_;
+    });
+    out_ = *mainNode_.advertise<msgs::Blob>(ping);
+    echo_ = std::thread([this] { echoNode_.spinUntil([this] { return stop_.load(); }, 600000); });
+    // Warm up: both directions connected (the first publish waits for the subscriber).
+    roundTrip();
+  }
+  ~ModelcapPingPong() {
+    stop_ = true;
+    echo_.join();
+  }
+  void roundTrip() {
+    int want = got_ + 1;
+    (void)out_.publish(blob_);
+    while (got_ < want) mainNode_.spinOnce(100);
+  }
+
+ private:
+  Node echoNode_, mainNode_;
+  msgs::Blob blob_;
+  Publisher<msgs::Blob> back_, out_;
+  Subscription echoSub_, sub_;
+  std::atomic<bool> stop_{false};
+  std::thread echo_;
+  int got_ = 0;
+};
+
+// Raw ZeroMQ doing the same: XPUB (NODROP) to SUB both ways, the payload copied into the
+// frame once on each send (as serialization does), each side with its own context.
+class RawPingPong {
+ public:
+  RawPingPong(size_t size, bool tcp) : payload_(size, 'x'), ctxA_(1), ctxB_(1) {
+    makePair("ping", pingPub_, pingSub_, ctxA_, ctxB_, tcp);
+    makePair("pong", pongPub_, pongSub_, ctxB_, ctxA_, tcp);
+    echo_ = std::thread([this] {
+      for (;;) {
         zmq::message_t m;
-        (void)pingSub.recv(m);
+        (void)pingSub_.recv(m);
+        if (m.size() == 0) return;  // the stop message
         zmq::message_t r(m.size());
         std::memcpy(r.data(), m.data(), m.size());
-        (void)pongPub.send(r, zmq::send_flags::none);
+        (void)pongPub_.send(r, zmq::send_flags::none);
       }
     });
-    RoundTrips rt(n);
-    for (int i = 0; i < n; ++i) {
-      auto t0 = Clock::now();
-      zmq::message_t m(size);
-      std::memcpy(m.data(), payload.data(), size);
-      (void)pingPub.send(m, zmq::send_flags::none);
-      zmq::message_t r;
-      (void)pongSub.recv(r);
-      benchmark::DoNotOptimize(touch(r.data(), r.size()));
-      rt.add(t0);
+    roundTrip();
+  }
+  ~RawPingPong() {
+    (void)pingPub_.send(zmq::message_t(), zmq::send_flags::none);
+    echo_.join();
+  }
+  void roundTrip() {
+    zmq::message_t m(payload_.size());
+    std::memcpy(m.data(), payload_.data(), payload_.size());
+    (void)pingPub_.send(m, zmq::send_flags::none);
+    zmq::message_t r;
+    (void)pongSub_.recv(r);
+    benchmark::DoNotOptimize(touch(r.data(), r.size()));
+  }
+
+ private:
+  static void makePair(const std::string& tag, zmq::socket_t& pub, zmq::socket_t& sub,
+                       zmq::context_t& pubCtx, zmq::context_t& subCtx, bool tcp) {
+    pub = zmq::socket_t(pubCtx, zmq::socket_type::xpub);
+    pub.set(zmq::sockopt::xpub_nodrop, 1);
+    pub.set(zmq::sockopt::linger, 0);
+    std::string ep = tcp ? "tcp://127.0.0.1:*" : "ipc:///tmp/modelcap-bench-" + tag + std::to_string(getpid());
+    pub.bind(ep);
+    ep = pub.get(zmq::sockopt::last_endpoint);
+    sub = zmq::socket_t(subCtx, zmq::socket_type::sub);
+    sub.set(zmq::sockopt::linger, 0);
+    sub.set(zmq::sockopt::subscribe, "");
+    sub.connect(ep);
+    zmq::message_t s;
+    (void)pub.recv(s);  // the subscription has arrived
+  }
+  std::string payload_;
+  zmq::context_t ctxA_, ctxB_;
+  zmq::socket_t pingPub_, pingSub_, pongPub_, pongSub_;
+  std::thread echo_;
+};
+
+// Both pairs are set up side by side and their round trips alternate in short blocks, in an
+// order drawn at random: a change of load on a shared machine (which moves a round trip by
+// half between runs seconds apart) falls on raw ZeroMQ and on modelcap alike. The idle pair
+// waits in a blocking receive. rtt_us / rtt_p99_us are modelcap's, raw_rtt_us /
+// raw_rtt_p99_us raw ZeroMQ's; the iteration time is modelcap's round trips summed.
+void latency(benchmark::State& state, size_t size, bool tcp) {
+  constexpr int kBlock = 10;
+  const int n = rttCount(size);
+  std::mt19937 order(static_cast<uint32_t>(size) + (tcp ? 1u : 0u));
+  setTransport(tcp);
+  for (auto _ : state) {
+    ModelcapPingPong mc(size);
+    RawPingPong raw(size, tcp);
+    RoundTrips mcUs(n), rawUs(n);
+    for (int done = 0; done < n; done += kBlock) {
+      const bool rawFirst = (order() & 1u) != 0;
+      for (int side = 0; side < 2; ++side) {
+        const bool isRaw = (side == 0) == rawFirst;
+        for (int i = 0; i < kBlock; ++i) {
+          if (isRaw) rawUs.add(timedUs([&] { raw.roundTrip(); }));
+          else mcUs.add(timedUs([&] { mc.roundTrip(); }));
+        }
+      }
     }
-    echo.join();
-    rt.report(state);
+    state.SetIterationTime(mcUs.total() * 1e-6);
+    state.counters["rtt_us"] = mcUs.quantile(0.5);
+    state.counters["rtt_p99_us"] = mcUs.quantile(0.99);
+    state.counters["raw_rtt_us"] = rawUs.quantile(0.5);
+    state.counters["raw_rtt_p99_us"] = rawUs.quantile(0.99);
   }
 }
 
@@ -302,13 +349,11 @@ void registerAll() {
     }
     const Size latSizes[] = {{"64B", 64}, {"1MiB", 1u << 20}};
     for (const auto& s : latSizes) {
-      std::string c = std::string("latency/modelcap/") + tr + "/" + s.name;
-      std::string b = std::string("latency/raw/") + tr + "/" + s.name;
-      benchmark::RegisterBenchmark(b.c_str(), rawLatency, s.bytes, tcp)->UseManualTime()->Iterations(1)->Repetitions(kLatencyRepetitions)->ReportAggregatesOnly(true);
-      benchmark::RegisterBenchmark(c.c_str(), modelcapLatency, s.bytes, tcp)->UseManualTime()->Iterations(1)->Repetitions(kLatencyRepetitions)->ReportAggregatesOnly(true);
+      std::string name = std::string("latency/") + tr + "/" + s.name;
+      benchmark::RegisterBenchmark(name.c_str(), latency, s.bytes, tcp)->UseManualTime()->Iterations(1)->Repetitions(kLatencyRepetitions)->ReportAggregatesOnly(true);
       // Round trip = two one-way trips: the allowance is 1.2x + 10 us each way.
-      bench::addRatio({str(tr, " round trip ", s.name, " median (us)"), c, b, "rtt_us", false, 1.2, 20.0});
-      bench::addRatio({str(tr, " round trip ", s.name, " p99 (us)"), c, b, "rtt_p99_us", false});
+      bench::addRatio({str(tr, " round trip ", s.name, " median (us)"), name, name, "rtt_us", false, 1.2, 20.0, "", "raw_rtt_us"});
+      bench::addRatio({str(tr, " round trip ", s.name, " p99 (us)"), name, name, "rtt_p99_us", false, 0.0, 0.0, "", "raw_rtt_p99_us"});
     }
   }
 }
