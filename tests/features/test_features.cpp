@@ -137,8 +137,8 @@ TEST(Options, ValidateNamesTheField) {
   o.armEdgeBend = -2;
   EXPECT_NE(o.validate().message().find("arm_edge_bend"), std::string::npos);
   o = {};
-  o.legCutSlope = -0.005;  // a cut that falls away from the crotch: not a body
-  EXPECT_NE(o.validate().message().find("leg_cut_slope"), std::string::npos);
+  o.legTopScaleMin = 2.0;  // above the maximum (1.5)
+  EXPECT_NE(o.validate().message().find("leg_top_scale_min"), std::string::npos);
 }
 
 // Landmarks of several subjects against the truth, within the mean targets.
@@ -168,14 +168,20 @@ TEST(Studio, LandmarksMatchTheTruth) {
   EXPECT_LE(keySum / keyN, 3.0);
 }
 
+// The H-Anim segment of each studio label id.
+std::vector<std::string> segmentNames(const Scene& s) {
+  std::vector<std::string> segOf;
+  for (const auto& row : partLabelTable(s.studio->subject().skeleton)) {
+    if (segOf.size() <= static_cast<size_t>(row.id)) segOf.resize(static_cast<size_t>(row.id) + 1);
+    segOf[static_cast<size_t>(row.id)] = row.segment;
+  }
+  return segOf;
+}
+
 TEST(Studio, PartsMatchTheTruth) {
   for (uint64_t seed : {1, 2, 3}) {
     const Scene& s = scene(seed);
-    std::vector<std::string> segOf;
-    for (const auto& row : partLabelTable(s.studio->subject().skeleton)) {
-      if (segOf.size() <= static_cast<size_t>(row.id)) segOf.resize(static_cast<size_t>(row.id) + 1);
-      segOf[static_cast<size_t>(row.id)] = row.segment;
-    }
+    const std::vector<std::string> segOf = segmentNames(s);
     for (size_t v = 0; v < s.views.size(); ++v) {
       const auto [pl, a] = truthOf(s, v, Landmark::kLeftArmpit);
       const auto [pr, b] = truthOf(s, v, Landmark::kRightArmpit);
@@ -189,7 +195,7 @@ TEST(Studio, PartsMatchTheTruth) {
       const double acc = labelAgreement(s.features[v].labels, truth, both, &n);
       std::printf("[features] subject %llu %-6s part accuracy %.2f %% of %d px\n",
                   static_cast<unsigned long long>(seed), s.features[v].view.c_str(), 100 * acc, n);
-      // Measured over 24 subjects: front 97.3 %, back 97.4 %, sides 96.8 % (the near arm lies on
+      // Measured over 24 subjects: front 97.6 %, back 97.7 %, sides 96.8 % (the near arm lies on
       // the torso there: placed from the front view, its outline found in the image; the far
       // leg shows only at the foot).
       const bool side = isSideRole(s.features[v].role);
@@ -216,11 +222,7 @@ TEST(Studio, PartsMatchTheTruth) {
 // Pixels of the truth's near arm and of the estimate's that disagree (one is the arm, the
 // other not), within both masks, in side view v.
 int nearArmDisagreement(const Scene& s, size_t v, const ViewFeatures& f) {
-  std::vector<std::string> segOf;
-  for (const auto& row : partLabelTable(s.studio->subject().skeleton)) {
-    if (segOf.size() <= static_cast<size_t>(row.id)) segOf.resize(static_cast<size_t>(row.id) + 1);
-    segOf[static_cast<size_t>(row.id)] = row.segment;
-  }
+  const std::vector<std::string> segOf = segmentNames(s);
   const cv::Mat truth = truthParts(s.frame.views[v].render.labels, segOf, 0);
   const auto arm = static_cast<uint8_t>(f.role == ViewRole::kLeft ? BodyPart::kLeftArm
                                                                    : BodyPart::kRightArm);
@@ -255,6 +257,48 @@ TEST(Studio, TheImageShowsTheNearArmsOutline) {
       EXPECT_EQ(s.features[v].reason, without[v].reason);
     }
   }
+}
+
+// Pixels where the truth and the estimate disagree on leg against torso (one says a leg, the
+// other the torso), within both masks, in view v.
+int legTorsoDisagreement(const Scene& s, size_t v, const ViewFeatures& f) {
+  const std::vector<std::string> segOf = segmentNames(s);
+  const cv::Mat truth = truthParts(s.frame.views[v].render.labels, segOf, 0);
+  auto leg = [](const cv::Mat& l) {
+    return (l == static_cast<uint8_t>(BodyPart::kLeftLeg)) | (l == static_cast<uint8_t>(BodyPart::kRightLeg));
+  };
+  const auto torso = static_cast<uint8_t>(BodyPart::kTorso);
+  cv::Mat both;
+  cv::bitwise_and(s.segs[v].mask != 0, s.frame.views[v].render.mask != 0, both);
+  const cv::Mat wrong = (leg(truth) & (f.labels == torso)) | ((truth == torso) & leg(f.labels));
+  return cv::countNonZero(wrong & both);
+}
+
+// Front and back views: the legs begin along the thighs' top (a profile scaled by the hips'
+// shape), which agrees with the truth far better than a level cut at the crotch does.
+TEST(Studio, TheLegsBeginAtTheThighsTop) {
+  FeatureOptions level;
+  level.legTopScaleMin = level.legTopScaleMax = 0.01;  // the profile flattened to the crotch row
+  int sumProfile = 0, sumCut = 0;
+  for (uint64_t seed : {1, 2, 3}) {
+    const Scene& s = scene(seed);
+    std::vector<ViewFeatures> flat;
+    FeatureDetector(level).detect(s.views, &flat);
+    for (size_t v = 0; v < s.views.size(); ++v) {
+      if (isSideRole(s.features[v].role)) continue;
+      const int profile = legTorsoDisagreement(s, v, s.features[v]);
+      const int cut = legTorsoDisagreement(s, v, flat[v]);
+      std::printf("[features] subject %llu %-6s legs against torso: %d px wrong, %d with a level cut\n",
+                  static_cast<unsigned long long>(seed), s.features[v].view.c_str(), profile, cut);
+      // Measured: 63-620 px (0.4-3.6 % of the mask) against 511-1326 (the thighs' height
+      // varies between people more than the hips' shape tells).
+      EXPECT_LT(profile, 0.8 * cut) << "subject " << seed << " " << s.features[v].view;
+      EXPECT_LT(profile, 0.045 * cv::countNonZero(s.segs[v].mask)) << "subject " << seed;
+      sumProfile += profile;
+      sumCut += cut;
+    }
+  }
+  EXPECT_LT(sumProfile, 0.4 * sumCut);  // measured: 1579 against 5947 px
 }
 
 // An image that does not fit the mask (wrong size, grey) is not used, and the reason says so;

@@ -418,6 +418,82 @@ int lowestIn(const Walk& w, const cv::Rect& box) {
                    [&](const cv::Point& q) { return q.y == y && box.contains(q); });
 }
 
+// The thighs' top in front and back views, as the H-Anim thigh and pelvis segments of the
+// studio's body model meet: how far above the crotch the legs begin (fraction of the
+// stature) against u, a column's distance from the crotch's column over the body's
+// half-width on that side just above the crotch (medians over 40 subjects). Seen from the
+// front, the thigh's inner edge rises steeply from the crotch, runs near the hip joints'
+// height and falls off at the outer hip. Seen from behind, the buttocks belong to the
+// pelvis: the thighs begin lower, next to the gap even below the crotch's row. Rises <= 0
+// are not scaled.
+struct LegTopKnot {
+  double u, rise;
+};
+constexpr LegTopKnot kFrontLegTop[] = {
+    {0.00, 0.000}, {0.10, 0.005}, {0.20, 0.011}, {0.25, 0.016}, {0.30, 0.029}, {0.35, 0.045},
+    {0.40, 0.065}, {0.45, 0.072}, {0.50, 0.079}, {0.55, 0.082}, {0.60, 0.084}, {0.70, 0.086},
+    {0.80, 0.091}, {0.85, 0.090}, {0.90, 0.086}, {0.95, 0.060}, {1.00, 0.033}};
+constexpr LegTopKnot kBackLegTop[] = {
+    {0.10, -0.009}, {0.20, -0.005}, {0.30, 0.000}, {0.40, 0.008}, {0.50, 0.022}, {0.60, 0.030},
+    {0.70, 0.033},  {0.80, 0.036},  {0.90, 0.042}, {0.95, 0.045}, {1.00, 0.037}};
+
+template <size_t N>
+double legTopProfile(const LegTopKnot (&k)[N], double u) {
+  if (u <= k[0].u) return k[0].rise;
+  for (size_t i = 1; i < N; ++i) {
+    if (u <= k[i].u) return k[i - 1].rise + (k[i].rise - k[i - 1].rise) * (u - k[i - 1].u) / (k[i].u - k[i - 1].u);
+  }
+  return k[N - 1].rise;
+}
+
+// The legs' top in pixels above the crotch's row, per column of the mask. Empty: a level
+// split at the crotch's row.
+struct LegTop {
+  std::vector<float> risePx;  // per column
+  double minRise = 0, maxRise = 0;
+  double scale = 1;
+  double rise(int x) const { return risePx.empty() ? 0.0 : risePx[static_cast<size_t>(x)]; }
+};
+
+LegTop legTopAt(const cv::Mat& mask, cv::Point2d crotch, double H, bool back,
+                const FeatureOptions& o) {
+  LegTop t;
+  const int cx = std::clamp(static_cast<int>(std::lround(crotch.x)), 0, mask.cols - 1);
+  const int cy = static_cast<int>(std::lround(crotch.y));
+  const int near = runWidthAt(mask, static_cast<int>(std::lround(crotch.y - 0.01 * H)), cx);
+  const int hip = runWidthAt(mask, static_cast<int>(std::lround(crotch.y - o.legTopHipRow * H)), cx);
+  const double base = back ? o.legTopScaleBack : o.legTopScale;
+  const double gain = back ? o.legTopGainBack : o.legTopGain;
+  t.scale = hip > 0 && near > 0 ? base + gain * (static_cast<double>(near) / hip - 1.0) : base;
+  t.scale = std::clamp(t.scale, o.legTopScaleMin, o.legTopScaleMax);
+  // Half-widths on either side of the crotch's column, two rows above the crotch.
+  int half[2] = {1, 1};
+  const int yr = cy - 2;
+  if (yr >= 0 && yr < mask.rows && mask.ptr<uint8_t>(yr)[cx]) {
+    const uint8_t* r = mask.ptr<uint8_t>(yr);
+    int a = cx, b = cx;
+    while (a > 0 && r[a - 1]) --a;
+    while (b + 1 < mask.cols && r[b + 1]) ++b;
+    half[0] = std::max(1, cx - a);
+    half[1] = std::max(1, b - cx);
+  } else {
+    const int w = runWidthAt(mask, yr, cx);
+    half[0] = half[1] = std::max(1, w / 2);
+  }
+  t.risePx.resize(static_cast<size_t>(mask.cols));
+  t.minRise = 1e9;
+  t.maxRise = -1e9;
+  for (int x = 0; x < mask.cols; ++x) {
+    const double u = std::abs(x - crotch.x) / half[x < crotch.x ? 0 : 1];
+    const double r = back ? legTopProfile(kBackLegTop, u) : legTopProfile(kFrontLegTop, u);
+    const double px = (r > 0 ? t.scale * r : r) * H;
+    t.risePx[static_cast<size_t>(x)] = static_cast<float>(px);
+    t.minRise = std::min(t.minRise, px);
+    t.maxRise = std::max(t.maxRise, px);
+  }
+  return t;
+}
+
 // Whether the gap under an apex ends in a flat hem (skirt, coat) rather than a crotch: the
 // gap width just below the apex over the width further down.
 // A hem is flat (the gap is nearly as wide one pixel under it as further down, where a
@@ -605,13 +681,12 @@ Status FeatureOptions::validate() const {
                  frac(hemRatio, "hem_ratio", 0.0, 1.0),
                  frac(minCrotchHeight, "min_crotch_height", 0.0, 1.0),
                  frac(armDepthRatio, "arm_depth_ratio", 0.2, 5.0),
-                 frac(legCutOffset, "leg_cut_offset", -0.01, 0.2),
                  frac(handLength, "hand_length", 0.0, 0.5),
                  frac(handBreadth, "hand_breadth", 0.0, 0.5),
                  frac(farFootBand, "far_foot_band", 0.0, 0.3),
                  frac(liftedFootBand, "lifted_foot_band", 0.0, 0.5),
                  frac(strideGap, "stride_gap", 0.0, 1.0),
-                 frac(hipHeight, "hip_height", 0.0, 1.0),
+                 frac(legTopHipRow, "leg_top_hip_row", 0.0, 0.3),
                  frac(armCapRatio, "arm_cap_ratio", -0.01, 2.0),
                  frac(handForward, "hand_forward", -0.1, 0.1),
                  frac(farFootMargin, "far_foot_margin", -0.01, 0.1),
@@ -625,9 +700,16 @@ Status FeatureOptions::validate() const {
                  frac(estimatedConfidence, "estimated_confidence", 0.0, 0.5)}) {
     if (!s.isOk()) return s;
   }
-  if (!(legCutSlope >= 0 && legCutSlope < 20)) {
-    return invalidArgument(str("features: leg_cut_slope = ", legCutSlope,
-                               " must be in [0, 20) rows per column (0: a level cut)"));
+  if (!(legTopScaleMin > 0 && legTopScaleMin <= legTopScaleMax && legTopScaleMax < 5)) {
+    return invalidArgument(str("features: leg_top_scale_min (", legTopScaleMin,
+                               ") and leg_top_scale_max (", legTopScaleMax,
+                               ") must satisfy 0 < min <= max < 5"));
+  }
+  for (double v : {legTopScale, legTopScaleBack, legTopGain, legTopGainBack}) {
+    if (!(std::abs(v) < 50)) {
+      return invalidArgument(str("features: leg_top_scale, leg_top_gain and their _back "
+                                 "versions must be finite and within +-50 (got ", v, ")"));
+    }
   }
   if (armEdgeSearch < 0 || armEdgeSearch > 20) {
     return invalidArgument(str("features: arm_edge_search = ", armEdgeSearch,
@@ -876,35 +958,22 @@ void detectFrontBack(const FeatureOptions& o, const Prepared& pr, ViewFeatures* 
 
   // Parts: rows first, then the arms cut off through their armpits, then the legs split.
   labelByRows(pr.mask, lim, BodyPart::kTorso, pr.box, &out->labels);
-  // Legs: below the lines from the crotch up and out to the hips (the thighs reach above the
-  // crotch on the outside, up to the hip joints), split at the crotch's column. Under a
-  // skirt or coat (crotch estimated) the split is level, as the garment hides the thighs.
+  // Legs: below the thighs' top (legTopRise), split at the crotch's column. Under a skirt or
+  // coat (crotch estimated) the split is level, as the garment hides the thighs.
   const cv::Point2d crotchPx = out->point(Landmark::kCrotch).pixel;
-  const double slope = crotchFound ? o.legCutSlope : 0.0;
   const double legSplitY =
       crotchFound || !legsApart ? crotchPx.y : head.y + o.hiddenLegTop * (sole - head.y);
-  // Seen from behind, the buttocks belong to the pelvis: the thighs begin lower there.
-  // Seen from the front, they reach at least up to the hip joints' height.
-  const double rise = back ? o.legRiseBack * H
-                           : std::max(o.legRise * H, legSplitY - (sole - o.hipHeight * H));
-  const int legTop = std::max(0, static_cast<int>(std::floor(legSplitY - rise)));
-  // A pixel is a leg's when y >= legSplitY - min(rise, slope * off), off its distance from the
-  // crotch's column beyond legCutOffset * H: in each row, columns at least `need` from it.
-  const double offset0 = o.legCutOffset * H;
+  const LegTop top = crotchFound ? legTopAt(pr.mask, crotchPx, H, back, o) : LegTop{};
   const int bx0 = pr.box.x, bx1 = pr.box.br().x, by1 = pr.box.br().y;
   const auto partA = static_cast<uint8_t>(legA), partB = static_cast<uint8_t>(legB);
-  for (int y = std::max(legTop, pr.box.y); y < by1; ++y) {
+  const int legTop = std::max(pr.box.y, static_cast<int>(std::floor(legSplitY - top.maxRise)));
+  for (int y = legTop; y < by1; ++y) {
     const double d = legSplitY - y;  // how far the row is above the split
-    if (d > rise) continue;
-    double need = -1;  // columns with |x - crotch.x| >= need; -1: every column
-    if (d > 0) {
-      if (slope <= 0) continue;
-      need = offset0 + d / slope;
-    }
     const uint8_t* m = pr.mask.ptr<uint8_t>(y);
     uint8_t* l = out->labels.ptr<uint8_t>(y);
+    const bool whole = d <= top.minRise;  // every column of the row is a leg's
     for (int x = bx0; x < bx1; ++x) {
-      if (!m[x] || (need >= 0 && std::abs(x - crotchPx.x) < need)) continue;
+      if (!m[x] || (!whole && d > top.rise(x))) continue;
       l[x] = x < crotchPx.x ? partA : partB;
     }
   }

@@ -188,13 +188,23 @@ struct FeatureOptions {
   // A leg gap whose apex is lower than this (fraction of H above the soles) ends in a hem:
   // a crotch is at 0.43..0.5 of the stature.
   double minCrotchHeight = 0.38;
-  // The thighs reach above the crotch on the outside, up to the hip joints: the boundary of
-  // the legs rises from the crotch row, legCutOffset*H to each side of the crotch, with this
-  // slope (rows per column) up to legRise*H above the crotch, then runs out level.
-  double legCutSlope = 3.0;
-  double legCutOffset = 0.025;
+  // Front and back views: the thighs reach above the crotch on the outside, up to the hip
+  // joints. The legs' top follows a fixed profile (features.cpp, kFrontLegTop / kBackLegTop:
+  // the rise above the crotch against the column's distance from the crotch over the body's
+  // half-width there), scaled per person by legTopScale + legTopGain * (c / h - 1), c the
+  // body's width just above the crotch and h its width legTopHipRow*H higher: hips widest
+  // above the crotch (a broad pelvis) keep the thighs low, thighs that bulge out at the
+  // crotch reach higher. The scale is kept within [legTopScaleMin, legTopScaleMax].
+  double legTopScale = 0.85;
+  double legTopGain = 5.0;
+  double legTopScaleBack = 1.05;  // the same in back views (the buttocks are the pelvis's)
+  double legTopGainBack = 3.0;
+  double legTopHipRow = 0.06;
+  double legTopScaleMin = 0.5;
+  double legTopScaleMax = 1.5;
+  // Side views: the thighs' top, this far above the crotch seen from the front and back.
   double legRise = 0.065;
-  double legRiseBack = 0.035;  // the same in back views (the buttocks are the pelvis's)
+  double legRiseBack = 0.035;
   // Under a garment that hides the crotch (skirt, coat) the legs begin at the hips' estimated
   // level, this fraction of the height below the head top.
   double hiddenLegTop = 0.50;
@@ -217,9 +227,6 @@ struct FeatureOptions {
   int armEdgeMin = 30;
   double armEdgePrior = 10;
   double armEdgeBend = 40;
-  // Front views: the thighs reach at least up to this height above the sole (the hip joints,
-  // a fraction of the stature), however low the crotch hangs.
-  double hipHeight = 0.54;
   // Side views: the far foot is looked for this high above the sole; beyond the near foot's
   // toe and heel (plus the margin) a column's lowest run is the far foot's when lifted this
   // far off the sole (fractions of the height).
