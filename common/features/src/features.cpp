@@ -63,6 +63,20 @@ cv::Point2d unit(cv::Point2d v) {
 }
 double dot(cv::Point2d a, cv::Point2d b) { return a.x * b.x + a.y * b.y; }
 
+// The first and last columns of the mask's run in row y through column x; false (a, b
+// untouched) when (x, y) is off the mask.
+bool runAround(const cv::Mat& mask, int y, int x, int* first, int* last) {
+  if (y < 0 || y >= mask.rows || x < 0 || x >= mask.cols) return false;
+  const uint8_t* r = mask.ptr<uint8_t>(y);
+  if (!r[x]) return false;
+  int a = x, b = x;
+  while (a > 0 && r[a - 1]) --a;
+  while (b + 1 < mask.cols && r[b + 1]) ++b;
+  *first = a;
+  *last = b;
+  return true;
+}
+
 // Width of the run of mask pixels in row y that contains (or is nearest to) column x.
 int runWidthAt(const cv::Mat& mask, int y, int x) {
   if (y < 0 || y >= mask.rows) return 0;
@@ -82,9 +96,8 @@ int runWidthAt(const cv::Mat& mask, int y, int x) {
     }
     if (d == mask.cols) return 0;
   }
-  int a = x, b = x;
-  while (a > 0 && r[a - 1]) --a;
-  while (b + 1 < mask.cols && r[b + 1]) ++b;
+  int a = 0, b = 0;
+  runAround(mask, y, x, &a, &b);
   return b - a + 1;
 }
 
@@ -451,7 +464,6 @@ double legTopProfile(const LegTopKnot (&k)[N], double u) {
 struct LegTop {
   std::vector<float> risePx;  // per column
   double minRise = 0, maxRise = 0;
-  double scale = 1;
   double rise(int x) const { return risePx.empty() ? 0.0 : risePx[static_cast<size_t>(x)]; }
 };
 
@@ -464,16 +476,13 @@ LegTop legTopAt(const cv::Mat& mask, cv::Point2d crotch, double H, bool back,
   const int hip = runWidthAt(mask, static_cast<int>(std::lround(crotch.y - o.legTopHipRow * H)), cx);
   const double base = back ? o.legTopScaleBack : o.legTopScale;
   const double gain = back ? o.legTopGainBack : o.legTopGain;
-  t.scale = hip > 0 && near > 0 ? base + gain * (static_cast<double>(near) / hip - 1.0) : base;
-  t.scale = std::clamp(t.scale, o.legTopScaleMin, o.legTopScaleMax);
+  const double scale =
+      std::clamp(hip > 0 && near > 0 ? base + gain * (static_cast<double>(near) / hip - 1.0) : base,
+                 o.legTopScaleMin, o.legTopScaleMax);
   // Half-widths on either side of the crotch's column, two rows above the crotch.
   int half[2] = {1, 1};
   const int yr = cy - 2;
-  if (yr >= 0 && yr < mask.rows && mask.ptr<uint8_t>(yr)[cx]) {
-    const uint8_t* r = mask.ptr<uint8_t>(yr);
-    int a = cx, b = cx;
-    while (a > 0 && r[a - 1]) --a;
-    while (b + 1 < mask.cols && r[b + 1]) ++b;
+  if (int a = 0, b = 0; runAround(mask, yr, cx, &a, &b)) {
     half[0] = std::max(1, cx - a);
     half[1] = std::max(1, b - cx);
   } else {
@@ -486,7 +495,7 @@ LegTop legTopAt(const cv::Mat& mask, cv::Point2d crotch, double H, bool back,
   for (int x = 0; x < mask.cols; ++x) {
     const double u = std::abs(x - crotch.x) / half[x < crotch.x ? 0 : 1];
     const double r = back ? legTopProfile(kBackLegTop, u) : legTopProfile(kFrontLegTop, u);
-    const double px = (r > 0 ? t.scale * r : r) * H;
+    const double px = (r > 0 ? scale * r : r) * H;
     t.risePx[static_cast<size_t>(x)] = static_cast<float>(px);
     t.minRise = std::min(t.minRise, px);
     t.maxRise = std::max(t.maxRise, px);

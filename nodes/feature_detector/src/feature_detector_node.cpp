@@ -493,16 +493,21 @@ FeatureDetectorLogic::PendingSet& FeatureDetectorLogic::startSet(const SetKey& k
          started_ - pending_.front().started >= static_cast<uint64_t>(options_.pendingSets)) {
     PendingSet old = std::move(pending_.front());
     pending_.pop_front();
-    rememberDone(old.key);
-    const std::string note =
-        incompleteNote(old, str("when ", options_.pendingSets,
-                                " newer sets had started, so it was detected with what came; "
-                                "check the segmenter and camera of those views"),
-                       /*advise=*/true);
-    for (auto& o : detectSet(old.key, old.byView, note)) out->push_back(std::move(o));
+    finishSet(old,
+              incompleteNote(old, str("when ", options_.pendingSets,
+                                      " newer sets had started, so it was detected with what "
+                                      "came; check the segmenter and camera of those views"),
+                             /*advise=*/true),
+              out);
   }
   pending_.push_back(PendingSet{key, started_, {}});
   return pending_.back();
+}
+
+void FeatureDetectorLogic::finishSet(const PendingSet& set, const std::string& note,
+                                     std::vector<Output>* out) {
+  rememberDone(set.key);
+  for (auto& o : detectSet(set.key, set.byView, note)) out->push_back(std::move(o));
 }
 
 void FeatureDetectorLogic::detectComplete(std::vector<Output>* out) {
@@ -513,8 +518,7 @@ void FeatureDetectorLogic::detectComplete(std::vector<Output>* out) {
     }
     PendingSet complete = std::move(pending_[k]);
     pending_.erase(pending_.begin() + static_cast<std::ptrdiff_t>(k));
-    rememberDone(complete.key);
-    for (auto& o : detectSet(complete.key, complete.byView, "")) out->push_back(std::move(o));
+    finishSet(complete, "", out);
   }
 }
 
@@ -574,9 +578,7 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::flush() {
   while (!pending_.empty()) {
     PendingSet old = std::move(pending_.front());
     pending_.pop_front();
-    rememberDone(old.key);
-    auto more = detectSet(old.key, old.byView, incompleteNote(old, "at the end of the stream", false));
-    for (auto& o : more) out.push_back(std::move(o));
+    finishSet(old, incompleteNote(old, "at the end of the stream", false), &out);
   }
   return out;
 }
@@ -807,6 +809,15 @@ int runFeatureDetectorNode(Node& node, const FeatureDetectorNodeOptions& options
       }
     }
   };
+  // Keeps a subscription; false (the error logged) when it failed.
+  auto keep = [&](Result<Subscription> sub) {
+    if (!sub) {
+      node.error(sub.status().message());
+      return false;
+    }
+    subs.push_back(std::move(*sub));
+    return true;
+  };
   for (const std::string& v : options.views) {
     auto cal = node.subscribe<msgs::CameraCalibration>(
         "camera/" + v + "/calibration",
@@ -818,11 +829,7 @@ int runFeatureDetectorNode(Node& node, const FeatureDetectorNodeOptions& options
                         ")"));
         },
         QoS::latched(1));
-    if (!cal) {
-      node.error(cal.status().message());
-      return 1;
-    }
-    subs.push_back(std::move(*cal));
+    if (!keep(std::move(cal))) return 1;
     auto sub = node.subscribe<msgs::Silhouette>(
         "silhouette/" + v,
         [&, v](const msgs::Silhouette& s, const MessageInfo&) {
@@ -830,11 +837,7 @@ int runFeatureDetectorNode(Node& node, const FeatureDetectorNodeOptions& options
           publish(logic->onSilhouette(v, s));
         },
         qos);
-    if (!sub) {
-      node.error(sub.status().message());
-      return 1;
-    }
-    subs.push_back(std::move(*sub));
+    if (!keep(std::move(sub))) return 1;
     if (!logic->subscribesImage(v)) continue;
     auto img = node.subscribe<msgs::Image>(
         "camera/" + v + "/image",
@@ -843,11 +846,7 @@ int runFeatureDetectorNode(Node& node, const FeatureDetectorNodeOptions& options
           publish(logic->onImage(v, im));
         },
         qos);
-    if (!img) {
-      node.error(img.status().message());
-      return 1;
-    }
-    subs.push_back(std::move(*img));
+    if (!keep(std::move(img))) return 1;
   }
   node.info(str("detecting features in views ", join(options.views, ","), " (sets of ",
                 options.views.size(), options.useImages ? " silhouettes and images" : " silhouettes",

@@ -166,6 +166,8 @@ class FeatureDetectorLogic {
   // Starts a set for `key`; first detects, into `out`, the sets that have waited for
   // pending_sets newer ones.
   PendingSet& startSet(const SetKey& key, std::vector<Output>* out);
+  // Marks `set` (no longer pending) done and detects it into `out`, `note` on every view.
+  void finishSet(const PendingSet& set, const std::string& note, std::vector<Output>* out);
   // Detects, into `out`, every pending set that has all it waits for, oldest first.
   void detectComplete(std::vector<Output>* out);
   void rememberDone(const SetKey& key);
