@@ -14,7 +14,6 @@
 #include <atomic>
 #include <chrono>
 #include <cstring>
-#include <future>
 #include <random>
 #include <thread>
 #include <vector>
