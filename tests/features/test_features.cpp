@@ -259,6 +259,49 @@ TEST(Studio, TheImageShowsTheNearArmsOutline) {
   }
 }
 
+// The side view's near arm hangs below the body's column, which the axis through the front
+// view places. On a round skull the top point's column is ill-defined: a pixel of noise above
+// it moves it sideways by pixels. The column is the centre of the head's top rows instead, so
+// such a bump moves neither it nor the arm; with the top point's own column
+// (headCapDepth = 0) the arm follows the bump.
+TEST(Studio, ABumpOnTheHeadDoesNotMoveTheSideViewsArm) {
+  FeatureOptions topPoint;
+  topPoint.headCapDepth = 0;
+  for (uint64_t seed : {1, 2}) {
+    const Scene& s = scene(seed);
+    for (size_t v = 0; v < s.views.size(); ++v) {
+      if (!isSideRole(s.features[v].role)) continue;
+      // One pixel above the head, 5 px beside its top.
+      std::vector<ViewSilhouette> bumped = s.views;
+      ViewSilhouette& b = bumped[v];
+      const cv::Point top(static_cast<int>(s.features[v].point(Landmark::kHeadTop).pixel.x),
+                          static_cast<int>(s.features[v].point(Landmark::kHeadTop).pixel.y + 0.5));
+      const int dx = 5;
+      b.mask = s.views[v].mask.clone();
+      for (int x = top.x; x <= top.x + dx; ++x) b.mask.at<uint8_t>(top.y, x) = 255;
+      b.mask.at<uint8_t>(top.y - 1, top.x + dx) = 255;
+      b.chain.clear();  // traced by the detector
+      std::vector<ViewFeatures> cap, point;
+      FeatureDetector().detect(bumped, &cap);
+      FeatureDetector(topPoint).detect(bumped, &point);
+      ASSERT_NE(cap[v].status, FeatureStatus::kBadInput) << cap[v].reason;
+      EXPECT_EQ(cap[v].point(Landmark::kHeadTop).pixel.x, top.x + dx);  // the landmark moved
+      EXPECT_NEAR(cap[v].bodyColumn, s.features[v].bodyColumn, 0.5);
+      const int before = nearArmDisagreement(s, v, s.features[v]);
+      const int withCap = nearArmDisagreement(s, v, cap[v]);
+      const int withPoint = nearArmDisagreement(s, v, point[v]);
+      std::printf("[features] subject %llu %-6s bumped head: near arm %d px wrong (%d before), "
+                  "%d with the top point's column\n",
+                  static_cast<unsigned long long>(seed), s.features[v].view.c_str(), withCap,
+                  before, withPoint);
+      // Measured: 118-137 px against 105-140 before (the head is a row taller) and 1152-1305
+      // with the top point's column.
+      EXPECT_LT(withCap, 1.3 * before) << "subject " << seed << " " << s.features[v].view;
+      EXPECT_GT(withPoint, 4 * withCap) << "subject " << seed << " " << s.features[v].view;
+    }
+  }
+}
+
 // Pixels where the truth and the estimate disagree on leg against torso (one says a leg, the
 // other the torso), within both masks, in view v.
 int legTorsoDisagreement(const Scene& s, size_t v, const ViewFeatures& f) {

@@ -129,6 +129,24 @@ void setPoint(ViewFeatures* out, Landmark l, cv::Point2d px, double conf, bool f
   f.chainIndex = chainIndex;
 }
 
+// The mean centre of the mask's runs through the head in the rows from just below its top
+// point to `depth` (px) below it, each run followed from the previous one's centre; the top's
+// own column when there are none.
+double headColumn(const cv::Mat& mask, cv::Point top, int depth) {
+  double x = top.x, sum = 0;
+  int n = 0;
+  for (int y = top.y; y < top.y + depth && y < mask.rows; ++y) {
+    int a = 0, b = 0;
+    if (!runAround(mask, y, static_cast<int>(std::lround(x)), &a, &b)) break;
+    x = 0.5 * (a + b);
+    if (y > top.y) {
+      sum += x;
+      ++n;
+    }
+  }
+  return n > 0 ? sum / n : top.x;
+}
+
 // Marks the pixels of the 4-connected components of `cutMask` (the mask cut along the arms'
 // lines) that contain the seeds with their parts in `labels`; only inside `roi`, which holds
 // the person. A seed off the mask marks nothing; of two seeds in one component (an arm that
@@ -565,6 +583,19 @@ cv::Point2d onBoundary(const cv::Point& p, cv::Point2d outward) {
   return toD(p) + 0.5 * unit(outward);
 }
 
+// The head top (index 0 of the walk; estimated where the image cuts the head) and the
+// body's column below it. Returns the top's pixel.
+cv::Point setHeadTop(const Prepared& pr, const Walk& w, const FeatureOptions& o,
+                     ViewFeatures* out) {
+  const cv::Point head = w.at(0);
+  const bool cut = head.y <= 0;
+  setPoint(out, Landmark::kHeadTop, onBoundary(head, {0, -1}), cut ? o.estimatedConfidence : 0.95,
+           !cut, w.orig[0]);
+  out->bodyColumn =
+      headColumn(pr.mask, head, static_cast<int>(std::lround(o.headCapDepth * pr.height)));
+  return head;
+}
+
 }  // namespace
 
 const char* toString(ViewRole role) {
@@ -685,6 +716,7 @@ Status FeatureOptions::validate() const {
     return Status::ok();
   };
   for (auto s : {frac(footBand, "foot_band", 0.0, 0.3), frac(headBand, "head_band", 0.0, 1.0),
+                 frac(headCapDepth, "head_cap_depth", -0.01, 0.2),
                  frac(minArmGap, "min_arm_gap", 0.0, 0.5),
                  frac(minCrotchGap, "min_crotch_gap", 0.0, 0.5),
                  frac(hemRatio, "hem_ratio", 0.0, 1.0),
@@ -769,11 +801,7 @@ void detectFrontBack(const FeatureOptions& o, const Prepared& pr, ViewFeatures* 
   const double est = o.estimatedConfidence;
   auto origIndex = [&](int i) { return w.orig[static_cast<size_t>(w.wrap(i))]; };
 
-  // Head top (index 0 of the walk).
-  const cv::Point head = w.at(0);
-  const bool headCut = head.y <= 0;
-  setPoint(out, Landmark::kHeadTop, onBoundary(head, {0, -1}), headCut ? est : 0.95, !headCut,
-           origIndex(0));
+  const cv::Point head = setHeadTop(pr, w, o, out);
   const double sole = pr.box.br().y - 1;
 
   // Feet: the blobs of the bottom band; when it holds one, a foot may be off the ground
@@ -1112,10 +1140,7 @@ void detectSide(const FeatureOptions& o, const Prepared& pr, const Camera* camer
                 ViewFeatures* out) {
   const Walk w = canonicalWalk(pr, o);
   const double H = pr.height;
-  const cv::Point head = w.at(0);
-  const bool headCut = head.y <= 0;
-  setPoint(out, Landmark::kHeadTop, onBoundary(head, {0, -1}), headCut ? o.estimatedConfidence : 0.95,
-           !headCut, w.orig[0]);
+  setHeadTop(pr, w, o, out);
   const double sole = pr.box.br().y - 1;
   // The capture pose has the legs side by side: seen from the side, one over the other. Legs
   // apart along the floor (a step) leave background between them, from the knees down.
@@ -1285,7 +1310,7 @@ Result<BodyAxis> bodyAxis(const ViewFeatures& a, const Camera& camA, const ViewF
                           const Camera& camB) {
   auto columnPlane = [](const Camera& cam, const ViewFeatures& f, Eigen::Vector3d* n,
                         double* d) -> bool {
-    const double x = f.point(Landmark::kHeadTop).pixel.x;
+    const double x = f.bodyColumn;
     const double y = 0.5 * (f.limits.headTopY + f.limits.soleY);
     const auto r0 = cam.ray({x, y});
     const auto r1 = cam.ray({x, y + 50});
@@ -1337,7 +1362,7 @@ std::optional<cv::Point2d> projectTo(const Camera& cam, const Eigen::Vector3d& x
 Result<PartLimits> limitsOnAxis(const BodyAxis& axis, const ViewFeatures& from,
                                 const Camera& fromCamera, const ViewFeatures& to,
                                 const Camera& toCamera) {
-  const double x = from.point(Landmark::kHeadTop).pixel.x;
+  const double x = from.bodyColumn;
   auto transfer = [&](double row, double* out) -> bool {
     const auto p = liftToAxisPlane(fromCamera, axis, {x, row});
     if (!p) return false;

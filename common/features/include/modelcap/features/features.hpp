@@ -147,6 +147,9 @@ struct ViewFeatures {
   std::vector<ChainSpan> spans;   // covering the chain in order
   std::array<int, kBodyPartCount> partArea{};
   std::array<ArmAxis, 2> arms{};  // the subject's left [0] and right [1] arm (front/back views)
+  // The body's column in the image (px): the mean centre of the head's rows within
+  // FeatureOptions::headCapDepth of its top. The side views' body axis passes through it.
+  double bodyColumn = 0;
 
   const FeaturePoint& point(Landmark l) const { return points[static_cast<size_t>(l)]; }
   FeaturePoint& point(Landmark l) { return points[static_cast<size_t>(l)]; }
@@ -180,6 +183,9 @@ struct FeatureOptions {
   // capture pose.
   double strideGap = 0.03;
   double headBand = 0.20;      // head top searched within +-headBand*H of the body's column
+  // The body's column is the mean centre of the head's rows this deep below its top (0: the
+  // head top's own column, which noise and blur move by pixels on a round skull).
+  double headCapDepth = 0.04;
   double minArmGap = 0.05;     // an armpit gap at least this deep (hand tip below the apex)
   double minCrotchGap = 0.06;  // a leg gap at least this deep (feet below the apex)
   // Hem test: the gap width just below the apex over its width lower down; a crotch narrows
