@@ -344,6 +344,39 @@ TEST(Studio, TheLegsBeginAtTheThighsTop) {
   EXPECT_LT(sumProfile, 0.4 * sumCut);  // measured: 1579 against 5947 px
 }
 
+// A skirt or long coat hides the crotch. Its estimate, and the split between the legs down
+// to the hem, lie on the body's centre (the mask's centroid column): not midway between the
+// toe tips, which a foot turned out or forward moves sideways by pixels.
+TEST(Studio, UnderASkirtTheLegsSplitAtTheBodysCentre) {
+  for (uint64_t seed : {9, 10}) {
+    const Scene& s = scene(seed);
+    const std::vector<std::string> segOf = segmentNames(s);
+    for (size_t v = 0; v < s.views.size(); ++v) {
+      const ViewFeatures& f = s.features[v];
+      if (isSideRole(f.role)) continue;
+      ASSERT_NE(f.reason.find("flat hem"), std::string::npos) << "subject " << seed << ": " << f.reason;
+      const FeaturePoint& crotch = f.point(Landmark::kCrotch);
+      EXPECT_FALSE(crotch.found);
+      const auto [t, seen] = truthOf(s, v, Landmark::kCrotch);
+      (void)seen;  // hidden by the garment; its column is still the truth's
+      const double dx = std::abs(crotch.pixel.x - t.x);
+      // Pixels one leg's truth gives the other leg, within both masks.
+      const cv::Mat truth = truthParts(s.frame.views[v].render.labels, segOf, 0);
+      const auto l = static_cast<uint8_t>(BodyPart::kLeftLeg), r = static_cast<uint8_t>(BodyPart::kRightLeg);
+      cv::Mat both;
+      cv::bitwise_and(s.segs[v].mask != 0, s.frame.views[v].render.mask != 0, both);
+      const cv::Mat swapped = ((truth == l) & (f.labels == r)) | ((truth == r) & (f.labels == l));
+      const int wrong = cv::countNonZero(swapped & both);
+      std::printf("[features] subject %llu %-6s skirt: crotch column %.1f px off, %d px of one "
+                  "leg given to the other\n",
+                  static_cast<unsigned long long>(seed), f.view.c_str(), dx, wrong);
+      // Measured: 0.0 px and 52-115 px (between the toe tips: 0.5-2.5 px and 71-206 px).
+      EXPECT_LT(dx, 1.0) << "subject " << seed << " " << f.view;
+      EXPECT_LT(wrong, 0.006 * cv::countNonZero(s.segs[v].mask)) << "subject " << seed << " " << f.view;
+    }
+  }
+}
+
 // An image that does not fit the mask (wrong size, grey) is not used, and the reason says so;
 // the features are those without an image.
 TEST(BadInput, AnImageThatDoesNotFitIsNotUsed) {

@@ -959,9 +959,8 @@ void detectFrontBack(const FeatureOptions& o, const Prepared& pr, ViewFeatures* 
                 "No gap between the legs, so the crotch is estimated from body proportions: "
                 "stand with the feet apart (about shoulder width).");
     }
-    const double x = legsApart ? 0.5 * (w.at(iFootA).x + w.at(iFootB).x) : pr.cx;
-    setPoint(out, Landmark::kCrotch, {x, head.y + o.crotchFraction * (sole - head.y)}, est, false,
-             -1);
+    setPoint(out, Landmark::kCrotch, {pr.cx, head.y + o.crotchFraction * (sole - head.y)}, est,
+             false, -1);
   }
 
   // Neck: the narrowest row between the head and the shoulders.
