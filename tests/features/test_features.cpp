@@ -195,7 +195,7 @@ TEST(Studio, PartsMatchTheTruth) {
       const double acc = labelAgreement(s.features[v].labels, truth, both, &n);
       std::printf("[features] subject %llu %-6s part accuracy %.2f %% of %d px\n",
                   static_cast<unsigned long long>(seed), s.features[v].view.c_str(), 100 * acc, n);
-      // Measured over 24 subjects: front 97.6 %, back 97.7 %, sides 96.8 % (the near arm lies on
+      // Measured over 24 subjects: front 97.7 %, back 97.7 %, sides 97.0 % (the near arm lies on
       // the torso there: placed from the front view, its outline found in the image; the far
       // leg shows only at the foot).
       const bool side = isSideRole(s.features[v].role);
@@ -259,6 +259,33 @@ TEST(Studio, TheImageShowsTheNearArmsOutline) {
   }
 }
 
+// With noise and blur (harsh realism) the sleeve's edge on a shirt of the same fabric is its
+// shaded rim, darker than the torso beside it; a step the other way is as often noise or the
+// shirt's own shading. Counting those at half (armEdgeBrighter) keeps the arm on its rim.
+TEST(Studio, TheArmsShadedRimIsItsEdgeInNoise) {
+  FeatureOptions alike;
+  alike.armEdgeBrighter = 1;
+  int sumRim = 0, sumAlike = 0;
+  for (uint64_t seed : {1, 2, 3}) {
+    const Scene& s = scene(seed, "harsh");
+    std::vector<ViewFeatures> either;
+    FeatureDetector(alike).detect(s.views, &either);
+    for (size_t v = 0; v < s.views.size(); ++v) {
+      if (!isSideRole(s.features[v].role)) continue;
+      const int rim = nearArmDisagreement(s, v, s.features[v]);
+      const int any = nearArmDisagreement(s, v, either[v]);
+      std::printf("[features] subject %llu %-6s harsh, near arm: %d px wrong, %d with steps "
+                  "alike\n",
+                  static_cast<unsigned long long>(seed), s.features[v].view.c_str(), rim, any);
+      // Measured: 155-297 px against 203-405 (one view of six lost 14 %).
+      EXPECT_LT(rim, 1.2 * any) << "subject " << seed << " " << s.features[v].view;
+      sumRim += rim;
+      sumAlike += any;
+    }
+  }
+  EXPECT_LT(sumRim, 0.8 * sumAlike);  // measured: 1282 against 1764 px
+}
+
 // The side view's near arm hangs below the body's column, which the axis through the front
 // view places. On a round skull the top point's column is ill-defined: a pixel of noise above
 // it moves it sideways by pixels. The column is the centre of the head's top rows instead, so
@@ -294,7 +321,7 @@ TEST(Studio, ABumpOnTheHeadDoesNotMoveTheSideViewsArm) {
                   "%d with the top point's column\n",
                   static_cast<unsigned long long>(seed), s.features[v].view.c_str(), withCap,
                   before, withPoint);
-      // Measured: 118-137 px against 105-140 before (the head is a row taller) and 1152-1305
+      // Measured: 70-98 px against 70-94 before (the head is a row taller) and 1218-1380
       // with the top point's column.
       EXPECT_LT(withCap, 1.3 * before) << "subject " << seed << " " << s.features[v].view;
       EXPECT_GT(withPoint, 4 * withCap) << "subject " << seed << " " << s.features[v].view;

@@ -756,6 +756,10 @@ Status FeatureOptions::validate() const {
     return invalidArgument(str("features: arm_edge_search = ", armEdgeSearch,
                                " must be in 0..20 pixels (0: do not use the colour image)"));
   }
+  if (!(armEdgeBrighter >= 0 && armEdgeBrighter <= 1)) {
+    return invalidArgument(str("features: arm_edge_brighter = ", armEdgeBrighter,
+                               " must be in [0, 1] (1: either side of a step may be darker)"));
+  }
   if (armEdgeMin < 0 || !(armEdgePrior >= 0) || !(armEdgeBend >= 0)) {
     return invalidArgument(str("features: arm_edge_min (", armEdgeMin, "), arm_edge_prior (",
                                armEdgePrior, ") and arm_edge_bend (", armEdgeBend,
@@ -1384,21 +1388,32 @@ double pixelsPerMetre(const Camera& cam, const Eigen::Vector3d& x) {
   return z > 1e-6 ? cam.K(1, 1) / z : 0.0;
 }
 
-// The colour step between columns x - 1 and x of `image` (BGR): the absolute differences of
-// B, G and R summed, over rows y - 1 .. y + 1 where both pixels are on the mask; -1 when
-// either pixel of row y is off it (the silhouette's own border is not a boundary between two
-// parts).
-int colourStep(const cv::Mat& image, const cv::Mat& mask, int y, int x) {
+// The colour step between columns x - 1 and x of `image` (BGR), over rows y - 1 .. y + 1
+// where both pixels are on the mask: `size` the absolute differences of B, G and R summed, -1
+// when either pixel of row y is off the mask (the silhouette's own border is not a boundary
+// between two parts); `drop` the differences summed with their signs, column x - 1 minus
+// column x (> 0: column x is the darker).
+struct ColourStep {
+  int size = -1;
+  int drop = 0;
+};
+
+ColourStep colourStep(const cv::Mat& image, const cv::Mat& mask, int y, int x) {
+  ColourStep s;
   if (x < 1 || x >= image.cols || !mask.at<uint8_t>(y, x - 1) || !mask.at<uint8_t>(y, x)) {
-    return -1;
+    return s;
   }
-  int sum = 0;
+  s.size = 0;
   for (int r = std::max(0, y - 1); r <= std::min(image.rows - 1, y + 1); ++r) {
     if (!mask.at<uint8_t>(r, x - 1) || !mask.at<uint8_t>(r, x)) continue;
     const cv::Vec3b* row = image.ptr<cv::Vec3b>(r);
-    for (int c = 0; c < 3; ++c) sum += std::abs(int{row[x - 1][c]} - int{row[x][c]});
+    for (int c = 0; c < 3; ++c) {
+      const int d = int{row[x - 1][c]} - int{row[x][c]};
+      s.size += std::abs(d);
+      s.drop += d;
+    }
   }
-  return sum;
+  return s;
 }
 
 // The near arm's outline where it lies on the torso or thigh (which the silhouette cannot
@@ -1406,7 +1421,10 @@ int colourStep(const cv::Mat& image, const cv::Mat& mask, int y, int x) {
 // at most o.armEdgeSearch pixels onto the strongest colour steps, as one smooth path over the
 // rows (a dynamic programme: each pixel of offset from the shape the front view gives costs
 // armEdgePrior, each pixel of change between rows armEdgeBend; a step below armEdgeMin counts
-// nothing), so that the texture of clothes does not pull single rows away. Pixels the arm
+// nothing), so that the texture of clothes does not pull single rows away. A step across
+// which the arm is not the darker side counts armEdgeBrighter of itself: where sleeve and
+// shirt are one fabric the arm's shaded rim is the edge, and noise or the shirt's own shading
+// ramps are as often brighter as darker towards the arm. Pixels the arm
 // gives up get back their label from `before` (the labels under the arm); pixels it gains
 // become the arm's unless they are the head's.
 void refineArmEdges(const cv::Mat& image, const cv::Mat& mask, const cv::Mat& before,
@@ -1427,10 +1445,11 @@ void refineArmEdges(const cv::Mat& image, const cv::Mat& mask, const cv::Mat& be
       hi[static_cast<size_t>(r)] = x;
     }
   }
-  // One edge: `boundary(r)` is the column c where the arm begins (left edge) or ends before
-  // (right edge) in row r, or -1 where that edge is the silhouette's own border or absent.
-  // Returns the offset per row (0 where the edge is not refined).
-  auto solve = [&](auto boundary) {
+  // One edge: `boundary(r)` is the column c where the arm begins (left edge, armSide +1: the
+  // arm is column c) or ends before (right edge, armSide -1: the arm is column c - 1) in row r,
+  // or -1 where that edge is the silhouette's own border or absent. Returns the offset per row
+  // (0 where the edge is not refined).
+  auto solve = [&](auto boundary, int armSide) {
     std::vector<int> best(static_cast<size_t>(rows), 0);
     std::vector<double> value(static_cast<size_t>(states)), next(static_cast<size_t>(states));
     std::vector<int> from(static_cast<size_t>(rows * states), 0);
@@ -1445,7 +1464,8 @@ void refineArmEdges(const cv::Mat& image, const cv::Mat& mask, const cv::Mat& be
         const int c = boundary(r);
         for (int k = 0; k < states; ++k) {
           const int off = k - reach;
-          const int step = colourStep(image, mask, y0 + r, c + off);
+          const ColourStep cs = colourStep(image, mask, y0 + r, c + off);
+          const double step = armSide * cs.drop > 0 ? cs.size : o.armEdgeBrighter * cs.size;
           const double gain = (step >= o.armEdgeMin ? step : 0) - o.armEdgePrior * std::abs(off);
           double prev = 0;
           int arg = k;
@@ -1478,11 +1498,11 @@ void refineArmEdges(const cv::Mat& image, const cv::Mat& mask, const cv::Mat& be
   const std::vector<int> left = solve([&](int r) {
     const int x = lo[static_cast<size_t>(r)];
     return x >= 0 && inside(r, x - 1) ? x : -1;
-  });
+  }, +1);
   const std::vector<int> right = solve([&](int r) {
     const int x = hi[static_cast<size_t>(r)];
     return x >= 0 && inside(r, x + 1) ? x + 1 : -1;
-  });
+  }, -1);
   for (int r = 0; r < rows; ++r) {
     const int a = lo[static_cast<size_t>(r)], z = hi[static_cast<size_t>(r)];
     if (a < 0) continue;

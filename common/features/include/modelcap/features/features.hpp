@@ -233,6 +233,10 @@ struct FeatureOptions {
   int armEdgeMin = 30;
   double armEdgePrior = 10;
   double armEdgeBend = 40;
+  // A step across which the arm is not darker than what lies beside it counts this fraction
+  // of itself: the arm's rim is usually the darker side, as its surface turns away from the
+  // light there (1: colour steps alike whichever side is darker).
+  double armEdgeBrighter = 0.5;
   // Side views: the far foot is looked for this high above the sole; beyond the near foot's
   // toe and heel (plus the margin) a column's lowest run is the far foot's when lifted this
   // far off the sole (fractions of the height).
