@@ -254,6 +254,7 @@ TEST(Segment, ClothesCloseToTheKeyAreKeyedTighterOnACleanScreen) {
   // At the standard tolerance alone the person falls apart, and says so.
   SegmenterOptions fixed;
   fixed.weakNoiseFactor = 0;
+  fixed.darkRetryBias = 0;
   Segmentation apart;
   const auto ra = checkScene("key_like_shirt_fixed", m, RealismOptions::studio(9), &apart, fixed);
   EXPECT_TRUE(apart.flags & (kFlagCameApart | kFlagSeveralBlobs)) << apart.reason;
@@ -326,6 +327,50 @@ TEST(Segment, NavySleevesOnANoisyScreenKeepTheArmOn) {
   const auto ru = checkScene("navy_sleeve_harsh_unsmoothed", m, RealismOptions::harsh(6),
                              &unsmoothed, raw);
   EXPECT_GT(r.iou - ru.iou, 0.01);  // 0.997 against 0.981
+}
+
+TEST(Segment, ANavyShirtOnABlueScreenIsToldApartByBrightness) {
+  // A shirt with sleeves in the key's chromaticity, darker (studio subject 318: the screen's
+  // colour at 45 % of its brightness): chroma alone takes it for the screen, and the person
+  // falls into a head, two hands and the legs. The dark try greys dark pixels before taking
+  // chromaticity, which tells the shirt from the screen by its brightness.
+  RenderMesh m = blockPerson();
+  const cv::Vec3b navy(90, 37, 14);
+  auto add = [&](Eigen::Vector3f a, Eigen::Vector3f b) { appendMesh(m, colouredBox(a, b, navy)); };
+  add({-0.185f, 0.88f, -0.105f}, {0.185f, 1.5f, 0.105f});     // shirt
+  add({0.165f, 1.395f, -0.055f}, {0.335f, 1.485f, 0.055f});   // left shoulder
+  add({0.245f, 0.95f, -0.055f}, {0.335f, 1.485f, 0.055f});    // left sleeve
+  add({-0.385f, 1.395f, -0.055f}, {-0.165f, 1.485f, 0.055f}); // right shoulder
+  add({-0.385f, 1.05f, -0.055f}, {-0.275f, 1.485f, 0.055f});  // right sleeve
+  // Trousers join the legs below the shirt (apart, each would stand on the floor beside the
+  // other, as a second person does, and no second try takes that in).
+  appendMesh(m, colouredBox({-0.17f, 0.78f, -0.07f}, {0.17f, 0.9f, 0.07f}, {100, 120, 140}));
+  Segmentation seg;
+  const auto r = checkScene("navy_shirt", m, RealismOptions::studio(4), &seg);
+  EXPECT_GE(r.iou, 0.97) << seg.reason;
+  EXPECT_TRUE(seg.flags & kFlagKeyLikeClothes) << seg.reason;
+  EXPECT_FALSE(seg.flags & (kFlagCameApart | kFlagSeveralBlobs)) << seg.reason;
+  EXPECT_NE(seg.reason.find("brightness"), std::string::npos) << seg.reason;
+  EXPECT_EQ(seg.mask.at<uint8_t>(pixelOf(frontCamera(), openGapPoint())), 0);
+  // Chroma alone: the person falls apart, and says so.
+  SegmenterOptions chromaOnly;
+  chromaOnly.darkRetryBias = 0;
+  Segmentation apart;
+  const auto ra = checkScene("navy_shirt_chroma_only", m, RealismOptions::studio(4), &apart,
+                             chromaOnly);
+  EXPECT_TRUE(apart.flags & (kFlagCameApart | kFlagSeveralBlobs)) << apart.reason;
+  EXPECT_LT(ra.iou, 0.9);
+  std::printf("[segment] navy shirt: IoU %.4f with the dark try, %.4f with chroma alone\n", r.iou,
+              ra.iou);
+  // An ordinary person never gets it: the same mask as without it.
+  for (const RealismOptions& realism : {RealismOptions::studio(4), RealismOptions::harsh(4)}) {
+    const cv::Mat img = renderScene(blockPerson(), realism).colour;
+    Segmentation a, b;
+    Segmenter().segment(img, &a);
+    Segmenter(chromaOnly).segment(img, &b);
+    EXPECT_EQ(cv::countNonZero(a.mask != b.mask), 0);
+    EXPECT_EQ(a.reason, b.reason);
+  }
 }
 
 TEST(Segment, AForearmCutOffByAKeyColouredSleeveIsNotLostSilently) {

@@ -369,9 +369,9 @@ bool prepare(const ViewSilhouette& v, ViewFeatures* out, Prepared* pr) {
     out->flags |= kFeatureKeyColouredClothes;
     addReason(out,
               "The person's clothes are close to the key's colour (a belt or stripes the "
-              "colour of the screen): the segmenter filled bands or keyed tighter, so the "
-              "outline may be off there; clothes without the key's colour give the best "
-              "model.");
+              "colour of the screen, navy on a blue screen): the segmenter filled bands, "
+              "keyed tighter or told them apart by brightness, so the outline may be off "
+              "there; clothes without the key's colour give the best model.");
   }
   return true;
 }

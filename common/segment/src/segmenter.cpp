@@ -158,6 +158,9 @@ Status SegmenterOptions::validate() const {
     return invalidArgument("segmenter: minKeySaturation must be in (0, 0.8)");
   }
   if (!(darkBias >= 0 && darkBias <= 64)) return invalidArgument("segmenter: darkBias in [0, 64]");
+  if (!(darkRetryBias >= 0 && darkRetryBias <= 255)) {
+    return invalidArgument("segmenter: darkRetryBias must be in [0, 255] (0: no dark try)");
+  }
   if (!in01(keyLikeThreshold) || !in01(weakThreshold) || !in01(strongThreshold) ||
       !(keyLikeThreshold < weakThreshold && weakThreshold <= strongThreshold)) {
     return invalidArgument(
@@ -233,11 +236,12 @@ struct Segmenter::Impl {
     return cv::saturate_cast<uint8_t>(255.0 * std::clamp(a, 0.0, 1.0));
   }
 
-  void buildLut(cv::Vec3b key) {
+  // The tables for `key` with `e` grey levels added before chromaticity (o.darkBias but
+  // during the dark try).
+  void buildLut(cv::Vec3b key, double e) {
     lutClass.resize(kLutSize);
     lutAlpha.resize(kLutSize);
     lutDistance.resize(kLutSize);
-    const double e = o.darkBias;
     const auto k = chromaticity(key, e);
     const double g = std::max(1e-9, greyDistance(k));
     const double step = 256.0 / (1 << kLutBits);
@@ -266,7 +270,7 @@ struct Segmenter::Impl {
     const auto k = chromaticity(key, o.darkBias);
     double d2 = 0;
     for (int c = 0; c < 3; ++c) d2 += (k[c] - lutKeyChroma[c]) * (k[c] - lutKeyChroma[c]);
-    if (!hasLut || std::sqrt(d2) > o.keyRetuneTolerance) buildLut(key);
+    if (!hasLut || std::sqrt(d2) > o.keyRetuneTolerance) buildLut(key, o.darkBias);
   }
 
   // The tightest weak threshold the screen allows: weakNoiseFactor x the 99th percentile of
@@ -461,7 +465,9 @@ Segmenter::Segmenter(const SegmenterOptions& options) : impl_(std::make_unique<I
   MC_CHECK(s.isOk(), s.message().c_str());
   impl_->o = options;
   impl_->weak = options.weakThreshold;
-  if (options.method == SegmentMethod::kChromaKey) impl_->buildLut(options.keyColour);
+  if (options.method == SegmentMethod::kChromaKey) {
+    impl_->buildLut(options.keyColour, options.darkBias);
+  }
 }
 Segmenter::~Segmenter() = default;
 Segmenter::Segmenter(Segmenter&&) noexcept = default;
@@ -489,7 +495,7 @@ Status Segmenter::setCleanPlate(const cv::Mat& bgr) {
     if (!key) return key.status();
     impl_->plateKey = *key;
     impl_->plateKeyValid = true;
-    impl_->buildLut(*key);
+    impl_->buildLut(*key, impl_->o.darkBias);
   }
   return Status::ok();
 }
@@ -572,46 +578,68 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   // a belt of the key's own colour costs a second pass that is not kept). A second person
   // standing beside the first does not (kFlagSeveralBlobs from blobs beside it only).
   const bool stackedOthers = (out->flags & kFlagSeveralBlobs) && m.sideBlobs.empty();
-  if (o.keyMode == KeyMode::kAuto && !m.plateMode() &&
-      ((out->flags & (kFlagCameApart | kFlagJoinedPieces)) || stackedOthers)) {
-    const double standard = o.weakThreshold, tight = m.tightWeak();
-    if (tight < standard - 0.01) {
-      const std::vector<cv::Rect> beside = m.sideBlobs;
-      {
-        struct Restore {
-          Impl& m;
-          double w;
-          ~Restore() { m.setWeak(w); }
-        } restore{m, standard};
-        m.setWeak(tight);
-        m.retry.keyColour = out->keyColour;
-        m.segmentPerson(bgr, classes, &m.retry);
-      }
-      auto inPieces = [](const Segmentation& s) {
-        return (s.flags & kFlagCameApart ? 4 : 0) + (s.flags & kFlagSeveralBlobs ? 2 : 0) +
-               (s.flags & kFlagJoinedPieces ? 1 : 0);
-      };
-      // Kept only when it is the same scene in fewer pieces: no doubt the first try did not
-      // have, and nothing that stood beside the person (joined through a floor shadow, which
-      // the tighter tolerance lets through) taken into it.
-      constexpr uint32_t kPieceFlags = kFlagCameApart | kFlagSeveralBlobs | kFlagJoinedPieces;
-      bool tookInNeighbour = false;
-      for (const cv::Rect& r : beside) {
-        const cv::Point c(r.x + r.width / 2, r.y + r.height / 2);
-        tookInNeighbour = tookInNeighbour || m.retry.bbox.contains(c);
-      }
-      const bool newDoubts = (m.retry.flags & ~out->flags & ~kPieceFlags) != 0;
-      if (m.retry.status == SegmentStatus::kOk && inPieces(m.retry) < inPieces(*out) &&
-          !newDoubts && !tookInNeighbour) {
-        std::swap(*out, m.retry);
-        out->flags |= kFlagKeyLikeClothes;
-        const std::string why =
-            str("clothes close to the key's colour: segmented with a tighter tolerance (weak "
-                "threshold ", std::lround(tight * 100) / 100.0, " instead of ", standard,
-                ", as this screen's spread allows); avoid clothes in the key's colour");
-        out->reason = out->reason == "ok" ? why : why + "; " + out->reason;
-      }
+  if (o.keyMode != KeyMode::kAuto || m.plateMode() ||
+      !((out->flags & (kFlagCameApart | kFlagJoinedPieces)) || stackedOthers)) {
+    return;
+  }
+  auto inPieces = [](const Segmentation& s) {
+    return (s.flags & kFlagCameApart ? 4 : 0) + (s.flags & kFlagSeveralBlobs ? 2 : 0) +
+           (s.flags & kFlagJoinedPieces ? 1 : 0);
+  };
+  // A second try (in m.retry) is kept only when it is the same scene in fewer pieces: no
+  // doubt the first try did not have, and nothing that stood beside the person (joined
+  // through a floor shadow, which a second try lets through) taken into it.
+  const std::vector<cv::Rect> beside = m.sideBlobs;
+  auto keepRetry = [&](const std::string& why) {
+    constexpr uint32_t kPieceFlags = kFlagCameApart | kFlagSeveralBlobs | kFlagJoinedPieces;
+    bool tookInNeighbour = false;
+    for (const cv::Rect& r : beside) {
+      const cv::Point c(r.x + r.width / 2, r.y + r.height / 2);
+      tookInNeighbour = tookInNeighbour || m.retry.bbox.contains(c);
     }
+    const bool newDoubts = (m.retry.flags & ~out->flags & ~kPieceFlags) != 0;
+    if (m.retry.status != SegmentStatus::kOk || inPieces(m.retry) >= inPieces(*out) ||
+        newDoubts || tookInNeighbour) {
+      return;
+    }
+    std::swap(*out, m.retry);
+    out->flags |= kFlagKeyLikeClothes;
+    out->reason = out->reason == "ok" ? why : why + "; " + out->reason;
+  };
+  const double standard = o.weakThreshold, tight = m.tightWeak();
+  if (tight < standard - 0.01) {
+    {
+      struct Restore {
+        Impl& m;
+        double w;
+        ~Restore() { m.setWeak(w); }
+      } restore{m, standard};
+      m.setWeak(tight);
+      m.retry.keyColour = out->keyColour;
+      m.segmentPerson(bgr, classes, &m.retry);
+    }
+    keepRetry(str("clothes close to the key's colour: segmented with a tighter tolerance (weak "
+                  "threshold ", std::lround(tight * 100) / 100.0, " instead of ", standard,
+                  ", as this screen's spread allows); avoid clothes in the key's colour"));
+  }
+  // Still in pieces: clothes of the key's own hue, darker than the screen (navy on blue).
+  // The tables are built again with the dark try's bias, and back after it.
+  if (o.darkRetryBias > o.darkBias && inPieces(*out) > 0) {
+    const cv::Vec3b key = m.lutKey;
+    {
+      struct Restore {
+        Impl& m;
+        cv::Vec3b key;
+        ~Restore() { m.buildLut(key, m.o.darkBias); }
+      } restore{m, key};
+      m.buildLut(key, o.darkRetryBias);
+      m.retry.keyColour = out->keyColour;
+      m.segmentPerson(bgr, classes, &m.retry);
+    }
+    keepRetry(str("clothes of the key's hue, darker than the screen (navy on a blue screen?): "
+                  "told from it by their brightness (dark bias ", o.darkRetryBias,
+                  " instead of ", o.darkBias, "), so the outline may be off there; avoid "
+                  "clothes in the key's colour"));
   }
 }
 

@@ -111,6 +111,9 @@ Result<SegmenterNodeOptions> declareSegmenterParams(ParamSet& p) {
   s.keyLikeThreshold = p.declare("key_like_threshold", s.keyLikeThreshold,
                                  "below: looks like the key (hole test, alpha 0)");
   s.darkBias = p.declare("dark_bias", s.darkBias, "grey levels added before chromaticity");
+  s.darkRetryBias = p.declare("dark_retry_bias", s.darkRetryBias,
+                              "key_mode auto, a person still in pieces: a try with this dark "
+                              "bias (clothes of the key's hue, darker: navy on blue; 0 = none)");
   s.morphRadiusPx = p.declare("morph_radius_px", s.morphRadiusPx, "opening radius, 0 = none");
   s.morphClose = p.declare("morph_close", s.morphClose, "also close (fills gaps <= 2r px)");
   s.minPersonAreaPx =

@@ -64,6 +64,13 @@ struct SegmenterOptions {
   // 0 = never.
   double weakNoiseFactor = 1.5;
   double minWeakThreshold = 0.14;
+  // kAuto key, a person still in pieces after that: clothes of the key's own hue, darker than
+  // the screen (navy on a blue screen), which chroma alone takes for the screen. A try with
+  // this many grey levels added before chromaticity (instead of darkBias: it greys dark
+  // pixels, so they are told from the screen by brightness) is kept on the same terms, with
+  // kFlagKeyLikeClothes. Not used otherwise: the harsh preset's contact shadows pass it too.
+  // 0 = never.
+  double darkRetryBias = 60;
   // kAuto key: when the border strip's 99th-percentile chroma distance (what is not
   // certainly the subject) exceeds this, a noisy screen, the classes come from a 3x3 mean
   // of the image; the rim refinement still works on the image itself. The studio preset
