@@ -362,6 +362,18 @@ TEST(Segment, ANavyShirtOnABlueScreenIsToldApartByBrightness) {
   EXPECT_LT(ra.iou, 0.9);
   std::printf("[segment] navy shirt: IoU %.4f with the dark try, %.4f with chroma alone\n", r.iou,
               ra.iou);
+  // The tables come back after the try: the next frame, an ordinary person, comes out exactly
+  // as from a fresh segmenter.
+  Segmenter used;
+  Segmentation first, next, fresh;
+  used.segment(renderScene(m, RealismOptions::studio(4)).colour, &first);
+  ASSERT_NE(first.reason.find("brightness"), std::string::npos) << first.reason;
+  const cv::Mat ordinary = renderScene(blockPerson(), RealismOptions::studio(5)).colour;
+  used.segment(ordinary, &next);
+  Segmenter().segment(ordinary, &fresh);
+  EXPECT_EQ(next.flags, fresh.flags) << next.reason;
+  EXPECT_EQ(next.reason, fresh.reason);
+  EXPECT_EQ(cv::countNonZero(next.mask != fresh.mask), 0);
   // An ordinary person never gets it: the same mask as without it.
   for (const RealismOptions& realism : {RealismOptions::studio(4), RealismOptions::harsh(4)}) {
     const cv::Mat img = renderScene(blockPerson(), realism).colour;
@@ -487,6 +499,12 @@ TEST(Segment, OptionsValidate) {
   o.joinGapFraction = 0.5;
   EXPECT_FALSE(o.validate().isOk());
   EXPECT_NE(o.validate().message().find("joinGapFraction"), std::string::npos);
+  o = {};
+  o.darkRetryBias = o.darkBias;  // would not be darker than the first try: say so
+  EXPECT_FALSE(o.validate().isOk());
+  EXPECT_NE(o.validate().message().find("darkRetryBias"), std::string::npos);
+  o.darkRetryBias = 0;  // off
+  EXPECT_TRUE(o.validate().isOk());
 }
 
 // Enclosed holes on a drawn image: a small key-coloured one is filled, a large one stays, a

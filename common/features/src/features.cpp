@@ -129,9 +129,9 @@ void setPoint(ViewFeatures* out, Landmark l, cv::Point2d px, double conf, bool f
   f.chainIndex = chainIndex;
 }
 
-// The mean centre of the mask's runs through the head in the rows from just below its top
-// point to `depth` (px) below it, each run followed from the previous one's centre; the top's
-// own column when there are none.
+// The mean centre of the mask's runs through the head in the rows 1 .. depth - 1 below its
+// top point, each run followed from the previous one's centre; the top's own column when
+// there are none (depth 0 or 1).
 double headColumn(const cv::Mat& mask, cv::Point top, int depth) {
   double x = top.x, sum = 0;
   int n = 0;
@@ -1304,7 +1304,8 @@ void finishStatus(ViewFeatures* out) {
 
 
 // The subject's vertical axis in the world, from the body's column in two views: each column
-// (through the head top) spans a plane through its camera; the axis is where they meet.
+// (ViewFeatures::bodyColumn, below the head's top) spans a plane through its camera; the axis
+// is where they meet.
 struct BodyAxis {
   Eigen::Vector3d point, dir;
 };

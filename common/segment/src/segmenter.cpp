@@ -158,8 +158,10 @@ Status SegmenterOptions::validate() const {
     return invalidArgument("segmenter: minKeySaturation must be in (0, 0.8)");
   }
   if (!(darkBias >= 0 && darkBias <= 64)) return invalidArgument("segmenter: darkBias in [0, 64]");
-  if (!(darkRetryBias >= 0 && darkRetryBias <= 255)) {
-    return invalidArgument("segmenter: darkRetryBias must be in [0, 255] (0: no dark try)");
+  if (!(darkRetryBias == 0 || (darkRetryBias > darkBias && darkRetryBias <= 255))) {
+    return invalidArgument(str("segmenter: darkRetryBias (", darkRetryBias,
+                               ") must be 0 (no dark try) or in (darkBias, 255] (darkBias ",
+                               darkBias, ")"));
   }
   if (!in01(keyLikeThreshold) || !in01(weakThreshold) || !in01(strongThreshold) ||
       !(keyLikeThreshold < weakThreshold && weakThreshold <= strongThreshold)) {
@@ -307,7 +309,7 @@ struct Segmenter::Impl {
   // Steps 2-7 of segment(): the person from the classes of the current tables.
   // `classes`: the image the classes come from (bgr, or its 3x3 mean on a noisy screen).
   void segmentPerson(const cv::Mat& bgr, const cv::Mat& classes, Segmentation* out);
-  Segmentation retry;  // scratch of the tighter second try
+  Segmentation retry;  // scratch of the second tries (tighter, dark)
   std::vector<cv::Rect> sideBlobs;  // of the last try: large blobs beside the person
   std::vector<float> noiseScratch;
 
@@ -574,9 +576,10 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   // clothes close to the key's colour (light blue stripes on a blue screen) that the spread of
   // this screen tells from it. The tighter try is kept when the person comes out in fewer
   // pieces; elsewhere it is never used, as shadows on the floor pass a tight tolerance too.
-  // Bands that were filled get it too (the side views of a striped shirt come out cleaner;
-  // a belt of the key's own colour costs a second pass that is not kept). A second person
-  // standing beside the first does not (kFlagSeveralBlobs from blobs beside it only).
+  // Bands that were filled get it too (the side views of a striped shirt come out cleaner),
+  // and the dark try after it: a belt of the key's own colour costs two more passes and two
+  // rebuilds of the tables, none kept. A second person standing beside the first does not
+  // (kFlagSeveralBlobs from blobs beside it only).
   const bool stackedOthers = (out->flags & kFlagSeveralBlobs) && m.sideBlobs.empty();
   if (o.keyMode != KeyMode::kAuto || m.plateMode() ||
       !((out->flags & (kFlagCameApart | kFlagJoinedPieces)) || stackedOthers)) {
@@ -624,7 +627,7 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   }
   // Still in pieces: clothes of the key's own hue, darker than the screen (navy on blue).
   // The tables are built again with the dark try's bias, and back after it.
-  if (o.darkRetryBias > o.darkBias && inPieces(*out) > 0) {
+  if (o.darkRetryBias > 0 && inPieces(*out) > 0) {
     const cv::Vec3b key = m.lutKey;
     {
       struct Restore {

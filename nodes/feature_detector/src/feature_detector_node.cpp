@@ -269,6 +269,9 @@ Result<ViewFeatures> fromBodyFeaturesMessage(const msgs::BodyFeatures& msg) {
     f.reported.push_back(*l);
   }
   f.limits = {msg.head_top_y(), msg.neck_y(), msg.armpit_y(), msg.crotch_y(), msg.sole_y()};
+  // The message does not carry the body's column (the centre of the head's top rows); the head
+  // top's column is the nearest it tells.
+  f.bodyColumn = f.point(Landmark::kHeadTop).pixel.x;
   auto labels = decodeBodyFeaturesLabels(msg);
   if (!labels) return labels.status();
   f.labels = std::move(*labels);

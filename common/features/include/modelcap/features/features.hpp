@@ -183,8 +183,9 @@ struct FeatureOptions {
   // capture pose.
   double strideGap = 0.03;
   double headBand = 0.20;      // head top searched within +-headBand*H of the body's column
-  // The body's column is the mean centre of the head's rows this deep below its top (0: the
-  // head top's own column, which noise and blur move by pixels on a round skull).
+  // The body's column is the mean centre of the head's rows this deep below its top (less
+  // than two rows: the head top's own column, which noise and blur move by pixels on a round
+  // skull).
   double headCapDepth = 0.04;
   double minArmGap = 0.05;     // an armpit gap at least this deep (hand tip below the apex)
   double minCrotchGap = 0.06;  // a leg gap at least this deep (feet below the apex)
