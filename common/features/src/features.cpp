@@ -998,7 +998,7 @@ void detectFrontBack(const FeatureOptions& o, const Prepared& pr, ViewFeatures* 
 
   // Parts: rows first, then the arms cut off through their armpits, then the legs split.
   labelByRows(pr.mask, lim, BodyPart::kTorso, pr.box, &out->labels);
-  // Legs: below the thighs' top (legTopRise), split at the crotch's column. Under a skirt or
+  // Legs: below the thighs' top (legTopAt), split at the crotch's column. Under a skirt or
   // coat (crotch estimated) the split is level, as the garment hides the thighs.
   const cv::Point2d crotchPx = out->point(Landmark::kCrotch).pixel;
   const double legSplitY =

@@ -216,6 +216,8 @@ struct Segmenter::Impl {
   // chroma distance the class comes from.
   std::vector<uint8_t> lutClass, lutAlpha;
   std::vector<float> lutDistance;
+  std::vector<uint8_t> spareClass, spareAlpha;  // the dark try's (swapTables)
+  std::vector<float> spareDistance;
   double weak = 0;  // the weak threshold lutClass holds: weakThreshold but during a second try
   std::vector<cv::Vec3b> strip;  // the border strip the key came from
   bool hasLut = false;
@@ -238,9 +240,17 @@ struct Segmenter::Impl {
     return cv::saturate_cast<uint8_t>(255.0 * std::clamp(a, 0.0, 1.0));
   }
 
-  // The tables for `key` with `e` grey levels added before chromaticity (o.darkBias but
-  // during the dark try).
-  void buildLut(cv::Vec3b key, double e) {
+  // The tables for `key`, their key and its chromaticity.
+  void buildLut(cv::Vec3b key) {
+    fillTables(key, o.darkBias);
+    lutKey = key;
+    lutKeyChroma = chromaticity(key, o.darkBias);
+    hasLut = true;
+  }
+  // Fills lutClass, lutAlpha and lutDistance for `key` with `e` grey levels added before
+  // chromaticity (o.darkBias, or darkRetryBias during the dark try), at the weak threshold
+  // `weak`.
+  void fillTables(cv::Vec3b key, double e) {
     lutClass.resize(kLutSize);
     lutAlpha.resize(kLutSize);
     lutDistance.resize(kLutSize);
@@ -263,16 +273,20 @@ struct Segmenter::Impl {
         }
       }
     }
-    lutKey = key;
-    lutKeyChroma = k;
-    hasLut = true;
+  }
+  // Exchanges the tables with the spare ones: the dark try fills the spare ones in place of
+  // the standard tables and gives them back unchanged.
+  void swapTables() {
+    std::swap(lutClass, spareClass);
+    std::swap(lutAlpha, spareAlpha);
+    std::swap(lutDistance, spareDistance);
   }
 
   void ensureLut(cv::Vec3b key) {
     const auto k = chromaticity(key, o.darkBias);
     double d2 = 0;
     for (int c = 0; c < 3; ++c) d2 += (k[c] - lutKeyChroma[c]) * (k[c] - lutKeyChroma[c]);
-    if (!hasLut || std::sqrt(d2) > o.keyRetuneTolerance) buildLut(key, o.darkBias);
+    if (!hasLut || std::sqrt(d2) > o.keyRetuneTolerance) buildLut(key);
   }
 
   // The tightest weak threshold the screen allows: weakNoiseFactor x the 99th percentile of
@@ -468,7 +482,7 @@ Segmenter::Segmenter(const SegmenterOptions& options) : impl_(std::make_unique<I
   impl_->o = options;
   impl_->weak = options.weakThreshold;
   if (options.method == SegmentMethod::kChromaKey) {
-    impl_->buildLut(options.keyColour, options.darkBias);
+    impl_->buildLut(options.keyColour);
   }
 }
 Segmenter::~Segmenter() = default;
@@ -497,7 +511,7 @@ Status Segmenter::setCleanPlate(const cv::Mat& bgr) {
     if (!key) return key.status();
     impl_->plateKey = *key;
     impl_->plateKeyValid = true;
-    impl_->buildLut(*key, impl_->o.darkBias);
+    impl_->buildLut(*key);
   }
   return Status::ok();
 }
@@ -626,16 +640,15 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
                   ", as this screen's spread allows); avoid clothes in the key's colour"));
   }
   // Still in pieces: clothes of the key's own hue, darker than the screen (navy on blue).
-  // The tables are built again with the dark try's bias, and back after it.
+  // The standard tables are set aside while the dark try's are filled in their place.
   if (o.darkRetryBias > 0 && inPieces(*out) > 0) {
-    const cv::Vec3b key = m.lutKey;
     {
+      m.swapTables();
       struct Restore {
         Impl& m;
-        cv::Vec3b key;
-        ~Restore() { m.buildLut(key, m.o.darkBias); }
-      } restore{m, key};
-      m.buildLut(key, o.darkRetryBias);
+        ~Restore() { m.swapTables(); }
+      } restore{m};
+      m.fillTables(m.lutKey, o.darkRetryBias);
       m.retry.keyColour = out->keyColour;
       m.segmentPerson(bgr, classes, &m.retry);
     }
