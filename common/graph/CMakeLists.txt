@@ -1,6 +1,7 @@
 modelcap_library(NAME modelcap_graph
   SOURCES
     src/type_support.cpp
+    src/bytes_fields.cpp
     src/params.cpp
     src/names.cpp
     src/registry.cpp

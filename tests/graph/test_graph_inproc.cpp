@@ -6,8 +6,10 @@
 #include <future>
 #include <thread>
 
+#include "blob.pb.h"
 #include "graph.pb.h"
 #include "header.pb.h"
+#include "image.pb.h"
 #include "modelcap/graph/master.hpp"
 #include "modelcap/graph/node.hpp"
 #include "modelcap/graph/node_args.hpp"
@@ -231,6 +233,71 @@ TEST(InProcess, LargeMessagesThroughASmallSendBufferAllArrive) {
   EXPECT_EQ(received.load(), kCount);
   EXPECT_TRUE(intact.load());
   EXPECT_EQ(gaps.load(), 0u);
+}
+
+// A large payload published from the caller's buffer and read where it arrived: the
+// borrowing subscriber gets the bytes outside the message, an ordinary one inside it.
+TEST(InProcess, LargeBytesFieldsTravelOutsideTheMessage) {
+  MasterThread master;
+  constexpr int kCount = 20;
+  std::string payload(1u << 20, 'q');
+  for (size_t i = 0; i < payload.size(); i += 4096) payload[i] = static_cast<char>('a' + i / 4096 % 26);
+  std::promise<void> subscribed;
+  std::atomic<int> borrowedOk{0}, copiedOk{0}, got{0};
+  std::thread subscriber([&] {
+    Node node(opts("img_sub", master.address()));
+    auto borrowing = node.subscribe<msgs::Image>(
+        "/camera/front/image",
+        [&](const msgs::Image& m, const MessageInfo& info) {
+          const std::string_view data = info.borrowedBytes(msgs::Image::kDataFieldNumber);
+          if (m.data().empty() && data == payload && m.encoding() == "bgr8" &&
+              m.header().seq() == info.seq) {
+            ++borrowedOk;
+          }
+          ++got;
+        },
+        QoS::reliable(), BorrowBytes{{msgs::Image::kDataFieldNumber}});
+    ASSERT_TRUE(borrowing.isOk()) << borrowing.status().message();
+    auto copying = node.subscribe<msgs::Image>(
+        "/camera/front/image", [&](const msgs::Image& m, const MessageInfo& info) {
+          if (m.data() == payload && info.borrowed.empty()) ++copiedOk;
+          ++got;
+        });
+    ASSERT_TRUE(copying.isOk());
+    // Only singular bytes fields can be borrowed; the message says which field is wrong.
+    auto wrong = node.subscribe<msgs::Image>(
+        "/camera/front/image", [](const msgs::Image&, const MessageInfo&) {}, QoS::reliable(),
+        BorrowBytes{{msgs::Image::kEncodingFieldNumber}});
+    EXPECT_FALSE(wrong.isOk());
+    EXPECT_NE(wrong.status().message().find("encoding"), std::string::npos) << wrong.status().message();
+    subscribed.set_value();
+    node.spinUntil([&] { return got.load() >= 2 * kCount; }, 60000);
+  });
+  subscribed.get_future().wait();
+  {
+    Node node(opts("img_pub", master.address()));
+    auto pub = node.advertise<msgs::Image>("/camera/front/image");
+    ASSERT_TRUE(pub.isOk());
+    msgs::Image m;
+    m.set_width(512);
+    m.set_height(682);
+    m.set_encoding("bgr8");
+    for (int i = 1; i <= kCount; ++i) {
+      m.mutable_header()->set_seq(static_cast<uint64_t>(i));
+      Status s = pub->publish(m, {{msgs::Image::kDataFieldNumber, payload}});
+      ASSERT_TRUE(s.isOk()) << s.message();
+    }
+    // The field may not be both in the message and beside it.
+    m.set_data("x");
+    Status both = pub->publish(m, {{msgs::Image::kDataFieldNumber, payload}});
+    EXPECT_FALSE(both.isOk());
+    EXPECT_NE(both.message().find("clear it in the message"), std::string::npos) << both.message();
+    EXPECT_FALSE(pub->publish(m, {{msgs::Image::kWidthFieldNumber, payload}}).isOk());
+    EXPECT_EQ(pub->counters().sent, static_cast<uint64_t>(kCount));
+  }
+  subscriber.join();
+  EXPECT_EQ(borrowedOk.load(), kCount);
+  EXPECT_EQ(copiedOk.load(), kCount);
 }
 
 // A latched history of large messages stays in flight for good; it never blocks publishing,

@@ -8,8 +8,11 @@
 #include <vector>
 
 #include "../../common/graph/src/frame_pool.hpp"  // internal, header-only
+#include "blob.pb.h"
 #include "graph.pb.h"
 #include "header.pb.h"
+#include "image.pb.h"
+#include "modelcap/graph/bytes_fields.hpp"
 #include "modelcap/graph/dynamic.hpp"
 #include "modelcap/graph/names.hpp"
 #include "modelcap/graph/params.hpp"
@@ -150,6 +153,114 @@ TEST(Registry, UnknownNodeIsAskedToReregister) {
   reg.handle("p1", registerReq("/n", 1), 0);
   reg.handle("p2", registerReq("/n", 2), 0);
   EXPECT_EQ(reg.state().nodes(0).instance(), 2u);
+}
+
+msgs::Image sampleImage() {
+  msgs::Image m;
+  m.mutable_header()->set_frame_id("front");
+  m.mutable_header()->set_seq(7);
+  m.set_width(640);
+  m.set_height(480);
+  m.set_encoding("png");
+  m.set_data(std::string(5000, 'd') + "end");
+  return m;
+}
+
+const uint8_t* bytesOf(const std::string& s) { return reinterpret_cast<const uint8_t*>(s.data()); }
+
+TEST(BytesFields, ABorrowingParseLeavesTheFieldInTheDataAndReadsTheRest) {
+  const msgs::Image m = sampleImage();
+  const std::string wire = m.SerializeAsString();
+  msgs::Image got;
+  got.set_encoding("stale");  // cleared by the parse
+  std::vector<BytesField> borrowed;
+  ASSERT_TRUE(parseBorrowing(bytesOf(wire), wire.size(), {msgs::Image::kDataFieldNumber}, got, borrowed));
+  ASSERT_EQ(borrowed.size(), 1u);
+  EXPECT_EQ(borrowed[0].number, msgs::Image::kDataFieldNumber);
+  EXPECT_EQ(borrowed[0].bytes, m.data());
+  // In place: the view points into the serialized data, no copy.
+  EXPECT_GE(borrowed[0].bytes.data(), wire.data());
+  EXPECT_LE(borrowed[0].bytes.data() + borrowed[0].bytes.size(), wire.data() + wire.size());
+  EXPECT_TRUE(got.data().empty());
+  msgs::Image expected = m;
+  expected.clear_data();
+  EXPECT_EQ(got.SerializeAsString(), expected.SerializeAsString());
+}
+
+TEST(BytesFields, FieldsOnEitherSideAndRepeatsAreParsedAsProtobufWould) {
+  // The borrowed field in the middle of the data, twice (the last occurrence counts), and
+  // the header split in two pieces (a parse merges them).
+  msgs::Image a, b, c;
+  a.mutable_header()->set_frame_id("left");
+  a.set_data("first");
+  b.set_width(3);
+  b.set_data("second");
+  c.mutable_header()->set_seq(9);
+  c.set_encoding("jpeg");
+  const std::string wire = a.SerializeAsString() + b.SerializeAsString() + c.SerializeAsString();
+  msgs::Image parsed;
+  ASSERT_TRUE(parsed.ParseFromString(wire));
+  msgs::Image got;
+  std::vector<BytesField> borrowed;
+  ASSERT_TRUE(parseBorrowing(bytesOf(wire), wire.size(), {msgs::Image::kDataFieldNumber}, got, borrowed));
+  EXPECT_EQ(borrowed[0].bytes, parsed.data());
+  parsed.clear_data();
+  EXPECT_EQ(got.SerializeAsString(), parsed.SerializeAsString());
+  EXPECT_EQ(got.header().frame_id(), "left");
+  EXPECT_EQ(got.header().seq(), 9u);
+}
+
+TEST(BytesFields, AnAbsentFieldIsEmptyAndBadDataIsRefused) {
+  msgs::Image m = sampleImage();
+  m.clear_data();
+  const std::string wire = m.SerializeAsString();
+  msgs::Image got;
+  std::vector<BytesField> borrowed;
+  ASSERT_TRUE(parseBorrowing(bytesOf(wire), wire.size(), {msgs::Image::kDataFieldNumber}, got, borrowed));
+  ASSERT_EQ(borrowed.size(), 1u);
+  EXPECT_TRUE(borrowed[0].bytes.empty());
+  EXPECT_EQ(got.width(), 640u);
+
+  const std::string full = sampleImage().SerializeAsString();
+  for (size_t cut : {full.size() - 1, full.size() - 100, size_t{3}}) {
+    EXPECT_FALSE(parseBorrowing(bytesOf(full), cut, {msgs::Image::kDataFieldNumber}, got, borrowed))
+        << "cut at " << cut;
+  }
+  std::string zeroTag = full;
+  zeroTag.push_back('\0');
+  EXPECT_FALSE(parseBorrowing(bytesOf(zeroTag), zeroTag.size(), {msgs::Image::kDataFieldNumber}, got, borrowed));
+  // The same field number with another wire type is not the bytes field: skipped as a parse
+  // would refuse or skip it, never borrowed.
+  const std::string varintSix = std::string("\x30\x05");  // field 6, varint 5
+  EXPECT_EQ(parseBorrowing(bytesOf(varintSix), varintSix.size(), {msgs::Image::kDataFieldNumber}, got, borrowed),
+            msgs::Image().ParseFromString(varintSix));
+  EXPECT_TRUE(borrowed[0].bytes.empty());
+}
+
+TEST(BytesFields, WritingFieldsBesideAMessageGivesWhatAParseReadsAsOne) {
+  msgs::Image m = sampleImage();
+  const std::string data = m.data();
+  m.clear_data();
+  std::string wire(serializedSizeWith(m, {{msgs::Image::kDataFieldNumber, data}}), '\0');
+  auto* end = serializeWith(m, {{msgs::Image::kDataFieldNumber, data}}, reinterpret_cast<uint8_t*>(wire.data()));
+  EXPECT_EQ(end, reinterpret_cast<uint8_t*>(wire.data()) + wire.size());
+  msgs::Image back;
+  ASSERT_TRUE(back.ParseFromString(wire));
+  EXPECT_EQ(back.data(), data);
+  EXPECT_EQ(back.encoding(), "png");
+  EXPECT_EQ(back.header().seq(), 7u);
+}
+
+TEST(BytesFields, OnlySingularBytesFieldsCanBeHeldOutside) {
+  const auto* image = msgs::Image::descriptor();
+  EXPECT_TRUE(checkBytesFields(image, {msgs::Image::kDataFieldNumber}).isOk());
+  EXPECT_TRUE(checkBytesFields(msgs::Blob::descriptor(), {msgs::Blob::kDataFieldNumber}).isOk());
+  Status noField = checkBytesFields(image, {42});
+  EXPECT_NE(noField.message().find("no field number 42"), std::string::npos) << noField.message();
+  Status text = checkBytesFields(image, {msgs::Image::kEncodingFieldNumber});
+  EXPECT_NE(text.message().find("encoding"), std::string::npos) << text.message();
+  EXPECT_NE(text.message().find("only a singular bytes field"), std::string::npos) << text.message();
+  EXPECT_FALSE(checkBytesFields(image, {6, 6}).isOk());
 }
 
 TEST(FramePool, LargeFramesReuseTheirBuffersAfterZeroMqReleasesThem) {

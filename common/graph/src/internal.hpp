@@ -70,6 +70,12 @@ class MasterClient {
   // Sends a request and does not wait (used at shutdown).
   void post(msgs::MasterRequest request);
   bool connected() const { return connected_.load(); }
+  // Connected, or the master answered less than `ms` ago: a master that a loaded machine
+  // kept silent for a few heartbeats is likely still there, and worth a request.
+  bool answeredWithin(int ms) const {
+    const int64_t last = lastReplyMs_.load();
+    return connected_.load() || (last >= 0 && steadyNowMs() - last < ms);
+  }
   const std::string& address() const { return address_; }
   void stop();
 
@@ -99,7 +105,7 @@ class MasterClient {
   // Thread-only state.
   std::unique_ptr<zmq::socket_t> dealer_;
   std::map<uint64_t, Pending> pending_;
-  int64_t lastReplyMs_ = -1;
+  std::atomic<int64_t> lastReplyMs_{-1};
   int64_t lastReregisterMs_ = -1000000;
   uint64_t masterInstance_ = 0;
   bool everConnected_ = false;

@@ -215,7 +215,14 @@ void MasterClient::run() {
         continue;
       }
       auto it = pending_.find(reply.request_id());
-      if (it == pending_.end()) continue;
+      if (it == pending_.end()) {
+        // The answer to a request that timed out: its matches still hold (a publisher learns
+        // of its subscribers late rather than never).
+        if (handlers_.onEvent && reply.ok() && reply.body_case() == msgs::MasterReply::kMatches) {
+          handlers_.onEvent(reply);
+        }
+        continue;
+      }
       if (it->second.promise) {
         it->second.promise->set_value(reply);
       } else if (handlers_.onEvent && reply.ok()) {
@@ -254,7 +261,8 @@ void MasterClient::run() {
     // Loss of the master.
     if (!node_.name().empty() && now - lostCheck >= 100) {
       lostCheck = now;
-      int64_t silence = lastReplyMs_ < 0 ? -1 : now - lastReplyMs_;
+      const int64_t last = lastReplyMs_.load();
+      int64_t silence = last < 0 ? -1 : now - last;
       if (connected_.load() && silence > std::max(3 * heartbeatMs_, 600)) {
         connected_ = false;
         if (handlers_.log) {

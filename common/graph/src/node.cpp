@@ -430,8 +430,8 @@ class SubscriptionCore {
 
   SubscriptionCore(zmq::context_t& ctx, const NodeOptions& opts, std::string topic,
                    const TypeInfo* type, google::protobuf::Message* scratch, Typed typed, Raw raw,
-                   QoS qos, std::string node, LogFn log, LockstepContext* lockstep,
-                   LockstepDone lockstepDone)
+                   QoS qos, std::vector<int> borrow, std::string node, LogFn log,
+                   LockstepContext* lockstep, LockstepDone lockstepDone)
       : lockstep_(lockstep),
         lockstepDone_(std::move(lockstepDone)),
         topic_(std::move(topic)),
@@ -440,6 +440,7 @@ class SubscriptionCore {
         typed_(std::move(typed)),
         raw_(std::move(raw)),
         qos_(qos),
+        borrow_(std::move(borrow)),
         node_(std::move(node)),
         log_(std::move(log)),
         id_(randomId()),
@@ -673,7 +674,10 @@ class SubscriptionCore {
         }
         return;
       }
-      if (!scratch_->ParseFromArray(raw.data, static_cast<int>(raw.size))) {
+      const bool parsed =
+          borrow_.empty() ? scratch_->ParseFromArray(raw.data, static_cast<int>(raw.size))
+                          : parseBorrowing(raw.data, raw.size, borrow_, *scratch_, raw.info.borrowed);
+      if (!parsed) {
         ++typeErrors_;
         log_(LogLevel::kError, str("a message on ", topic_, " of type ", env.type(),
                                    " could not be parsed; it was dropped"));
@@ -697,6 +701,7 @@ class SubscriptionCore {
   Typed typed_;
   Raw raw_;
   QoS qos_;
+  std::vector<int> borrow_;  // fields read in place (BorrowBytes)
   std::string node_;
   LogFn log_;
   uint64_t id_;
@@ -767,7 +772,7 @@ class NodeImpl {
                                   [this](const RawMessage&, google::protobuf::Message* m) {
                                     simTimeNs_ = static_cast<msgs::Clock*>(m)->stamp_ns();
                                   },
-                                  nullptr, QoS::reliable());
+                                  nullptr, QoS::reliable(), {});
     }
     if (opts_.publishLog) {
       auto pub = advertiseImpl("/log", typeInfoOf<msgs::Log>(), QoS::bestEffort(100));
@@ -862,10 +867,17 @@ class NodeImpl {
     msgs::MasterRequest req;
     req.mutable_advertise()->set_node(name_);
     *req.mutable_advertise()->mutable_publisher() = core->info();
-    if (master_->connected()) {
+    // Ask and wait when the master is there: the answer names the subscribers this
+    // publisher must wait for before its first message.
+    if (master_->answeredWithin(opts_.heartbeatTimeoutMs)) {
       auto reply = master_->request(req, opts_.masterTimeoutMs);
       if (reply && reply->ok()) {
         for (const auto& s : reply->matches().subscribers()) core->addExpected(s.id());
+      } else {
+        log(LogLevel::kWarn,
+            str("the master did not confirm the publisher on ", *resolved, " within ",
+                opts_.masterTimeoutMs, " ms (", reply ? reply->error() : reply.status().message(),
+                "); subscribers it has not told this node of yet may miss its first messages"));
       }
     } else {
       master_->post(req);
@@ -876,14 +888,19 @@ class NodeImpl {
   Result<Subscription> subscribeImpl(const std::string& topic, const TypeInfo* type,
                                      google::protobuf::Message* scratch,
                                      SubscriptionCore::Typed typed, SubscriptionCore::Raw raw,
-                                     QoS qos) {
+                                     QoS qos, std::vector<int> borrow) {
     auto resolved = resolveTopic(topic);
-    if (!resolved) {
+    Status borrowable = scratch && !borrow.empty()
+                            ? checkBytesFields(scratch->GetDescriptor(), borrow)
+                            : Status::ok();
+    if (!resolved || !borrowable.isOk()) {
       delete scratch;
-      return resolved.status();
+      if (!resolved) return resolved.status();
+      return invalidArgument(str("cannot subscribe to ", *resolved, ": ", borrowable.message()));
     }
     auto core = std::make_shared<SubscriptionCore>(
-        ctx_, opts_, *resolved, type, scratch, std::move(typed), std::move(raw), qos, name_,
+        ctx_, opts_, *resolved, type, scratch, std::move(typed), std::move(raw), qos,
+        std::move(borrow), name_,
         [this](LogLevel l, const std::string& t) { log(l, t); }, &lockstep_,
         LockstepContext::excluded(*resolved)
             ? SubscriptionCore::LockstepDone()
@@ -898,7 +915,7 @@ class NodeImpl {
     msgs::MasterRequest req;
     req.mutable_subscribe()->set_node(name_);
     *req.mutable_subscribe()->mutable_subscriber() = core->info();
-    if (master_->connected()) {
+    if (master_->answeredWithin(opts_.heartbeatTimeoutMs)) {
       auto reply = master_->request(req, opts_.masterTimeoutMs);
       if (reply && reply->ok()) {
         for (const auto& p : reply->matches().publishers()) core->connectTo(p);
@@ -1141,14 +1158,34 @@ Status RawPublisher::publishSerialized(const std::string& bytes) {
 }
 
 Status RawPublisher::publish(const google::protobuf::Message& message) {
+  return publish(message, {});
+}
+
+Status RawPublisher::publish(const google::protobuf::Message& message,
+                             std::initializer_list<BytesField> fields) {
   MC_CHECK(core_ != nullptr, "publish on an empty publisher");
-  if (message.GetDescriptor()->full_name() != core_->type().name) {
-    return invalidArgument(str("cannot publish a ", message.GetDescriptor()->full_name(), " on ",
-                               core_->topic(), ", which carries ", core_->type().name));
+  const google::protobuf::Descriptor* type = message.GetDescriptor();
+  if (type->full_name() != core_->type().name) {
+    return invalidArgument(str("cannot publish a ", type->full_name(), " on ", core_->topic(),
+                               ", which carries ", core_->type().name));
   }
-  const size_t n = message.ByteSizeLong();
-  return core_->publishWith(
-      n, [&](uint8_t* p) { message.SerializeWithCachedSizesToArray(p); }, core_->now());
+  if (fields.size() > 0) {
+    std::vector<int> numbers;
+    for (const auto& f : fields) numbers.push_back(f.number);
+    Status s = checkBytesFields(type, numbers);
+    const auto* reflection = message.GetReflection();
+    for (const auto& f : fields) {
+      if (!s.isOk()) break;
+      if (reflection->HasField(message, type->FindFieldByNumber(f.number))) {
+        s = invalidArgument(str("field ", type->FindFieldByNumber(f.number)->name(),
+                                " is given beside the message and set in it too; clear it in the "
+                                "message"));
+      }
+    }
+    if (!s.isOk()) return invalidArgument(str("cannot publish on ", core_->topic(), ": ", s.message()));
+  }
+  const size_t n = serializedSizeWith(message, fields);
+  return core_->publishWith(n, [&](uint8_t* p) { serializeWith(message, fields, p); }, core_->now());
 }
 
 const std::string& RawPublisher::topic() const { return core_->topic(); }
@@ -1181,13 +1218,15 @@ Result<RawPublisher> Node::advertiseRaw(const std::string& topic, const TypeInfo
 
 Result<Subscription> Node::subscribeType(const std::string& topic, const TypeInfo* type,
                                          google::protobuf::Message* scratch, TypedCallback typed,
-                                         std::function<void(const RawMessage&)> raw, QoS qos) {
-  return impl_->subscribeImpl(topic, type, scratch, std::move(typed), std::move(raw), qos);
+                                         std::function<void(const RawMessage&)> raw, QoS qos,
+                                         BorrowBytes borrow) {
+  return impl_->subscribeImpl(topic, type, scratch, std::move(typed), std::move(raw), qos,
+                              std::move(borrow.fields));
 }
 
 Result<Subscription> Node::subscribeRaw(const std::string& topic,
                                         std::function<void(const RawMessage&)> callback, QoS qos) {
-  return impl_->subscribeImpl(topic, nullptr, nullptr, nullptr, std::move(callback), qos);
+  return impl_->subscribeImpl(topic, nullptr, nullptr, nullptr, std::move(callback), qos, {});
 }
 
 void Node::createTimer(std::chrono::nanoseconds period, std::function<void()> callback) {

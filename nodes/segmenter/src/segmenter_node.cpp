@@ -167,9 +167,10 @@ Result<SegmenterNodeOptions> declareSegmenterParams(ParamSet& p) {
   return o;
 }
 
-Result<cv::Mat> decodeImage(const msgs::Image& image) {
+Result<cv::Mat> decodeImage(const msgs::Image& image) { return decodeImage(image, image.data()); }
+
+Result<cv::Mat> decodeImage(const msgs::Image& image, std::string_view data) {
   const std::string& enc = image.encoding();
-  const std::string& data = image.data();
   if (enc == "png" || enc == "jpeg" || enc == "jpg") {
     if (data.empty()) return invalidArgument(str("image: empty ", enc, " data"));
     cv::Mat buf(1, static_cast<int>(std::min<size_t>(data.size(), INT32_MAX)), CV_8U,
@@ -307,11 +308,16 @@ Result<SegmenterLogic> SegmenterLogic::create(const SegmenterNodeOptions& option
 }
 
 SegmenterLogic::Output SegmenterLogic::process(const std::string& view, const msgs::Image& image) {
+  return process(view, image, image.data());
+}
+
+SegmenterLogic::Output SegmenterLogic::process(const std::string& view, const msgs::Image& image,
+                                               std::string_view data) {
   Output out;
   msgs::Header header = image.header();
   if (header.frame_id().empty()) header.set_frame_id(view);
   auto it = segmenters_.find(view);
-  auto img = decodeImage(image);
+  auto img = decodeImage(image, data);
   if (it == segmenters_.end() || !img) {
     Segmentation bad;
     bad.status = SegmentStatus::kBadInput;
@@ -378,8 +384,9 @@ int runSegmenterNode(Node& node, const SegmenterNodeOptions& options) {
     const std::string v = options.views[i];
     auto sub = node.subscribe<msgs::Image>(
         "camera/" + v + "/image",
-        [&, i, v](const msgs::Image& image, const MessageInfo&) {
-          auto out = logic->process(v, image);
+        [&, i, v](const msgs::Image& image, const MessageInfo& info) {
+          // The image is decoded where the frame arrived (borrowed), not copied out first.
+          auto out = logic->process(v, image, info.borrowedBytes(msgs::Image::kDataFieldNumber));
           ++processed;
           if (out.silhouette.status() != msgs::Silhouette::STATUS_OK) {
             if (++failed <= 10 || failed % 100 == 0) {
@@ -393,7 +400,7 @@ int runSegmenterNode(Node& node, const SegmenterNodeOptions& options) {
             }
           }
         },
-        qos);
+        qos, BorrowBytes{{msgs::Image::kDataFieldNumber}});
     if (!sub) {
       node.error(sub.status().message());
       return 1;

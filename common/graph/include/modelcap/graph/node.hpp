@@ -14,11 +14,14 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <initializer_list>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "graph.pb.h"
 #include "modelcap/core/status.hpp"
+#include "modelcap/graph/bytes_fields.hpp"
 #include "modelcap/graph/names.hpp"
 #include "modelcap/graph/type_support.hpp"
 
@@ -77,6 +80,17 @@ struct MessageInfo {
   int64_t publishTimeNs = 0;
   std::string type;
   const msgs::PublisherInfo* publisher = nullptr;  // registration of the sender, when known
+  // Subscribed with BorrowBytes: one entry per borrowed field, in the order asked for (empty
+  // bytes when the message did not carry it). Valid during the callback only: copy what
+  // must outlive it.
+  std::vector<BytesField> borrowed;
+  // The borrowed bytes of field `number` (empty when not borrowed or not present).
+  std::string_view borrowedBytes(int number) const {
+    for (const auto& f : borrowed) {
+      if (f.number == number) return f.bytes;
+    }
+    return {};
+  }
 };
 
 // An undecoded message, for generic tools (echo, recorder).
@@ -107,6 +121,10 @@ class RawPublisher {
   // Publishes an already-serialized message of the advertised type.
   Status publishSerialized(const std::string& bytes);
   Status publish(const google::protobuf::Message& message);
+  // Publishes `message` with the given top-level `bytes` fields taken from the caller's
+  // buffers (copied once, into the frame); the message's own copies of them must be empty.
+  // Subscribers see an ordinary message of the type.
+  Status publish(const google::protobuf::Message& message, std::initializer_list<BytesField> fields);
   const std::string& topic() const;
   PublisherCounters counters() const;
   // Subscribers the master told this publisher about that have connected.
@@ -127,6 +145,9 @@ class Publisher : public RawPublisher {
   explicit Publisher(std::shared_ptr<internal::PublisherCore> core)
       : RawPublisher(std::move(core)) {}
   Status publish(const T& message) { return RawPublisher::publish(message); }
+  Status publish(const T& message, std::initializer_list<BytesField> fields) {
+    return RawPublisher::publish(message, fields);
+  }
 };
 
 class Subscription {
@@ -170,12 +191,20 @@ class Node {
   Result<Subscription> subscribe(const std::string& topic,
                                  std::function<void(const T&, const MessageInfo&)> callback,
                                  QoS qos = {}) {
+    return subscribe<T>(topic, std::move(callback), qos, BorrowBytes{});
+  }
+  // As above, with the `borrow` fields read in place (see BorrowBytes). Each must be a
+  // singular `bytes` field of T.
+  template <typename T>
+  Result<Subscription> subscribe(const std::string& topic,
+                                 std::function<void(const T&, const MessageInfo&)> callback,
+                                 QoS qos, BorrowBytes borrow) {
     auto cb = [callback = std::move(callback)](const RawMessage& raw,
                                                google::protobuf::Message* scratch) {
       callback(static_cast<const T&>(*scratch), raw.info);
     };
     return subscribeType(topic, &typeInfoOf<T>(), T::default_instance().New(), std::move(cb),
-                         nullptr, qos);
+                         nullptr, qos, std::move(borrow));
   }
   // Any type; the payload is handed over undecoded.
   Result<Subscription> subscribeRaw(const std::string& topic,
@@ -222,7 +251,8 @@ class Node {
                                                                  const TypeInfo& type, QoS qos);
   Result<Subscription> subscribeType(const std::string& topic, const TypeInfo* type,
                                      google::protobuf::Message* scratch, TypedCallback typed,
-                                     std::function<void(const RawMessage&)> raw, QoS qos);
+                                     std::function<void(const RawMessage&)> raw, QoS qos,
+                                     BorrowBytes borrow);
 
   std::unique_ptr<internal::NodeImpl> impl_;
 };

@@ -10,6 +10,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "image.pb.h"
@@ -42,6 +43,9 @@ Result<SegmenterNodeOptions> declareSegmenterParams(ParamSet& params);
 // Decodes an Image message to BGR8 (raw bgr8/rgb8/bgra8/rgba8 honouring `step`, or png/jpeg
 // bytes). Fails with a message on an unknown encoding, a zero or absurd size, short data.
 Result<cv::Mat> decodeImage(const msgs::Image& image);
+// The same with the pixels or file bytes in `data` (the image's own data field is not read):
+// an Image whose data a subscriber borrowed (BorrowBytes) is decoded where it arrived.
+Result<cv::Mat> decodeImage(const msgs::Image& image, std::string_view data);
 
 // Fills `msg` from a segmentation (mask as PNG, chain, box, status).
 void toSilhouetteMessage(const Segmentation& seg, const msgs::Header& header, int width, int height,
@@ -64,6 +68,8 @@ class SegmenterLogic {
   };
   // `view` is the view the image came from (used when its frame_id is empty).
   Output process(const std::string& view, const msgs::Image& image);
+  // The same with the image's data in `data` (see decodeImage).
+  Output process(const std::string& view, const msgs::Image& image, std::string_view data);
 
   const SegmenterNodeOptions& options() const { return options_; }
 
