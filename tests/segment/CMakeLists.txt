@@ -12,7 +12,8 @@ if(TARGET modelcap_body)
   modelcap_test(NAME test_segment_human SOURCES test_segment_human.cpp
     DEPS modelcap_segment modelcap_render modelcap_body modelcap_evaluation opencv_imgcodecs)
 endif()
-if(TARGET modelcap_body)
+if(TARGET modelcap_body AND TARGET modelcap_studio)
   modelcap_test(NAME test_segment_subjects SOURCES test_segment_subjects.cpp
-    DEPS modelcap_segment modelcap_render modelcap_body modelcap_evaluation opencv_imgcodecs TIMEOUT 300)
+    DEPS modelcap_segment modelcap_render modelcap_body modelcap_studio modelcap_evaluation
+      opencv_imgcodecs TIMEOUT 300)
 endif()

@@ -298,7 +298,8 @@ TEST(Segment, ANoisyScreenIsClassifiedOnASmoothedImage) {
   raw.smoothAboveNoise = 0;
   Segmentation unsmoothed;
   Segmenter(raw).segment(renderScene(m, RealismOptions::harsh(9)).colour, &unsmoothed);
-  EXPECT_FALSE(unsmoothed.flags & kFlagKeyLikeClothes) << unsmoothed.reason;  // too noisy
+  // Too noisy for the tighter try (its navy stripes' notches are filled, and said so).
+  EXPECT_EQ(unsmoothed.reason.find("tighter tolerance"), std::string::npos) << unsmoothed.reason;
   // A person without such clothes never gets the tighter try.
   Segmentation plain;
   Segmenter s;

@@ -1,4 +1,5 @@
-// The segmenter on the parametric subjects of common/body (textured clothing, hair, shoes).
+// The segmenter on the parametric subjects of common/body (textured clothing, hair, shoes), and
+// on the studio's captures of subjects whose clothes are of the key's hue.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -6,8 +7,10 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "modelcap/body/subject.hpp"
+#include "modelcap/core/strings.hpp"
 #include "modelcap/segment/chain.hpp"
 #include "modelcap/segment/segmenter.hpp"
+#include "modelcap/studio/studio.hpp"
 #include "segment_test_util.hpp"
 
 namespace modelcap {
@@ -73,6 +76,101 @@ INSTANTIATE_TEST_SUITE_P(Seeds, Subjects,
                            return "seed" + std::to_string(std::get<0>(info.param)) + "_" +
                                   std::get<1>(info.param);
                          });
+
+// One view of a studio capture (frame 0), as `modelcap studio render` writes it.
+const StudioView& studioView(uint64_t seed, const std::string& realism, const std::string& view) {
+  static std::map<std::string, std::pair<std::unique_ptr<Studio>, StudioFrame>> cache;
+  auto& entry = cache[std::to_string(seed) + realism];
+  if (!entry.first) {
+    StudioOptions o;
+    o.subjectSeed = seed;
+    o.realism = realism;
+    auto st = Studio::create(o);
+    MC_CHECK(st.isOk(), st.status().toString());
+    entry.first = std::move(*st);
+    MC_CHECK(entry.first->frame(0, &entry.second).isOk(), "studio frame");
+  }
+  const auto& cams = entry.first->cameras();
+  for (size_t v = 0; v < cams.size(); ++v) {
+    if (cams[v].name == view) return entry.second.views[v];
+  }
+  MC_CHECK(false, "no such view");
+  return entry.second.views[0];
+}
+
+double segmentedIou(const StudioView& v, const SegmenterOptions& o, Segmentation* out,
+                    const std::string& name) {
+  Segmenter(o).segment(v.render.colour, out);
+  EXPECT_EQ(out->status, SegmentStatus::kOk) << out->reason;
+  const double iou = maskIou(out->mask, v.render.mask);
+  std::printf("[segment] %-34s IoU %.4f  %s\n", name.c_str(), iou, out->reason.c_str());
+  const cv::Mat ov = overlay(v.render.colour, out->mask, v.render.mask, out->chain);
+  cv::imwrite(outDir() + "/" + name + ".png", ov);
+  return iou;
+}
+
+// Seen from the side, a light blue shirt (studio subject 305, harsh) cuts the head off the
+// person: a piece stacked above it, further than a belt's width, which no band filling
+// bridges. It counts as the person having come apart, so the tighter try runs and joins it.
+TEST(StudioSubjects, AHeadCutOffByAShirtOfTheKeysColourIsJoinedByTheTighterTry) {
+  const StudioView& v = studioView(305, "harsh", "right");
+  Segmentation seg;
+  const double iou = segmentedIou(v, {}, &seg, "studio305_right_harsh");
+  EXPECT_GE(iou, 0.87);  // measured 0.909; 0.725 (head and shirt left out, unflagged) before
+  EXPECT_TRUE(seg.flags & kFlagKeyLikeClothes) << seg.reason;
+  EXPECT_NE(seg.reason.find("tighter tolerance"), std::string::npos) << seg.reason;
+  // The head is the person's.
+  const cv::Rect truth = cv::boundingRect(v.render.mask);
+  EXPECT_LE(std::abs(cv::boundingRect(seg.mask).y - truth.y), 3) << "the head top is missing";
+}
+
+// A navy shirt on the harsh screen (studio subject 318): the dark try tells the shirt from
+// the screen by its brightness, and the contact shadows round the feet (the screen's hue,
+// 60 % darker) would pass it too and join the feet to the image border. The floor zone keeps
+// the standard classes.
+TEST(StudioSubjects, TheDarkTryLeavesTheFloorShadowsOut) {
+  const StudioView& v = studioView(318, "harsh", "right");
+  Segmentation seg, noFloor;
+  const double iou = segmentedIou(v, {}, &seg, "studio318_right_harsh");
+  EXPECT_GE(iou, 0.95);  // measured 0.967; 0.518 (the legs alone) without the floor zone
+  EXPECT_NE(seg.reason.find("brightness"), std::string::npos) << seg.reason;
+  EXPECT_FALSE(seg.flags & (kFlagTouchesBorder | kFlagCameApart)) << seg.reason;
+  SegmenterOptions o;
+  o.floorFraction = 0;
+  segmentedIou(v, o, &noFloor, "studio318_right_harsh_no_floor_zone");
+  // Without it the dark try takes the shadows in down to the border, and is refused.
+  EXPECT_EQ(noFloor.reason.find("brightness"), std::string::npos) << noFloor.reason;
+}
+
+// Navy stripes meeting the backdrop bite notches into the outline where chroma takes them
+// for the screen (studio subject 315, harsh: white stripes keep the person in one piece, so
+// no second try runs). Darker than the screen beside them, they are filled.
+TEST(StudioSubjects, NavyStripesLeaveNoNotchesInTheOutline) {
+  SegmenterOptions off;
+  off.notchRadiusFraction = 0;
+  double sum = 0, sumOff = 0;
+  for (const char* view : {"front", "left", "back", "right"}) {
+    const StudioView& v = studioView(315, "harsh", view);
+    Segmentation seg, without;
+    const double iou = segmentedIou(v, {}, &seg, str("studio315_", view, "_harsh"));
+    const double iouOff = segmentedIou(v, off, &without, str("studio315_", view, "_harsh_no_notches"));
+    EXPECT_GE(iou, iouOff - 0.002) << view;
+    sum += iou;
+    sumOff += iouOff;
+  }
+  std::printf("[segment] subject 315 harsh: IoU %.4f with notches filled, %.4f without\n", sum / 4,
+              sumOff / 4);
+  EXPECT_GE(sum / 4, sumOff / 4 + 0.015);  // measured 0.940 -> 0.969
+  // An ordinary person's outline has no such notches: a plain shirt is left as it was.
+  for (const char* realism : {"clean", "studio", "harsh"}) {
+    const StudioView& v = studioView(1, realism, "front");
+    Segmentation seg, without;
+    Segmenter().segment(v.render.colour, &seg);
+    Segmenter(off).segment(v.render.colour, &without);
+    EXPECT_LE(cv::countNonZero(seg.mask != without.mask), 0.002 * seg.area) << realism;
+    EXPECT_FALSE(seg.flags & kFlagKeyLikeClothes) << realism << ": " << seg.reason;
+  }
+}
 
 }  // namespace
 }  // namespace modelcap

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <vector>
 #include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
@@ -178,6 +179,13 @@ Status SegmenterOptions::validate() const {
       !(plateHighlightTolerance >= 0)) {
     return invalidArgument("segmenter: plate gains must be > 0, tolerances >= 0 (shadow <= 1)");
   }
+  if (!(floorFraction >= 0 && floorFraction <= 0.3)) {
+    return invalidArgument("segmenter: floorFraction in [0, 0.3]");
+  }
+  if (!(notchRadiusFraction >= 0 && notchRadiusFraction <= 0.05) ||
+      !(notchDarkness > 0 && notchDarkness <= 1)) {
+    return invalidArgument("segmenter: notchRadiusFraction in [0, 0.05] (0: off), notchDarkness in (0, 1]");
+  }
   if (morphRadiusPx < 0 || morphRadiusPx > 15) {
     return invalidArgument("segmenter: morphRadiusPx must be in [0, 15]");
   }
@@ -219,6 +227,7 @@ struct Segmenter::Impl {
   std::vector<uint8_t> spareClass, spareAlpha;  // the dark try's (swapTables)
   std::vector<float> spareDistance;
   double weak = 0;  // the weak threshold lutClass holds: weakThreshold but during a second try
+  int darkFloorRow = -1;  // the dark try: rows from here down keep the standard classes
   std::vector<cv::Vec3b> strip;  // the border strip the key came from
   bool hasLut = false;
   cv::Vec3b lutKey{0, 0, 0};
@@ -231,6 +240,7 @@ struct Segmenter::Impl {
   cv::Mat cls, roiMask, tmp, tmp2, inner, outer, bandHi, bandLo, refined, changed, focus;
   std::vector<std::vector<cv::Point>> contours;
   std::vector<cv::Vec4i> hierarchy;
+  std::vector<cv::Point> notchPixels;
 
   uint8_t classOf(double d) const {
     return d >= o.strongThreshold ? kClassStrong : (d >= weak ? kClassWeak : 0);
@@ -444,15 +454,75 @@ struct Segmenter::Impl {
       }
       return;
     }
-    const uint8_t* lut = lutClass.data();
+    classifyRows(bgr, 0, lutClass.data());
+    // During the dark try, the rows from darkFloorRow down are classified with the standard
+    // table (set aside in spareClass): see segment().
+    if (darkFloorRow >= 0 && darkFloorRow < bgr.rows) classifyRows(bgr, darkFloorRow, spareClass.data());
+  }
+  // The first row of the floor zone under a person whose box is `box`: its bottom
+  // o.floorFraction of the box's height (at least 8 rows), feet and contact shadows.
+  // floorFraction 0: no floor zone (INT_MAX).
+  int floorRow(const cv::Rect& box) const {
+    if (o.floorFraction <= 0) return std::numeric_limits<int>::max();
+    return box.br().y - std::max(8, static_cast<int>(std::lround(o.floorFraction * box.height)));
+  }
+
+  // Notches that clothes of the key's hue, darker than the screen, leave in the rim (a navy
+  // stripe on a blue screen bites into the outline where it meets the backdrop): what a
+  // closing of the mask (in roi, 0/255) adds is taken into it where the pixel is darker than
+  // notchDarkness x the backdrop around it (the mean, in a sparse window, of the pixels the
+  // closing left outside). Chroma cannot tell such pixels from the screen, brightness can; the
+  // closing keeps it to concavities no wider than the element. Not in the floor zone, where
+  // contact shadows are dark pixels of the key's hue too. `person`: the person's box. Returns
+  // the pixels added.
+  int fillDarkNotches(const cv::Mat& classes, const cv::Rect& roi, const cv::Rect& person) {
+    const int r = static_cast<int>(std::lround(o.notchRadiusFraction * person.height));
+    if (r < 1 || plateMode()) return 0;  // a plate has no key hue: its dark pixels are shadows
+    cv::morphologyEx(roiMask, tmp, cv::MORPH_CLOSE,
+                     cv::getStructuringElement(cv::MORPH_RECT, {2 * r + 1, 2 * r + 1}));
+    const int window = 2 * r + 2;
+    const int floor = floorRow(person);
+    const int rows = floor == std::numeric_limits<int>::max() ? roi.height
+                                                              : std::min(roi.height, floor - roi.y);
+    notchPixels.clear();
+    auto brightness = [&](int x, int y) {
+      const uint8_t* p = classes.ptr<uint8_t>(y + roi.y) + 3 * (x + roi.x);
+      return p[0] + p[1] + p[2];
+    };
+    for (int y = 0; y < rows; ++y) {
+      const uint8_t* closed = tmp.ptr<uint8_t>(y);
+      const uint8_t* mask = roiMask.ptr<uint8_t>(y);
+      for (int x = 0; x < roi.width; ++x) {
+        if (!closed[x] || mask[x]) continue;
+        int sum = 0, n = 0;
+        for (int yy = std::max(0, y - window); yy <= std::min(roi.height - 1, y + window); yy += 4) {
+          const uint8_t* c = tmp.ptr<uint8_t>(yy);
+          for (int xx = std::max(0, x - window); xx <= std::min(roi.width - 1, x + window); xx += 4) {
+            if (c[xx]) continue;
+            sum += brightness(xx, yy);
+            ++n;
+          }
+        }
+        if (n > 0 && brightness(x, y) < o.notchDarkness * sum / n) notchPixels.emplace_back(x, y);
+      }
+    }
+    for (const cv::Point& p : notchPixels) roiMask.at<uint8_t>(p) = 255;
+    return static_cast<int>(notchPixels.size());
+  }
+
+  // Classes of rows [fromRow, end) of `image` into cls with the class table `lut`.
+  void classifyRows(const cv::Mat& image, int fromRow, const uint8_t* lut) {
+    const cv::Mat bgr = image.rowRange(fromRow, image.rows);
+    cv::Mat dst = cls.rowRange(fromRow, cls.rows);
+    const int w = bgr.cols;
     int rows = bgr.rows, cols = w;
-    if (bgr.isContinuous() && cls.isContinuous()) {
+    if (bgr.isContinuous() && dst.isContinuous()) {
       cols *= rows;
       rows = 1;
     }
     for (int y = 0; y < rows; ++y) {
       const uint8_t* p = bgr.ptr<uint8_t>(y);
-      uint8_t* out = cls.ptr<uint8_t>(y);
+      uint8_t* out = dst.ptr<uint8_t>(y);
       int x = 0;
 #if CV_SIMD128
       // Table indices of 16 pixels at a time with 128-bit SIMD, then 16 table reads.
@@ -614,7 +684,7 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
       const cv::Point c(r.x + r.width / 2, r.y + r.height / 2);
       tookInNeighbour = tookInNeighbour || m.retry.bbox.contains(c);
     }
-    const bool newDoubts = (m.retry.flags & ~out->flags & ~kPieceFlags) != 0;
+    const bool newDoubts = (m.retry.flags & ~out->flags & ~(kPieceFlags | kFlagKeyLikeClothes)) != 0;
     if (m.retry.status != SegmentStatus::kOk || inPieces(m.retry) >= inPieces(*out) ||
         newDoubts || tookInNeighbour) {
       return;
@@ -646,9 +716,13 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
       m.swapTables();
       struct Restore {
         Impl& m;
-        ~Restore() { m.swapTables(); }
+        ~Restore() {
+          m.swapTables();
+          m.darkFloorRow = -1;
+        }
       } restore{m};
       m.fillTables(m.lutKey, o.darkRetryBias);
+      m.darkFloorRow = std::max(0, m.floorRow(out->bbox));
       m.retry.keyColour = out->keyColour;
       m.segmentPerson(bgr, classes, &m.retry);
     }
@@ -768,6 +842,8 @@ void Segmenter::Impl::segmentPerson(const cv::Mat& bgr, const cv::Mat& classes,
   // Blobs next to the person's box are drawn with it: stripes of the key's colour may tie them
   // to it (an arm cut off at the shoulder by a striped sleeve); the others are dropped below.
   constexpr double kNearPieceFraction = 0.03;
+  // Notches filled over this fraction of the person: clothes of the key's hue, said so.
+  constexpr double kNotchFlagFraction = 0.005;
   std::vector<char> drawn = joined;
   cv::Rect box = pr;
   int nearPieces = 0;
@@ -784,6 +860,24 @@ void Segmenter::Impl::segmentPerson(const cv::Mat& bgr, const cv::Mat& classes,
       box |= rects[i];
       ++nearPieces;
     }
+  }
+
+  // Pieces stacked above or below the person beyond the joining gap, in its columns: a head
+  // cut off by a whole shirt of the key's colour (light blue or navy on a blue screen, side
+  // views), which no band filling bridges. The person came apart; the tries below may join it.
+  int farPieces = 0;
+  for (size_t i = 1; i < blobs.size(); ++i) {
+    if (drawn[i] || blobs[i].area < kNearPieceFraction * personApprox) continue;
+    const cv::Rect& r = rects[i];
+    const int cols = std::min(r.br().x, pr.br().x) - std::max(r.x, pr.x);
+    const bool stacked = r.br().y <= pr.y || r.y >= pr.br().y;
+    if (stacked && cols >= 0.5 * std::min(r.width, pr.width)) ++farPieces;
+  }
+  if (farPieces > 0) {
+    out->flags |= kFlagCameApart;
+    reasons.push_back(str("the person came apart: ", farPieces, " piece(s) above or below it "
+                          "(the head?) cut off by clothes close to the screen's colour; only the "
+                          "largest is kept; avoid clothes in or near the key's colour"));
   }
 
   // 4. The person's box: candidate pixels inside its outer border, clean-up.
@@ -853,6 +947,14 @@ void Segmenter::Impl::segmentPerson(const cv::Mat& bgr, const cv::Mat& classes,
       cv::dilate(m.changed, m.focus, cv::Mat());
       m.refineEdges(bgr, roi, &m.focus, &m.changed);
     }
+  }
+
+  const int notches = m.fillDarkNotches(classes, roi, pr);
+  if (notches >= kNotchFlagFraction * personApprox) {
+    out->flags |= kFlagKeyLikeClothes;
+    reasons.push_back(str("clothes of the key's hue, darker than the screen, at the outline (navy "
+                          "on a blue screen?): ", notches, " px of notches filled; avoid "
+                          "clothes in the key's colour"));
   }
 
   // 5. Outer border and enclosed holes.

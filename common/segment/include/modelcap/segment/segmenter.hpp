@@ -68,9 +68,21 @@ struct SegmenterOptions {
   // the screen (navy on a blue screen), which chroma alone takes for the screen. A try with
   // this many grey levels added before chromaticity (instead of darkBias: it greys dark
   // pixels, so they are told from the screen by brightness) is kept on the same terms, with
-  // kFlagKeyLikeClothes. Not used otherwise: the harsh preset's contact shadows pass it too.
+  // kFlagKeyLikeClothes. Not used otherwise: contact shadows pass it too (see floorFraction).
   // 0 = never.
   double darkRetryBias = 60;
+  // The floor zone: the bottom floorFraction of the person's box (at least 8 rows), its feet
+  // and the contact shadows around them, which are dark pixels of the key's hue. The dark try
+  // keeps the standard classes there (the harsh preset's 60 % shadows had joined the feet to
+  // the image border), and the notch filling below leaves it alone. 0 = no floor zone.
+  double floorFraction = 0.08;
+  // Notches in the rim left by clothes of the key's hue, darker than the screen (a navy
+  // stripe meeting the backdrop): what a closing with a square of half-side
+  // notchRadiusFraction x the person's height adds is taken into the person where the pixel
+  // is darker than notchDarkness x the backdrop around it. Raises kFlagKeyLikeClothes when
+  // it fills 0.5 % of the person or more. 0 = off.
+  double notchRadiusFraction = 0.012;
+  double notchDarkness = 0.8;
   // kAuto key: when the border strip's 99th-percentile chroma distance (what is not
   // certainly the subject) exceeds this, a noisy screen, the classes come from a 3x3 mean
   // of the image; the rim refinement still works on the image itself. The studio preset
