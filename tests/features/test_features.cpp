@@ -233,6 +233,41 @@ int nearArmDisagreement(const Scene& s, size_t v, const ViewFeatures& f) {
   return cv::countNonZero(differ & both);
 }
 
+// GT far-leg pixels of side view v that `f` labels as the far leg.
+int farLegAgreement(const Scene& s, size_t v, const ViewFeatures& f) {
+  const cv::Mat truth = truthParts(s.frame.views[v].render.labels, segmentNames(s), 0);
+  const auto far = static_cast<uint8_t>(f.role == ViewRole::kLeft ? BodyPart::kRightLeg
+                                                                   : BodyPart::kLeftLeg);
+  return cv::countNonZero((truth == far) & (f.labels == far) & (s.segs[v].mask != 0));
+}
+
+// Seen from the side and above, the far foot stands higher in the image than the near one;
+// it is looked for in a band above the silhouette's lowest row. Contact shadows move that
+// row down by pixels on a harsh screen, and with a band of 0.10 of the height the top of
+// the far foot stuck out of it and went to the near leg (harsh subjects 405, 406, 409).
+TEST(Studio, TheFarFootIsFoundAboveAShadowedSole) {
+  FeatureOptions narrow;
+  narrow.farFootBand = 0.10;
+  int sumNow = 0, sumNarrow = 0;
+  for (uint64_t seed : {405, 406, 409}) {
+    const Scene& s = scene(seed, "harsh");
+    std::vector<ViewFeatures> before;
+    FeatureDetector(narrow).detect(s.views, &before);
+    for (size_t v = 0; v < s.views.size(); ++v) {
+      if (!isSideRole(s.features[v].role)) continue;
+      const int now = farLegAgreement(s, v, s.features[v]);
+      const int then = farLegAgreement(s, v, before[v]);
+      std::printf("[features] subject %llu %-6s harsh: far leg %d px right, %d with the band at "
+                  "0.10\n",
+                  static_cast<unsigned long long>(seed), s.features[v].view.c_str(), now, then);
+      EXPECT_GE(now, then) << "subject " << seed << " " << s.features[v].view;
+      sumNow += now;
+      sumNarrow += then;
+    }
+  }
+  EXPECT_GE(sumNow, sumNarrow * 1.4);  // measured: 1369 against 775 px
+}
+
 // The near arm lies on the torso in the side views, where the silhouette cannot show it; the
 // colour image shows its outline. With the image, the arm's pixels agree much better with the
 // truth than with the shape from the front view alone.

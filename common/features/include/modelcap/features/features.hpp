@@ -240,8 +240,10 @@ struct FeatureOptions {
   double armEdgeBrighter = 0.5;
   // Side views: the far foot is looked for this high above the sole; beyond the near foot's
   // toe and heel (plus the margin) a column's lowest run is the far foot's when lifted this
-  // far off the sole (fractions of the height).
-  double farFootBand = 0.10;
+  // far off the sole (fractions of the height). The band starts at the silhouette's lowest
+  // row, which contact shadows can move down by pixels: at 0.10 the top of a far foot seen
+  // from above then stuck out of it and went to the near leg.
+  double farFootBand = 0.12;
   double farFootMargin = 0.01;
   double farFootLift = 0.012;
   // Proportions used when a point is not seen (fractions of the height from the head top).
