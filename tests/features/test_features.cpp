@@ -233,12 +233,18 @@ int nearArmDisagreement(const Scene& s, size_t v, const ViewFeatures& f) {
   return cv::countNonZero(differ & both);
 }
 
-// GT far-leg pixels of side view v that `f` labels as the far leg.
-int farLegAgreement(const Scene& s, size_t v, const ViewFeatures& f) {
+// Side view v: pixels of the far leg that `f` labels as the far leg (right), and pixels of
+// other parts it labels as the far leg (wrong).
+struct FarLeg {
+  int right = 0, wrong = 0;
+};
+FarLeg farLegAgreement(const Scene& s, size_t v, const ViewFeatures& f) {
   const cv::Mat truth = truthParts(s.frame.views[v].render.labels, segmentNames(s), 0);
   const auto far = static_cast<uint8_t>(f.role == ViewRole::kLeft ? BodyPart::kRightLeg
                                                                    : BodyPart::kLeftLeg);
-  return cv::countNonZero((truth == far) & (f.labels == far) & (s.segs[v].mask != 0));
+  const cv::Mat in = (s.segs[v].mask != 0) & (s.frame.views[v].render.mask != 0);
+  return {cv::countNonZero((truth == far) & (f.labels == far) & in),
+          cv::countNonZero((truth != far) & (f.labels == far) & in)};
 }
 
 // Seen from the side and above, the far foot stands higher in the image than the near one;
@@ -248,24 +254,29 @@ int farLegAgreement(const Scene& s, size_t v, const ViewFeatures& f) {
 TEST(Studio, TheFarFootIsFoundAboveAShadowedSole) {
   FeatureOptions narrow;
   narrow.farFootBand = 0.10;
-  int sumNow = 0, sumNarrow = 0;
+  int sumNow = 0, sumNarrow = 0, wrongNow = 0, wrongNarrow = 0;
   for (uint64_t seed : {405, 406, 409}) {
     const Scene& s = scene(seed, "harsh");
     std::vector<ViewFeatures> before;
     FeatureDetector(narrow).detect(s.views, &before);
     for (size_t v = 0; v < s.views.size(); ++v) {
       if (!isSideRole(s.features[v].role)) continue;
-      const int now = farLegAgreement(s, v, s.features[v]);
-      const int then = farLegAgreement(s, v, before[v]);
-      std::printf("[features] subject %llu %-6s harsh: far leg %d px right, %d with the band at "
-                  "0.10\n",
-                  static_cast<unsigned long long>(seed), s.features[v].view.c_str(), now, then);
-      EXPECT_GE(now, then) << "subject " << seed << " " << s.features[v].view;
-      sumNow += now;
-      sumNarrow += then;
+      const FarLeg now = farLegAgreement(s, v, s.features[v]);
+      const FarLeg then = farLegAgreement(s, v, before[v]);
+      std::printf("[features] subject %llu %-6s harsh: far leg %d px right, %d wrong; with the "
+                  "band at 0.10 %d right, %d wrong\n",
+                  static_cast<unsigned long long>(seed), s.features[v].view.c_str(), now.right,
+                  now.wrong, then.right, then.wrong);
+      EXPECT_GE(now.right, then.right) << "subject " << seed << " " << s.features[v].view;
+      sumNow += now.right;
+      sumNarrow += then.right;
+      wrongNow += now.wrong;
+      wrongNarrow += then.wrong;
     }
   }
   EXPECT_GE(sumNow, sumNarrow * 1.4);  // measured: 1369 against 775 px
+  // What the wider band takes that is not the far foot stays small beside what it gains.
+  EXPECT_LE(wrongNow - wrongNarrow, (sumNow - sumNarrow) / 4);
 }
 
 // The near arm lies on the torso in the side views, where the silhouette cannot show it; the

@@ -2,6 +2,9 @@
 // raw = an XPUB (NODROP, the same queue bounds) to a SUB, one frame per message, the
 // payload copied into the frame once (as serialization does for modelcap), each side with
 // its own ZeroMQ context (I/O thread) as two processes — or two modelcap nodes — have.
+// Large frames are built by both in reused buffers (modelcap's FramePool, with the same
+// bound on the bytes in flight): a fresh megabyte buffer per send costs about as much as
+// the copy, and raw ZeroMQ given fresh ones would flatter the middleware.
 // Every receiver, raw or modelcap, reads the payload it got (one load per cache line), as
 // a consumer does; modelcap's parse into the typed message is on top of that. Large payloads
 // are measured both ways a modelcap subscriber can take them: parsed into the message's
@@ -11,11 +14,13 @@
 // repetitions of raw and modelcap are interleaved at random, and the round trips of the two
 // alternate in short blocks within one latency benchmark.
 #include <benchmark/benchmark.h>
+#include <malloc.h>
 #include <sys/resource.h>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <optional>
 #include <random>
@@ -24,6 +29,7 @@
 
 #include <zmq.hpp>
 
+#include "../../common/graph/src/frame_pool.hpp"  // internal, header-only
 #include "bench_support.hpp"
 #include "blob.pb.h"
 #include "modelcap/graph/master.hpp"
@@ -79,6 +85,27 @@ BorrowBytes borrowing(bool borrow) {
   return borrow ? BorrowBytes{{msgs::Blob::kDataFieldNumber}} : BorrowBytes{};
 }
 
+// A frame of `size` bytes holding a copy of `data`, in a buffer of `pool` (large frames:
+// waiting for room as a reliable modelcap publisher does), as modelcap builds its frames.
+zmq::message_t pooledCopy(internal::FramePool& pool, const void* data, size_t size) {
+  (void)pool.waitForRoom(size, 0, std::chrono::milliseconds(NodeOptions().sendTimeoutMs));
+  zmq::message_t m = pool.make(size);
+  std::memcpy(m.data(), data, size);
+  return m;
+}
+
+std::shared_ptr<internal::FramePool> rawPool() {
+  const NodeOptions d;
+  return internal::FramePool::create(64, d.sendBufferBytes, d.sendBufferBytes);
+}
+
+// Counts payloads that did not arrive whole (a borrowed field missing would make a receiver
+// touch nothing and an echo send nothing, and look fast).
+std::atomic<uint64_t> g_shortPayloads{0};  // read by main()
+void checkSize(size_t got, size_t want) {
+  if (got != want) ++g_shortPayloads;
+}
+
 int countFor(size_t size) { return size <= 1024 ? 200000 : size <= (1u << 20) ? 2000 : 300; }
 
 void setTransport(bool tcp) {
@@ -102,6 +129,7 @@ void modelcapThroughput(benchmark::State& state, size_t size, bool tcp, bool bor
         topic,
         [&](const msgs::Blob& b, const MessageInfo& info) {
           const std::string_view data = borrow ? info.borrowedBytes(msgs::Blob::kDataFieldNumber) : b.data();
+          checkSize(data.size(), size);
           benchmark::DoNotOptimize(touch(data.data(), data.size()));
           ++got;
         },
@@ -148,14 +176,15 @@ void rawThroughput(benchmark::State& state, size_t size, bool tcp) {
       zmq::message_t m;
       while (got.load() < n) {
         if (sub.recv(m)) {
+          checkSize(m.size(), size);
           benchmark::DoNotOptimize(touch(m.data(), m.size()));
           ++got;
         }
       }
     });
+    auto pool = rawPool();
     auto sendOne = [&] {
-      zmq::message_t m(size);
-      std::memcpy(m.data(), payload.data(), size);
+      zmq::message_t m = pooledCopy(*pool, payload.data(), size);
       (void)pub.send(m, zmq::send_flags::none);
     };
     sendOne();
@@ -229,6 +258,7 @@ class ModelcapPingPong {
         pong,
         [this, borrow](const msgs::Blob& b, const MessageInfo& info) {
           const std::string_view data = borrow ? info.borrowedBytes(msgs::Blob::kDataFieldNumber) : b.data();
+          checkSize(data.size(), blob_.data().size());
           benchmark::DoNotOptimize(touch(data.data(), data.size()));
           ++got_;
         },
@@ -270,8 +300,7 @@ class RawPingPong {
         zmq::message_t m;
         (void)pingSub_.recv(m);
         if (m.size() == 0) return;  // the stop message
-        zmq::message_t r(m.size());
-        std::memcpy(r.data(), m.data(), m.size());
+        zmq::message_t r = pooledCopy(*echoPool_, m.data(), m.size());
         (void)pongPub_.send(r, zmq::send_flags::none);
       }
     });
@@ -282,11 +311,11 @@ class RawPingPong {
     echo_.join();
   }
   void roundTrip() {
-    zmq::message_t m(payload_.size());
-    std::memcpy(m.data(), payload_.data(), payload_.size());
+    zmq::message_t m = pooledCopy(*pingPool_, payload_.data(), payload_.size());
     (void)pingPub_.send(m, zmq::send_flags::none);
     zmq::message_t r;
     (void)pongSub_.recv(r);
+    checkSize(r.size(), payload_.size());
     benchmark::DoNotOptimize(touch(r.data(), r.size()));
   }
 
@@ -307,6 +336,7 @@ class RawPingPong {
     (void)pub.recv(s);  // the subscription has arrived
   }
   std::string payload_;
+  std::shared_ptr<internal::FramePool> pingPool_ = rawPool(), echoPool_ = rawPool();
   zmq::context_t ctxA_, ctxB_;
   zmq::socket_t pingPub_, pingSub_, pongPub_, pongSub_;
   std::thread echo_;
@@ -375,9 +405,9 @@ void registerAll() {
       std::string b = std::string("throughput/raw/") + tr + "/" + s.name;
       benchmark::RegisterBenchmark(b.c_str(), rawThroughput, s.bytes, tcp)->UseManualTime()->Iterations(1)->Repetitions(kRepetitions)->ReportAggregatesOnly(true);
       benchmark::RegisterBenchmark(c.c_str(), modelcapThroughput, s.bytes, tcp, false)->UseManualTime()->Iterations(1)->Repetitions(kRepetitions)->ReportAggregatesOnly(true);
-      // Small messages: the target is on the ordinary (parsed) subscriber. Large ones: on
-      // the borrowing one, the way modelcap takes a large payload without a copy; the
-      // parsed figure is shown beside it.
+      // Large payloads: the target is on the borrowing subscriber, the way modelcap takes a
+      // large payload without a copy; the parsed figure is shown beside it (small ones
+      // have no throughput target).
       bench::addRatio({str(tr, " throughput ", s.name, large ? " parsed" : ""), c, b, "bytes_per_second", true});
       bench::addRatio({str(tr, " cpu per message ", s.name, large ? " parsed" : "", " (us)"), c, b, "cpu_us_per_msg", false});
       if (!large) continue;
@@ -407,6 +437,12 @@ void registerAll() {
 }  // namespace modelcap
 
 int main(int argc, char** argv) {
+  // Receive buffers of every size from a heap that keeps its pages: glibc otherwise maps
+  // megabyte buffers fresh (or trims them back to the kernel), and the page faults and
+  // zero-filling, which swing with the machine's state (6.2 MB raw throughput 1.8-5.5 GB/s
+  // between runs), would drown what is measured. Raw ZeroMQ and modelcap share this process.
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
   modelcap::registerAll();
   std::vector<char*> args(argv, argv + argc);
   std::string interleave = "--benchmark_enable_random_interleaving=true";
@@ -415,5 +451,11 @@ int main(int argc, char** argv) {
   if (!given) args.insert(args.begin() + 1, interleave.data());
   int n = static_cast<int>(args.size());
   args.push_back(nullptr);
-  return modelcap::bench::runAndReport(n, args.data(), "graph middleware vs raw ZeroMQ");
+  const int rc = modelcap::bench::runAndReport(n, args.data(), "graph middleware vs raw ZeroMQ");
+  if (modelcap::g_shortPayloads.load() > 0) {
+    std::fprintf(stderr, "bench_graph: %llu payloads arrived short: the figures above are wrong\n",
+                 static_cast<unsigned long long>(modelcap::g_shortPayloads.load()));
+    return 1;
+  }
+  return rc;
 }

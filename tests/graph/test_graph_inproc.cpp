@@ -245,6 +245,16 @@ TEST(InProcess, LargeBytesFieldsTravelOutsideTheMessage) {
   std::promise<void> subscribed;
   std::atomic<int> borrowedOk{0}, copiedOk{0}, got{0};
   std::thread subscriber([&] {
+    // The publisher waits for this promise: it is kept whatever happens below.
+    struct Ready {
+      std::promise<void>& p;
+      bool set = false;
+      void now() {
+        if (!set) p.set_value();
+        set = true;
+      }
+      ~Ready() { now(); }
+    } ready{subscribed};
     Node node(opts("img_sub", master.address()));
     auto borrowing = node.subscribe<msgs::Image>(
         "/camera/front/image",
@@ -270,30 +280,33 @@ TEST(InProcess, LargeBytesFieldsTravelOutsideTheMessage) {
         BorrowBytes{{msgs::Image::kEncodingFieldNumber}});
     EXPECT_FALSE(wrong.isOk());
     EXPECT_NE(wrong.status().message().find("encoding"), std::string::npos) << wrong.status().message();
-    subscribed.set_value();
+    ready.now();
     node.spinUntil([&] { return got.load() >= 2 * kCount; }, 60000);
   });
   subscribed.get_future().wait();
   {
     Node node(opts("img_pub", master.address()));
     auto pub = node.advertise<msgs::Image>("/camera/front/image");
-    ASSERT_TRUE(pub.isOk());
+    EXPECT_TRUE(pub.isOk());  // not ASSERT: the subscriber thread is joined below
+    if (!pub.isOk()) got = 2 * kCount;  // let it stop
     msgs::Image m;
     m.set_width(512);
     m.set_height(682);
     m.set_encoding("bgr8");
-    for (int i = 1; i <= kCount; ++i) {
+    for (int i = 1; i <= kCount && pub.isOk(); ++i) {
       m.mutable_header()->set_seq(static_cast<uint64_t>(i));
       Status s = pub->publish(m, {{msgs::Image::kDataFieldNumber, payload}});
-      ASSERT_TRUE(s.isOk()) << s.message();
+      EXPECT_TRUE(s.isOk()) << s.message();  // not ASSERT: the subscriber thread is joined below
     }
     // The field may not be both in the message and beside it.
-    m.set_data("x");
-    Status both = pub->publish(m, {{msgs::Image::kDataFieldNumber, payload}});
-    EXPECT_FALSE(both.isOk());
-    EXPECT_NE(both.message().find("clear it in the message"), std::string::npos) << both.message();
-    EXPECT_FALSE(pub->publish(m, {{msgs::Image::kWidthFieldNumber, payload}}).isOk());
-    EXPECT_EQ(pub->counters().sent, static_cast<uint64_t>(kCount));
+    if (pub.isOk()) {
+      m.set_data("x");
+      Status both = pub->publish(m, {{msgs::Image::kDataFieldNumber, payload}});
+      EXPECT_FALSE(both.isOk());
+      EXPECT_NE(both.message().find("clear it in the message"), std::string::npos) << both.message();
+      EXPECT_FALSE(pub->publish(m, {{msgs::Image::kWidthFieldNumber, payload}}).isOk());
+      EXPECT_EQ(pub->counters().sent, static_cast<uint64_t>(kCount));
+    }
   }
   subscriber.join();
   EXPECT_EQ(borrowedOk.load(), kCount);

@@ -226,6 +226,17 @@ TEST(BytesFields, AnAbsentFieldIsEmptyAndBadDataIsRefused) {
     EXPECT_FALSE(parseBorrowing(bytesOf(full), cut, {msgs::Image::kDataFieldNumber}, got, borrowed))
         << "cut at " << cut;
   }
+  // A length beyond INT_MAX (2^32 + 5 as a varint) is refused, not read as 5.
+  const std::string huge = std::string("\x32\x85\x80\x80\x80\x10") + "abcde";
+  msgs::Image refused;
+  EXPECT_FALSE(refused.ParseFromString(huge));
+  EXPECT_FALSE(parseBorrowing(bytesOf(huge), huge.size(), {msgs::Image::kDataFieldNumber}, got, borrowed));
+  // A bad field before the borrowed one (field number 0) fails the merge of its segment.
+  const std::string fieldZero = std::string("\x00\x01", 2) + full;
+  EXPECT_FALSE(parseBorrowing(bytesOf(fieldZero), fieldZero.size(), {msgs::Image::kDataFieldNumber}, got, borrowed));
+  // An end-group tag at the top level.
+  const std::string endGroup = std::string("\x0c") + full;
+  EXPECT_FALSE(parseBorrowing(bytesOf(endGroup), endGroup.size(), {msgs::Image::kDataFieldNumber}, got, borrowed));
   std::string zeroTag = full;
   zeroTag.push_back('\0');
   EXPECT_FALSE(parseBorrowing(bytesOf(zeroTag), zeroTag.size(), {msgs::Image::kDataFieldNumber}, got, borrowed));
@@ -249,6 +260,13 @@ TEST(BytesFields, WritingFieldsBesideAMessageGivesWhatAParseReadsAsOne) {
   EXPECT_EQ(back.data(), data);
   EXPECT_EQ(back.encoding(), "png");
   EXPECT_EQ(back.header().seq(), 7u);
+  // And back through a borrowing parse: the field where it was written, the rest as it was.
+  msgs::Image meta;
+  std::vector<BytesField> borrowed;
+  ASSERT_TRUE(parseBorrowing(reinterpret_cast<const uint8_t*>(wire.data()), wire.size(),
+                             {msgs::Image::kDataFieldNumber}, meta, borrowed));
+  EXPECT_EQ(borrowed[0].bytes, data);
+  EXPECT_EQ(meta.SerializeAsString(), m.SerializeAsString());
 }
 
 TEST(BytesFields, OnlySingularBytesFieldsCanBeHeldOutside) {

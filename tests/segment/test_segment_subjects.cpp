@@ -137,9 +137,11 @@ TEST(StudioSubjects, TheDarkTryLeavesTheFloorShadowsOut) {
   EXPECT_FALSE(seg.flags & (kFlagTouchesBorder | kFlagCameApart)) << seg.reason;
   SegmenterOptions o;
   o.floorFraction = 0;
-  segmentedIou(v, o, &noFloor, "studio318_right_harsh_no_floor_zone");
-  // Without it the dark try takes the shadows in down to the border, and is refused.
+  const double without = segmentedIou(v, o, &noFloor, "studio318_right_harsh_no_floor_zone");
+  // Without it the dark try takes the shadows in down to the border, and is refused: the
+  // legs alone are left.
   EXPECT_EQ(noFloor.reason.find("brightness"), std::string::npos) << noFloor.reason;
+  EXPECT_LT(without, 0.8);
 }
 
 // Navy stripes meeting the backdrop bite notches into the outline where chroma takes them

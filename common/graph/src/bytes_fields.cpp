@@ -32,6 +32,11 @@ Status checkBytesFields(const pb::Descriptor* type, const std::vector<int>& numb
       return invalidArgument(str(type->full_name(), " has no field number ", numbers[i],
                                  " (use the generated k...FieldNumber constant)"));
     }
+    if (f->real_containing_oneof() != nullptr) {
+      return invalidArgument(str("field ", f->name(), " (", numbers[i], ") of ", type->full_name(),
+                                 " is in the oneof ", f->real_containing_oneof()->name(),
+                                 "; a field held outside the message cannot be in a oneof"));
+    }
     if (f->type() != pb::FieldDescriptor::TYPE_BYTES || f->is_repeated()) {
       return invalidArgument(str("field ", f->name(), " (", numbers[i], ") of ", type->full_name(),
                                  " is a ", f->is_repeated() ? "repeated " : "", f->type_name(),
@@ -69,14 +74,14 @@ bool parseBorrowing(const uint8_t* data, size_t size, const std::vector<int>& nu
       if (!WireFormatLite::SkipField(&in, tag)) return false;
       continue;
     }
-    uint32_t length = 0;
-    if (!in.ReadVarint32(&length)) return false;
+    int length = 0;  // a size: a varint beyond INT_MAX is refused, as a parse refuses it
+    if (!in.ReadVarintSizeAsInt(&length)) return false;
     const size_t start = static_cast<size_t>(in.CurrentPosition());
-    if (length > size - start || !in.Skip(static_cast<int>(length))) return false;
+    if (static_cast<size_t>(length) > size - start || !in.Skip(length)) return false;
     if (!mergeSegment(data + segmentStart, fieldStart - segmentStart, message)) return false;
     segmentStart = start + length;
     borrowed[static_cast<size_t>(want - numbers.begin())].bytes = {
-        reinterpret_cast<const char*>(data + start), length};
+        reinterpret_cast<const char*>(data + start), static_cast<size_t>(length)};
   }
   return mergeSegment(data + segmentStart, size - segmentStart, message) && message.IsInitialized();
 }

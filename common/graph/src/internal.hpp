@@ -105,7 +105,7 @@ class MasterClient {
   // Thread-only state.
   std::unique_ptr<zmq::socket_t> dealer_;
   std::map<uint64_t, Pending> pending_;
-  std::atomic<int64_t> lastReplyMs_{-1};
+  std::atomic<int64_t> lastReplyMs_{-1};  // written by the thread, read by answeredWithin()
   int64_t lastReregisterMs_ = -1000000;
   uint64_t masterInstance_ = 0;
   bool everConnected_ = false;

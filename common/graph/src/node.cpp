@@ -590,15 +590,18 @@ class SubscriptionCore {
     }
   }
 
-  // Per-message objects, kept between messages so their strings keep their capacity.
+  // Per-message objects, kept between messages so their strings keep their capacity. The
+  // typed message is scratch_ (message == nullptr) but in a nested dispatch, which has its own.
   struct Decoded {
     msgs::Envelope env;
     RawMessage raw;
+    std::unique_ptr<google::protobuf::Message> message;
   };
 
   void dispatch(const zmq::message_t& m) {
     if (dispatching_) {  // a callback spinning a nested loop: the reused objects are busy
       Decoded nested;
+      if (scratch_) nested.message.reset(scratch_->New());
       dispatchWith(m, nested);
       return;
     }
@@ -664,6 +667,7 @@ class SubscriptionCore {
     raw.data = p + kFrameHeader + envSize;
     raw.size = n - kFrameHeader - envSize;
 
+    google::protobuf::Message* message = d.message ? d.message.get() : scratch_;
     if (type_) {
       if (env.type() != type_->name || env.schema_hash() != type_->schemaHash) {
         ++typeErrors_;
@@ -675,8 +679,8 @@ class SubscriptionCore {
         return;
       }
       const bool parsed =
-          borrow_.empty() ? scratch_->ParseFromArray(raw.data, static_cast<int>(raw.size))
-                          : parseBorrowing(raw.data, raw.size, borrow_, *scratch_, raw.info.borrowed);
+          borrow_.empty() ? message->ParseFromArray(raw.data, static_cast<int>(raw.size))
+                          : parseBorrowing(raw.data, raw.size, borrow_, *message, raw.info.borrowed);
       if (!parsed) {
         ++typeErrors_;
         log_(LogLevel::kError, str("a message on ", topic_, " of type ", env.type(),
@@ -687,7 +691,7 @@ class SubscriptionCore {
     ++received_;
     bytes_ += raw.size;
     if (type_) {
-      typed_(raw, scratch_);
+      typed_(raw, message);
     } else {
       raw_(raw);
     }
@@ -873,11 +877,14 @@ class NodeImpl {
       auto reply = master_->request(req, opts_.masterTimeoutMs);
       if (reply && reply->ok()) {
         for (const auto& s : reply->matches().subscribers()) core->addExpected(s.id());
-      } else {
+      } else if (!reply) {
         log(LogLevel::kWarn,
             str("the master did not confirm the publisher on ", *resolved, " within ",
-                opts_.masterTimeoutMs, " ms (", reply ? reply->error() : reply.status().message(),
+                opts_.masterTimeoutMs, " ms (", reply.status().message(),
                 "); subscribers it has not told this node of yet may miss its first messages"));
+      } else {
+        log(LogLevel::kWarn,
+            str("the master refused the publisher on ", *resolved, ": ", reply->error()));
       }
     } else {
       master_->post(req);

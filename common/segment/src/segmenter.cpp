@@ -180,11 +180,13 @@ Status SegmenterOptions::validate() const {
     return invalidArgument("segmenter: plate gains must be > 0, tolerances >= 0 (shadow <= 1)");
   }
   if (!(floorFraction >= 0 && floorFraction <= 0.3)) {
-    return invalidArgument("segmenter: floorFraction in [0, 0.3]");
+    return invalidArgument(str("segmenter: floorFraction (", floorFraction, ") must be in [0, 0.3]"));
   }
   if (!(notchRadiusFraction >= 0 && notchRadiusFraction <= 0.05) ||
       !(notchDarkness > 0 && notchDarkness <= 1)) {
-    return invalidArgument("segmenter: notchRadiusFraction in [0, 0.05] (0: off), notchDarkness in (0, 1]");
+    return invalidArgument(str("segmenter: need notchRadiusFraction in [0, 0.05] (0: off) and "
+                               "notchDarkness in (0, 1] (got ", notchRadiusFraction, ", ",
+                               notchDarkness, ")"));
   }
   if (morphRadiusPx < 0 || morphRadiusPx > 15) {
     return invalidArgument("segmenter: morphRadiusPx must be in [0, 15]");
@@ -228,6 +230,7 @@ struct Segmenter::Impl {
   std::vector<float> spareDistance;
   double weak = 0;  // the weak threshold lutClass holds: weakThreshold but during a second try
   int darkFloorRow = -1;  // the dark try: rows from here down keep the standard classes
+  int piecesBottom = 0;   // segmentPerson: the lowest row of the person's pieces, far ones too
   std::vector<cv::Vec3b> strip;  // the border strip the key came from
   bool hasLut = false;
   cv::Vec3b lutKey{0, 0, 0};
@@ -478,8 +481,11 @@ struct Segmenter::Impl {
   int fillDarkNotches(const cv::Mat& classes, const cv::Rect& roi, const cv::Rect& person) {
     const int r = static_cast<int>(std::lround(o.notchRadiusFraction * person.height));
     if (r < 1 || plateMode()) return 0;  // a plate has no key hue: its dark pixels are shadows
+    // Nothing beyond the roi: with the default border the erosion would keep what the
+    // dilation spread towards the roi's edge, and fill between the person and the edge.
     cv::morphologyEx(roiMask, tmp, cv::MORPH_CLOSE,
-                     cv::getStructuringElement(cv::MORPH_RECT, {2 * r + 1, 2 * r + 1}));
+                     cv::getStructuringElement(cv::MORPH_RECT, {2 * r + 1, 2 * r + 1}), {-1, -1},
+                     1, cv::BORDER_CONSTANT, cv::Scalar(0));
     const int window = 2 * r + 2;
     const int floor = floorRow(person);
     const int rows = floor == std::numeric_limits<int>::max() ? roi.height
@@ -656,6 +662,7 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   }
   const cv::Mat& classes = smooth ? m.smoothed : bgr;
   m.segmentPerson(bgr, classes, out);
+  const int piecesBottom = m.piecesBottom;  // the first try's lowest piece, for the floor zone
   // A person in pieces at the standard tolerance, on a screen clean enough for a tighter one:
   // clothes close to the key's colour (light blue stripes on a blue screen) that the spread of
   // this screen tells from it. The tighter try is kept when the person comes out in fewer
@@ -722,7 +729,11 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
         }
       } restore{m};
       m.fillTables(m.lutKey, o.darkRetryBias);
-      m.darkFloorRow = std::max(0, m.floorRow(out->bbox));
+      // The floor zone under the lowest piece in the person's columns, not under the kept
+      // piece alone (navy trousers may have cut the legs off the body).
+      cv::Rect span = out->bbox;
+      span.height = std::max(span.br().y, piecesBottom) - span.y;
+      m.darkFloorRow = std::max(0, m.floorRow(span));
       m.retry.keyColour = out->keyColour;
       m.segmentPerson(bgr, classes, &m.retry);
     }
@@ -738,6 +749,7 @@ void Segmenter::Impl::segmentPerson(const cv::Mat& bgr, const cv::Mat& classes,
   Impl& m = *this;
   const SegmenterOptions& o = m.o;
   clearResult(out);
+  m.piecesBottom = 0;
   out->mask.create(bgr.size(), CV_8U);
   out->mask.setTo(0);
 
@@ -865,13 +877,22 @@ void Segmenter::Impl::segmentPerson(const cv::Mat& bgr, const cv::Mat& classes,
   // Pieces stacked above or below the person beyond the joining gap, in its columns: a head
   // cut off by a whole shirt of the key's colour (light blue or navy on a blue screen, side
   // views), which no band filling bridges. The person came apart; the tries below may join it.
+  // Not what touches the image's border (a floor strip, a light or a rig at the screen's
+  // edge) or stands further off than kFarPieceGap of the person's height.
+  constexpr double kFarPieceGap = 0.75;
   int farPieces = 0;
+  m.piecesBottom = box.br().y;
   for (size_t i = 1; i < blobs.size(); ++i) {
     if (drawn[i] || blobs[i].area < kNearPieceFraction * personApprox) continue;
     const cv::Rect& r = rects[i];
     const int cols = std::min(r.br().x, pr.br().x) - std::max(r.x, pr.x);
-    const bool stacked = r.br().y <= pr.y || r.y >= pr.br().y;
-    if (stacked && cols >= 0.5 * std::min(r.width, pr.width)) ++farPieces;
+    const int gap = std::max(r.y - pr.br().y, pr.y - r.br().y);
+    const bool onBorder = r.x <= 0 || r.y <= 0 || r.br().x >= bgr.cols || r.br().y >= bgr.rows;
+    if (gap >= 0 && gap <= kFarPieceGap * pr.height && !onBorder &&
+        cols >= 0.5 * std::min(r.width, pr.width)) {
+      ++farPieces;
+      m.piecesBottom = std::max(m.piecesBottom, r.br().y);
+    }
   }
   if (farPieces > 0) {
     out->flags |= kFlagCameApart;

@@ -114,6 +114,14 @@ Result<SegmenterNodeOptions> declareSegmenterParams(ParamSet& p) {
   s.darkRetryBias = p.declare("dark_retry_bias", s.darkRetryBias,
                               "key_mode auto, a person still in pieces: a try with this dark "
                               "bias (clothes of the key's hue, darker: navy on blue; 0 = none)");
+  s.floorFraction = p.declare("floor_fraction", s.floorFraction,
+                              "bottom of the person (feet, contact shadows) the dark try and the "
+                              "notch filling leave alone, of its height; 0 = none");
+  s.notchRadiusFraction = p.declare("notch_radius_fraction", s.notchRadiusFraction,
+                                    "closing that finds dark notches of the key's hue in the rim, "
+                                    "of the person's height; 0 = off");
+  s.notchDarkness = p.declare("notch_darkness", s.notchDarkness,
+                              "a notch pixel is taken in below this x the backdrop's brightness");
   s.morphRadiusPx = p.declare("morph_radius_px", s.morphRadiusPx, "opening radius, 0 = none");
   s.morphClose = p.declare("morph_close", s.morphClose, "also close (fills gaps <= 2r px)");
   s.minPersonAreaPx =

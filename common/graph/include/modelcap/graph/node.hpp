@@ -122,7 +122,7 @@ class RawPublisher {
   Status publishSerialized(const std::string& bytes);
   Status publish(const google::protobuf::Message& message);
   // Publishes `message` with the given top-level `bytes` fields taken from the caller's
-  // buffers (copied once, into the frame); the message's own copies of them must be empty.
+  // buffers (copied once, into the frame); the message must not set them itself.
   // Subscribers see an ordinary message of the type.
   Status publish(const google::protobuf::Message& message, std::initializer_list<BytesField> fields);
   const std::string& topic() const;

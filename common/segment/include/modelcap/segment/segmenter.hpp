@@ -149,7 +149,8 @@ enum SegmentFlag : uint32_t {
   kFlagSeveralBlobs = 1u << 2,     // other large blobs besides the person
   kFlagImplausibleArea = 1u << 3,  // area fraction outside [minAreaFraction, maxAreaFraction]
   kFlagJoinedPieces = 1u << 4,     // pieces split by key-coloured bands were joined
-  kFlagKeyLikeClothes = 1u << 5,   // clothes close to the key: a tighter or dark try was kept
+  kFlagKeyLikeClothes = 1u << 5,   // clothes close to the key: a tighter or dark try was
+                                   // kept, or dark notches of the key's hue were filled
   kFlagCameApart = 1u << 6,        // the person fell into pieces: the largest one is kept
 };
 
