@@ -5,6 +5,7 @@
 #include <atomic>
 #include <future>
 #include <thread>
+#include <vector>
 
 #include "blob.pb.h"
 #include "graph.pb.h"
@@ -311,6 +312,53 @@ TEST(InProcess, LargeBytesFieldsTravelOutsideTheMessage) {
   subscriber.join();
   EXPECT_EQ(borrowedOk.load(), kCount);
   EXPECT_EQ(copiedOk.load(), kCount);
+}
+
+// A callback that spins the loop (waits for a reply, say) may receive the next message of its
+// own subscription inside: that one is parsed into a message of its own, so the outer
+// callback's message, and its borrowed bytes, stay what they were.
+TEST(InProcess, ANestedDispatchLeavesTheOuterMessageAlone) {
+  MasterThread master;
+  std::promise<void> subscribed;
+  std::atomic<bool> done{false};
+  std::vector<std::string> seen;  // subscriber thread only, read after join
+  std::thread subscriber([&] {
+    Node node(opts("nested_sub", master.address()));
+    int depth = 0;
+    auto sub = node.subscribe<msgs::Image>(
+        "/nested",
+        [&](const msgs::Image& m, const MessageInfo& info) {
+          const std::string before = m.encoding() + "/" + std::string(info.borrowedBytes(msgs::Image::kDataFieldNumber));
+          if (depth++ == 0) {
+            // Spin until the second message has been handled inside this callback.
+            node.spinUntil([&] { return seen.size() >= 1; }, 20000);
+            const std::string after = m.encoding() + "/" + std::string(info.borrowedBytes(msgs::Image::kDataFieldNumber));
+            EXPECT_EQ(after, before) << "the nested message overwrote the outer one";
+          }
+          seen.push_back(before);
+          --depth;
+          if (seen.size() >= 2) done = true;
+        },
+        QoS::reliable(), BorrowBytes{{msgs::Image::kDataFieldNumber}});
+    EXPECT_TRUE(sub.isOk());
+    subscribed.set_value();
+    if (sub.isOk()) node.spinUntil([&] { return done.load(); }, 30000);
+  });
+  subscribed.get_future().wait();
+  {
+    Node node(opts("nested_pub", master.address()));
+    auto pub = node.advertise<msgs::Image>("/nested");
+    EXPECT_TRUE(pub.isOk());
+    for (const char* enc : {"png", "jpeg"}) {
+      msgs::Image m;
+      m.set_encoding(enc);
+      const std::string data = std::string(enc) + "-data";
+      if (pub.isOk()) EXPECT_TRUE(pub->publish(m, {{msgs::Image::kDataFieldNumber, data}}).isOk());
+    }
+  }
+  subscriber.join();
+  // The inner (second) message finished first.
+  EXPECT_EQ(seen, (std::vector<std::string>{"jpeg/jpeg-data", "png/png-data"}));
 }
 
 // A latched history of large messages stays in flight for good; it never blocks publishing,
