@@ -233,6 +233,21 @@ int nearArmDisagreement(const Scene& s, size_t v, const ViewFeatures& f) {
   return cv::countNonZero(differ & both);
 }
 
+// Calls compare(seed, scene, v, other[v]) for every side view v of the `realism` captures of
+// `seeds`, with `other` the features detected with `options`.
+template <typename F>
+void forSideViews(std::initializer_list<uint64_t> seeds, const std::string& realism,
+                  const FeatureOptions& options, F compare) {
+  for (uint64_t seed : seeds) {
+    const Scene& s = scene(seed, realism);
+    std::vector<ViewFeatures> other;
+    FeatureDetector(options).detect(s.views, &other);
+    for (size_t v = 0; v < s.views.size(); ++v) {
+      if (isSideRole(s.features[v].role)) compare(seed, s, v, other[v]);
+    }
+  }
+}
+
 // Side view v: pixels of the far leg that `f` labels as the far leg (right), and pixels of
 // other parts it labels as the far leg (wrong).
 struct FarLeg {
@@ -255,25 +270,20 @@ TEST(Studio, TheFarFootIsFoundAboveAShadowedSole) {
   FeatureOptions narrow;
   narrow.farFootBand = 0.10;
   int sumNow = 0, sumNarrow = 0, wrongNow = 0, wrongNarrow = 0;
-  for (uint64_t seed : {405, 406, 409}) {
-    const Scene& s = scene(seed, "harsh");
-    std::vector<ViewFeatures> before;
-    FeatureDetector(narrow).detect(s.views, &before);
-    for (size_t v = 0; v < s.views.size(); ++v) {
-      if (!isSideRole(s.features[v].role)) continue;
-      const FarLeg now = farLegAgreement(s, v, s.features[v]);
-      const FarLeg then = farLegAgreement(s, v, before[v]);
-      std::printf("[features] subject %llu %-6s harsh: far leg %d px right, %d wrong; with the "
-                  "band at 0.10 %d right, %d wrong\n",
-                  static_cast<unsigned long long>(seed), s.features[v].view.c_str(), now.right,
-                  now.wrong, then.right, then.wrong);
-      EXPECT_GE(now.right, then.right) << "subject " << seed << " " << s.features[v].view;
-      sumNow += now.right;
-      sumNarrow += then.right;
-      wrongNow += now.wrong;
-      wrongNarrow += then.wrong;
-    }
-  }
+  forSideViews({405, 406, 409}, "harsh", narrow,
+               [&](uint64_t seed, const Scene& s, size_t v, const ViewFeatures& before) {
+                 const FarLeg now = farLegAgreement(s, v, s.features[v]);
+                 const FarLeg then = farLegAgreement(s, v, before);
+                 std::printf("[features] subject %llu %-6s harsh: far leg %d px right, %d wrong; "
+                             "with the band at 0.10 %d right, %d wrong\n",
+                             static_cast<unsigned long long>(seed), s.features[v].view.c_str(),
+                             now.right, now.wrong, then.right, then.wrong);
+                 EXPECT_GE(now.right, then.right) << "subject " << seed << " " << s.features[v].view;
+                 sumNow += now.right;
+                 sumNarrow += then.right;
+                 wrongNow += now.wrong;
+                 wrongNarrow += then.wrong;
+               });
   EXPECT_GE(sumNow, sumNarrow * 1.4);  // measured: 1369 against 775 px
   // What the wider band takes that is not the far foot stays small beside what it gains.
   EXPECT_LE(wrongNow - wrongNarrow, (sumNow - sumNarrow) / 4);
@@ -312,23 +322,19 @@ TEST(Studio, TheArmsShadedRimIsItsEdgeInNoise) {
   FeatureOptions alike;
   alike.armEdgeBrighter = 1;
   int sumRim = 0, sumAlike = 0;
-  for (uint64_t seed : {1, 2, 3}) {
-    const Scene& s = scene(seed, "harsh");
-    std::vector<ViewFeatures> either;
-    FeatureDetector(alike).detect(s.views, &either);
-    for (size_t v = 0; v < s.views.size(); ++v) {
-      if (!isSideRole(s.features[v].role)) continue;
-      const int rim = nearArmDisagreement(s, v, s.features[v]);
-      const int any = nearArmDisagreement(s, v, either[v]);
-      std::printf("[features] subject %llu %-6s harsh, near arm: %d px wrong, %d with steps "
-                  "alike\n",
-                  static_cast<unsigned long long>(seed), s.features[v].view.c_str(), rim, any);
-      // Measured: 155-297 px against 203-405 (one view of six lost 14 %).
-      EXPECT_LT(rim, 1.2 * any) << "subject " << seed << " " << s.features[v].view;
-      sumRim += rim;
-      sumAlike += any;
-    }
-  }
+  forSideViews({1, 2, 3}, "harsh", alike,
+               [&](uint64_t seed, const Scene& s, size_t v, const ViewFeatures& either) {
+                 const int rim = nearArmDisagreement(s, v, s.features[v]);
+                 const int any = nearArmDisagreement(s, v, either);
+                 std::printf("[features] subject %llu %-6s harsh, near arm: %d px wrong, %d with "
+                             "steps alike\n",
+                             static_cast<unsigned long long>(seed), s.features[v].view.c_str(),
+                             rim, any);
+                 // Measured: 155-297 px against 203-405 (one view of six lost 14 %).
+                 EXPECT_LT(rim, 1.2 * any) << "subject " << seed << " " << s.features[v].view;
+                 sumRim += rim;
+                 sumAlike += any;
+               });
   EXPECT_LT(sumRim, 0.8 * sumAlike);  // measured: 1282 against 1764 px
 }
 

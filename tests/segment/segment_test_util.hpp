@@ -1,7 +1,9 @@
 // Scenes and measures shared by the segmenter tests and benchmark.
 #pragma once
 
+#include <cstdio>
 #include <filesystem>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
@@ -10,6 +12,7 @@
 #include "modelcap/evaluation/metrics.hpp"
 #include "modelcap/render/render.hpp"
 #include "modelcap/render/shapes.hpp"
+#include "modelcap/segment/segmenter.hpp"
 
 namespace modelcap::segtest {
 
@@ -90,6 +93,31 @@ inline cv::Mat zoomed(const cv::Mat& img, cv::Rect box, int zoom = 3) {
   cv::Mat out;
   cv::resize(img(box), out, {}, zoom, zoom, cv::INTER_NEAREST);
   return out;
+}
+
+struct SceneResult {
+  double iou = 0;
+  BoundaryError be;
+};
+
+// Segments `colour` with `options` into `seg` and measures it against the `truth` mask: prints
+// a line and writes the overlay (and a zoom of it) as outDir()/name.png. Nothing measured when
+// the segmenter found no mask; callers check seg->status.
+inline SceneResult segmentAndMeasure(const std::string& name, const cv::Mat& colour,
+                                     const cv::Mat& truth, const SegmenterOptions& options,
+                                     Segmentation* seg) {
+  Segmenter(options).segment(colour, seg);
+  SceneResult res;
+  if (seg->mask.empty()) return res;
+  res.iou = maskIou(seg->mask, truth);
+  res.be = boundaryError(seg->mask, truth);
+  std::printf("[segment] %-22s IoU %.4f  boundary mean %.3f px max %.2f px  area %d/%d  %s\n",
+              name.c_str(), res.iou, res.be.mean, res.be.max, seg->area, cv::countNonZero(truth),
+              seg->reason.c_str());
+  const cv::Mat ov = overlay(colour, seg->mask, truth, seg->chain);
+  cv::imwrite(outDir() + "/" + name + ".png", ov);
+  cv::imwrite(outDir() + "/" + name + "_zoom.png", zoomed(ov, cv::boundingRect(truth)));
+  return res;
 }
 
 }  // namespace modelcap::segtest

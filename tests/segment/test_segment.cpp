@@ -53,29 +53,12 @@ TEST(Chain, EncodeDecodeRoundTrip) {
 
 // --- chroma key on rendered scenes ------------------------------------------------------
 
-struct SceneResult {
-  double iou = 0;
-  BoundaryError be;
-};
-
 SceneResult checkScene(const std::string& name, const RenderMesh& mesh,
                        const RealismOptions& realism, Segmentation* seg,
                        const SegmenterOptions& so = {}) {
-  const Camera cam = frontCamera();
-  const RenderOutput r = renderScene(mesh, realism, cam);
-  Segmenter s(so);
-  s.segment(r.colour, seg);
-  SceneResult res;
+  const RenderOutput r = renderScene(mesh, realism, frontCamera());
+  const SceneResult res = segmentAndMeasure(name, r.colour, r.mask, so, seg);
   EXPECT_EQ(seg->status, SegmentStatus::kOk) << name << ": " << seg->reason;
-  if (seg->mask.empty()) return res;
-  res.iou = maskIou(seg->mask, r.mask);
-  res.be = boundaryError(seg->mask, r.mask);
-  std::printf("[segment] %-22s IoU %.4f  boundary mean %.3f px max %.2f px  area %d/%d  %s\n",
-              name.c_str(), res.iou, res.be.mean, res.be.max, seg->area, cv::countNonZero(r.mask),
-              seg->reason.c_str());
-  const cv::Mat ov = overlay(r.colour, seg->mask, r.mask, seg->chain);
-  cv::imwrite(outDir() + "/" + name + ".png", ov);
-  cv::imwrite(outDir() + "/" + name + "_zoom.png", zoomed(ov, cv::boundingRect(r.mask)));
   return res;
 }
 

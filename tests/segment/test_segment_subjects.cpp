@@ -100,12 +100,8 @@ const StudioView& studioView(uint64_t seed, const std::string& realism, const st
 
 double segmentedIou(const StudioView& v, const SegmenterOptions& o, Segmentation* out,
                     const std::string& name) {
-  Segmenter(o).segment(v.render.colour, out);
-  EXPECT_EQ(out->status, SegmentStatus::kOk) << out->reason;
-  const double iou = maskIou(out->mask, v.render.mask);
-  std::printf("[segment] %-34s IoU %.4f  %s\n", name.c_str(), iou, out->reason.c_str());
-  const cv::Mat ov = overlay(v.render.colour, out->mask, v.render.mask, out->chain);
-  cv::imwrite(outDir() + "/" + name + ".png", ov);
+  const double iou = segmentAndMeasure(name, v.render.colour, v.render.mask, o, out).iou;
+  EXPECT_EQ(out->status, SegmentStatus::kOk) << name << ": " << out->reason;
   return iou;
 }
 

@@ -52,6 +52,22 @@ Status checkBytesFields(const pb::Descriptor* type, const std::vector<int>& numb
   return Status::ok();
 }
 
+Status checkFieldsBeside(const pb::Message& message, std::initializer_list<BytesField> fields) {
+  const pb::Descriptor* type = message.GetDescriptor();
+  std::vector<int> numbers;
+  for (const auto& f : fields) numbers.push_back(f.number);
+  MC_RETURN_IF_ERROR(checkBytesFields(type, numbers));
+  for (const auto& f : fields) {
+    const pb::FieldDescriptor* field = type->FindFieldByNumber(f.number);
+    if (message.GetReflection()->HasField(message, field)) {
+      return invalidArgument(str("field ", field->name(),
+                                 " is given beside the message and set in it too; clear it in "
+                                 "the message"));
+    }
+  }
+  return Status::ok();
+}
+
 bool parseBorrowing(const uint8_t* data, size_t size, const std::vector<int>& numbers,
                     pb::Message& message, std::vector<BytesField>& borrowed) {
   message.Clear();

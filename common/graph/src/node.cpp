@@ -1177,19 +1177,9 @@ Status RawPublisher::publish(const google::protobuf::Message& message,
                                ", which carries ", core_->type().name));
   }
   if (fields.size() > 0) {
-    std::vector<int> numbers;
-    for (const auto& f : fields) numbers.push_back(f.number);
-    Status s = checkBytesFields(type, numbers);
-    const auto* reflection = message.GetReflection();
-    for (const auto& f : fields) {
-      if (!s.isOk()) break;
-      if (reflection->HasField(message, type->FindFieldByNumber(f.number))) {
-        s = invalidArgument(str("field ", type->FindFieldByNumber(f.number)->name(),
-                                " is given beside the message and set in it too; clear it in the "
-                                "message"));
-      }
+    if (Status s = checkFieldsBeside(message, fields); !s.isOk()) {
+      return invalidArgument(str("cannot publish on ", core_->topic(), ": ", s.message()));
     }
-    if (!s.isOk()) return invalidArgument(str("cannot publish on ", core_->topic(), ": ", s.message()));
   }
   const size_t n = serializedSizeWith(message, fields);
   return core_->publishWith(n, [&](uint8_t* p) { serializeWith(message, fields, p); }, core_->now());

@@ -487,9 +487,7 @@ struct Segmenter::Impl {
                      cv::getStructuringElement(cv::MORPH_RECT, {2 * r + 1, 2 * r + 1}), {-1, -1},
                      1, cv::BORDER_CONSTANT, cv::Scalar(0));
     const int window = 2 * r + 2;
-    const int floor = floorRow(person);
-    const int rows = floor == std::numeric_limits<int>::max() ? roi.height
-                                                              : std::min(roi.height, floor - roi.y);
+    const int rows = std::min(roi.height, floorRow(person) - roi.y);  // roi.y >= 0: no overflow
     notchPixels.clear();
     auto brightness = [&](int x, int y) {
       const uint8_t* p = classes.ptr<uint8_t>(y + roi.y) + 3 * (x + roi.x);
@@ -828,6 +826,13 @@ void Segmenter::Impl::segmentPerson(const cv::Mat& bgr, const cv::Mat& classes,
     const bool onTheFloor = std::abs(r.br().y - p0.br().y) <= 0.15 * p0.height;
     if (cols < 0.5 * std::min(r.width, p0.width) && onTheFloor) m.sideBlobs.push_back(r);
   }
+  // Blob r lies above or below p (gap >= 0 rows between them) in p's columns: they share
+  // half the narrower one's width at least.
+  auto stacked = [](const cv::Rect& r, const cv::Rect& p, int* gap) {
+    *gap = std::max(r.y - p.br().y, p.y - r.br().y);
+    const int overlap = std::min(r.br().x, p.br().x) - std::max(r.x, p.x);
+    return overlap >= 0.5 * std::min(r.width, p.width);
+  };
   joined[0] = 1;
   cv::Rect pr = rects[0];
   int pieces = 1;
@@ -837,12 +842,8 @@ void Segmenter::Impl::segmentPerson(const cv::Mat& bgr, const cv::Mat& classes,
     for (size_t i = 1; i < joinable; ++i) {
       if (joined[i]) continue;
       const cv::Rect& r = rects[i];
-      const int overlap = std::min(r.br().x, pr.br().x) - std::max(r.x, pr.x);
-      const int gap = std::max(r.y - pr.br().y, pr.y - r.br().y);
-      if (overlap < 0.5 * std::min(r.width, pr.width) ||
-          gap > o.joinGapFraction * (pr | r).height) {
-        continue;
-      }
+      int gap = 0;
+      if (!stacked(r, pr, &gap) || gap > o.joinGapFraction * (pr | r).height) continue;
       joined[i] = 1;
       pr |= r;
       ++pieces;
@@ -885,11 +886,9 @@ void Segmenter::Impl::segmentPerson(const cv::Mat& bgr, const cv::Mat& classes,
   for (size_t i = 1; i < blobs.size(); ++i) {
     if (drawn[i] || blobs[i].area < kNearPieceFraction * personApprox) continue;
     const cv::Rect& r = rects[i];
-    const int cols = std::min(r.br().x, pr.br().x) - std::max(r.x, pr.x);
-    const int gap = std::max(r.y - pr.br().y, pr.y - r.br().y);
+    int gap = 0;
     const bool onBorder = r.x <= 0 || r.y <= 0 || r.br().x >= bgr.cols || r.br().y >= bgr.rows;
-    if (gap >= 0 && gap <= kFarPieceGap * pr.height && !onBorder &&
-        cols >= 0.5 * std::min(r.width, pr.width)) {
+    if (stacked(r, pr, &gap) && gap >= 0 && gap <= kFarPieceGap * pr.height && !onBorder) {
       ++farPieces;
       m.piecesBottom = std::max(m.piecesBottom, r.br().y);
     }

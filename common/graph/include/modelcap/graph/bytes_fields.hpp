@@ -34,6 +34,11 @@ struct BorrowBytes {
 // InvalidArgument that names the field and what it is.
 Status checkBytesFields(const google::protobuf::Descriptor* type, const std::vector<int>& numbers);
 
+// OK when `fields` can be written beside `message` (serializeWith): checkBytesFields on
+// their numbers, and none of them set in the message itself.
+Status checkFieldsBeside(const google::protobuf::Message& message,
+                         std::initializer_list<BytesField> fields);
+
 // Parses `data` into `message` (cleared first) except the top-level fields `numbers`, whose
 // contents go to `borrowed` (one entry per number, in that order) as views into `data`. A
 // field that occurs more than once keeps its last occurrence, as a parse does; one that does
