@@ -5,8 +5,9 @@ modelcap_executable(NAME modelcap
 # modelcap studio render|sheet|bag
 target_sources(modelcap PRIVATE studio_command.cpp)
 target_link_libraries(modelcap PRIVATE modelcap_studio modelcap_camera_node modelcap_bag)
-# modelcap eval segmentation
-target_sources(modelcap PRIVATE eval_command.cpp)
+# modelcap eval segmentation|avatar, modelcap avatar build
+target_sources(modelcap PRIVATE eval_command.cpp avatar_command.cpp)
+target_link_libraries(modelcap PRIVATE modelcap_avatar_capture)
 target_link_libraries(modelcap PRIVATE modelcap_evaluation)
 # Every message type built in (all_messages.cpp), so `topic pub`/`echo` know all of
 # modelcap.msgs even before a publisher registers one.

@@ -25,7 +25,8 @@ void addLaunchCommand(CLI::App& app, Globals& g, Runner& run);
 void addStudioCommand(CLI::App& app, Globals& g, Runner& run);  // studio render/sheet/bag
 void addReplayCommands(CLI::App& app, Globals& g, Runner& run);  // bag replay/diff (after bag)
 void addBagCommand(CLI::App& app, Globals& g, Runner& run);  // bag record/info/cat/export/recover/play
-void addEvalCommand(CLI::App& app, Globals& g, Runner& run);  // eval segmentation
+void addEvalCommand(CLI::App& app, Globals& g, Runner& run);  // eval segmentation|avatar
+void addAvatarCommand(CLI::App& app, Globals& g, Runner& run);  // avatar build
 
 // "/chatter" for "chatter": topic and node names typed on the command line are absolute.
 std::string absoluteName(const std::string& name);

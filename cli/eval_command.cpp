@@ -1,11 +1,13 @@
 // modelcap eval segmentation: the segmenter and the feature detector against ground truth.
+#include <unistd.h>
 #include <cstdio>
 #include <iostream>
 #include <memory>
-#include <unistd.h>
 
 #include "commands.hpp"
+#include "modelcap/avatar/avatar.hpp"
 #include "modelcap/core/strings.hpp"
+#include "modelcap/evaluation/avatar_eval.hpp"
 #include "modelcap/evaluation/segmentation_eval.hpp"
 
 namespace modelcap::cli {
@@ -65,6 +67,24 @@ int runEval(const EvalArgs& a) {
   return 0;
 }
 
+struct AvatarEvalArgs {
+  std::string dir;
+  std::string avatar;
+  int frame = 0;
+  bool json = false;
+};
+
+int runAvatarEval(const AvatarEvalArgs& a) {
+  auto avatar = readAvatarFile(a.avatar);
+  if (!avatar) return fail(avatar.status().message());
+  AvatarEvalOptions o;
+  o.frame = a.frame;
+  auto e = evaluateAvatar(a.dir, *avatar, o);
+  if (!e) return fail(e.status().message());
+  std::cout << (a.json ? avatarEvaluationJson(*e) : formatAvatarEvaluation(*e));
+  return 0;
+}
+
 }  // namespace
 
 void addEvalCommand(CLI::App& app, Globals& /*g*/, Runner& run) {
@@ -87,6 +107,23 @@ void addEvalCommand(CLI::App& app, Globals& /*g*/, Runner& run) {
   seg->add_flag("--check", a->check, "Exit 3 when a target is not met");
   seg->add_flag("--quiet", a->quiet, "No progress on stderr");
   seg->callback([a, &run] { run = [a] { return runEval(*a); }; });
+
+  auto av = std::make_shared<AvatarEvalArgs>();
+  auto* ava = eval->add_subcommand(
+      "avatar",
+      "Measure an avatar against a capture folder: projection IoU in every view (used and held "
+      "out), and with the studio's ground truth the surface distance, the joint-centre error "
+      "and the colour error (PSNR) of the textured avatar");
+  ava->add_option("dir", av->dir, "Capture folder (docs/capture-folder.md)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  ava->add_option("avatar", av->avatar, "avatar.binpb written by 'modelcap avatar build'")
+      ->required()
+      ->check(CLI::ExistingFile);
+  ava->add_option("--frame", av->frame, "Frame of the folder to compare with")
+      ->capture_default_str();
+  ava->add_flag("--json", av->json, "One JSON object instead of tables");
+  ava->callback([av, &run] { run = [av] { return runAvatarEval(*av); }; });
 }
 
 }  // namespace modelcap::cli

@@ -44,6 +44,7 @@ int main(int argc, char** argv) {
   addLaunchCommand(app, g, run);
   addStudioCommand(app, g, run);
   addEvalCommand(app, g, run);
+  addAvatarCommand(app, g, run);
   addBagCommand(app, g, run);
   addReplayCommands(app, g, run);
   try {

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <map>
 #include <numeric>
+#include <sstream>
 #include <unordered_map>
 
 #include "modelcap/core/strings.hpp"
@@ -195,6 +196,52 @@ Status writeObj(const std::string& path, const TriMesh& mesh, const std::string&
   }
   if (!out) return invalidArgument(str("write failed: ", path));
   return Status::ok();
+}
+
+Result<TriMesh> readObj(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return notFound(str(path, ": cannot open"));
+  TriMesh mesh;
+  std::string line;
+  int lineNo = 0;
+  std::vector<int> face;
+  while (std::getline(in, line)) {
+    ++lineNo;
+    std::istringstream ls(line);
+    std::string tag;
+    if (!(ls >> tag) || tag[0] == '#') continue;
+    if (tag == "v") {
+      Eigen::Vector3d p;
+      if (!(ls >> p.x() >> p.y() >> p.z()) || !p.allFinite()) {
+        return invalidArgument(str(path, ":", lineNo, ": a vertex needs three finite numbers"));
+      }
+      mesh.positions.push_back(p);
+    } else if (tag == "f") {
+      face.clear();
+      std::string corner;
+      while (ls >> corner) {
+        const auto slash = corner.find('/');
+        const auto idx = parseInt(corner.substr(0, slash));
+        const int n = static_cast<int>(mesh.positions.size());
+        if (!idx || *idx == 0) {
+          return invalidArgument(str(path, ":", lineNo, ": bad face corner '", corner, "'"));
+        }
+        const int64_t v = *idx > 0 ? *idx - 1 : n + *idx;
+        if (v < 0 || v >= n) {
+          return invalidArgument(
+              str(path, ":", lineNo, ": face refers to vertex ", *idx, " of ", n));
+        }
+        face.push_back(static_cast<int>(v));
+      }
+      if (face.size() < 3)
+        return invalidArgument(str(path, ":", lineNo, ": a face needs 3 corners"));
+      for (size_t k = 1; k + 1 < face.size(); ++k) {
+        mesh.triangles.emplace_back(face[0], face[k], face[k + 1]);
+      }
+    }
+  }
+  if (mesh.triangles.empty()) return invalidArgument(str(path, ": no faces"));
+  return mesh;
 }
 
 Status writePly(const std::string& path, const TriMesh& mesh) {

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "modelcap/core/strings.hpp"
+#include "modelcap/features/front_end.hpp"
 #include "modelcap/studio/capture_folder.hpp"
 #include "modelcap/studio/studio_capture.hpp"
 
@@ -34,8 +35,8 @@ Result<cv::Mat> readGrey(const std::string& path, cv::Size size) {
   cv::Mat m = cv::imread(path, cv::IMREAD_GRAYSCALE);
   if (m.empty()) return invalidArgument(str(path, ": cannot be decoded as an image"));
   if (m.size() != size) {
-    return invalidArgument(str(path, ": is ", m.cols, "x", m.rows, ", the view is ", size.width,
-                               "x", size.height));
+    return invalidArgument(
+        str(path, ": is ", m.cols, "x", m.rows, ", the view is ", size.width, "x", size.height));
   }
   return m;
 }
@@ -45,8 +46,7 @@ struct Truth {
   std::map<std::string, std::pair<cv::Point2d, bool>> landmarks;  // name -> pixel, seen
 };
 
-Result<Truth> readTruth(const std::string& dir, const std::string& view, int frame,
-                        cv::Size size) {
+Result<Truth> readTruth(const std::string& dir, const std::string& view, int frame, cv::Size size) {
   Truth t;
   auto mask = readGrey(groundTruthPath(dir, view, "mask", frame), size);
   if (!mask.isOk()) return mask.status();
@@ -63,8 +63,8 @@ Result<Truth> readTruth(const std::string& dir, const std::string& view, int fra
       // Seen: in the image and not hidden behind the body. A point on the silhouette's rim
       // often falls just off the mask (nothing in front of it), so "visible" (the surface at
       // its pixel is the point) only decides for points on the mask.
-      const bool seen = l.value("in_image", false) &&
-                        (l.value("visible", false) || !l.value("on_mask", false));
+      const bool seen =
+          l.value("in_image", false) && (l.value("visible", false) || !l.value("on_mask", false));
       t.landmarks[l.at("name").get<std::string>()] = {
           cv::Point2d(px.at(0).get<double>(), px.at(1).get<double>()), seen};
     }
@@ -74,7 +74,9 @@ Result<Truth> readTruth(const std::string& dir, const std::string& view, int fra
   return t;
 }
 
-bool isHead(const std::string& s) { return s == "skull" || s == "c4"; }
+bool isHead(const std::string& s) {
+  return s == "skull" || s == "c4";
+}
 
 BodyPart partOfSegment(const std::string& s, bool above) {
   if (isHead(s)) return BodyPart::kHead;
@@ -129,12 +131,14 @@ Result<std::vector<ViewEvaluation>> evaluateCapture(const std::string& dir,
     try {
       for (const auto& l : (*labels).at("labels")) {
         const size_t id = l.at("id").get<size_t>();
-        if (id > 255) return invalidArgument(str(dir, "/groundtruth/labels.json: id ", id, " > 255"));
+        if (id > 255)
+          return invalidArgument(str(dir, "/groundtruth/labels.json: id ", id, " > 255"));
         if (segmentOfId.size() <= id) segmentOfId.resize(id + 1);
         segmentOfId[id] = l.at("segment").get<std::string>();
       }
     } catch (const std::exception& e) {
-      return invalidArgument(str(dir, "/groundtruth/labels.json: unexpected content (", e.what(), ")"));
+      return invalidArgument(
+          str(dir, "/groundtruth/labels.json: unexpected content (", e.what(), ")"));
     }
     if (auto info = readJson(dir + "/groundtruth/info.json"); info.isOk()) {
       realism = info->value("realism", "");
@@ -147,11 +151,11 @@ Result<std::vector<ViewEvaluation>> evaluateCapture(const std::string& dir,
   }
 
   const int first = std::max(0, options.firstFrame);
-  const int last = options.maxFrames < 0 ? folder->frames
-                                         : std::min(folder->frames, first + options.maxFrames);
+  const int last =
+      options.maxFrames < 0 ? folder->frames : std::min(folder->frames, first + options.maxFrames);
   if (first >= folder->frames) {
-    return invalidArgument(str(dir, ": has ", folder->frames, " frame(s); --first ", first,
-                               " is past the end"));
+    return invalidArgument(
+        str(dir, ": has ", folder->frames, " frame(s); --first ", first, " is past the end"));
   }
   const int nViews = static_cast<int>(folder->cameras.size());
   std::vector<Segmenter> segmenters;
@@ -162,35 +166,17 @@ Result<std::vector<ViewEvaluation>> evaluateCapture(const std::string& dir,
   const int total = (last - first) * nViews;
   for (int f = first; f < last; ++f) {
     std::vector<cv::Mat> images(static_cast<size_t>(nViews));
-    std::vector<Segmentation> segs(static_cast<size_t>(nViews));
-    std::vector<ViewSilhouette> sil(static_cast<size_t>(nViews));
     for (int v = 0; v < nViews; ++v) {
       auto img = readCaptureImage(*folder, v, f);
       if (!img.isOk()) return img.status();
       images[static_cast<size_t>(v)] = *img;
-      Segmentation& seg = segs[static_cast<size_t>(v)];
-      segmenters[static_cast<size_t>(v)].segment(*img, &seg);
-      ViewSilhouette& s = sil[static_cast<size_t>(v)];
-      const Camera& cam = folder->cameras[static_cast<size_t>(v)];
-      s.view = cam.name;
-      s.role = viewRoleOf(cam);
-      s.camera = &cam;
-      s.mask = seg.mask;
-      s.image = *img;
-      s.chain = seg.chain;
-      s.hasPerson = seg.hasPerson();
-      s.segmenterReason = seg.reason;
-      s.touchesBorder = seg.flags & kFlagTouchesBorder;
-      s.severalBlobs = seg.flags & kFlagSeveralBlobs;
-      s.keyColouredClothes = seg.flags & (kFlagJoinedPieces | kFlagKeyLikeClothes);
-      s.cameApart = seg.flags & kFlagCameApart;
     }
-    std::vector<ViewFeatures> feats;
-    detector.detect(sil, &feats);
+    const std::vector<FrontEndView> front =
+        runFrontEnd(images, folder->cameras, &segmenters, detector);
     for (int v = 0; v < nViews; ++v) {
       const Camera& cam = folder->cameras[static_cast<size_t>(v)];
-      const Segmentation& seg = segs[static_cast<size_t>(v)];
-      const ViewFeatures& ft = feats[static_cast<size_t>(v)];
+      const Segmentation& seg = front[static_cast<size_t>(v)].segmentation;
+      const ViewFeatures& ft = front[static_cast<size_t>(v)].features;
       ViewEvaluation e;
       e.capture = captureName;
       e.view = cam.name;
@@ -345,8 +331,8 @@ std::vector<TargetCheck> targetChecks(const Summary& sum) {
     out.push_back({"extremities <= 2 px (mean)", ext.mean() <= 2.0, fixed(ext.mean(), 2) + " px"});
   }
   if (key.n) {
-    out.push_back({"armpits and crotch <= 3 px (mean)", key.mean() <= 3.0,
-                   fixed(key.mean(), 2) + " px"});
+    out.push_back(
+        {"armpits and crotch <= 3 px (mean)", key.mean() <= 3.0, fixed(key.mean(), 2) + " px"});
   }
   if (sum.partPixels) {
     const double acc = sum.partHits / sum.partPixels;
@@ -420,7 +406,10 @@ std::string formatEvaluation(const std::vector<ViewEvaluation>& rs) {
     const double target = isExtremity(l) ? 2.0 : 3.0;
     o << pad(a.n ? str(fixed(a.mean(), 2), " / ", fixed(a.max, 2), " (", a.n, ")") : "-", 20)
       << "mean <= " << fixed(target, 0) << " px "
-      << (a.n == 0 ? "" : a.mean() <= target ? "ok" : "FAIL") << "\n";
+      << (a.n == 0             ? ""
+          : a.mean() <= target ? "ok"
+                               : "FAIL")
+      << "\n";
   }
 
   // Parts.
@@ -506,8 +495,9 @@ std::string evaluationJsonLines(const std::vector<ViewEvaluation>& rs) {
       Json lm = Json::object();
       for (int k = 0; k < kLandmarkCount; ++k) {
         if (!r.evaluated[static_cast<size_t>(k)]) continue;
-        lm[toString(static_cast<Landmark>(k))] = {{"error_px", r.errorPx[static_cast<size_t>(k)]},
-                                                  {"estimated", r.estimated[static_cast<size_t>(k)]}};
+        lm[toString(static_cast<Landmark>(k))] = {
+            {"error_px", r.errorPx[static_cast<size_t>(k)]},
+            {"estimated", r.estimated[static_cast<size_t>(k)]}};
       }
       j["landmarks"] = lm;
       j["part_accuracy"] = r.partAccuracy;

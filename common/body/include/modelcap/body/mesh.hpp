@@ -81,6 +81,10 @@ std::optional<double> raycast(const TriMesh& mesh, const Eigen::Vector3d& origin
 // Wavefront OBJ with v/vt/vn (corner UVs if present, else vertex UVs). When `texturePng` is
 // given, also writes `<path without .obj>.mtl` referring to it (a file name next to the OBJ).
 Status writeObj(const std::string& path, const TriMesh& mesh, const std::string& texturePng = "");
+// Reads a Wavefront OBJ's geometry: `v` positions and `f` faces (v, v/vt, v//vn, v/vt/vn;
+// negative indices count back; polygons are split into fans). Texture coordinates, normals,
+// groups and materials are not read. Fails naming the file and line on anything malformed.
+Result<TriMesh> readObj(const std::string& path);
 // ASCII PLY with position, normal, uv (s,t) and segment label per vertex.
 Status writePly(const std::string& path, const TriMesh& mesh);
 

@@ -4,6 +4,9 @@
 
 #include <array>
 #include <opencv2/core.hpp>
+#include <vector>
+
+#include "modelcap/body/mesh.hpp"
 
 namespace modelcap {
 
@@ -34,5 +37,17 @@ LabelCounts countLabels(const cv::Mat& estimate, const cv::Mat& truth, const cv:
 // `pixels` gets their count.
 double labelAgreement(const cv::Mat& estimate, const cv::Mat& truth, const cv::Mat& where,
                       int* pixels = nullptr);
+
+// Peak signal-to-noise ratio (dB, peak 255) of two BGR images over the pixels set in `where`
+// (all three images one size); +inf when they are equal there, 0 when `where` is empty.
+double psnr(const cv::Mat& a, const cv::Mat& b, const cv::Mat& where);
+
+// Distances (metres) from `samples` points spread evenly over the area of `from` (a fixed
+// pseudo-random sequence, so the same meshes give the same figures) to the nearest point on
+// the surface of `to`.
+std::vector<double> surfaceDistances(const TriMesh& from, const TriMesh& to, int samples = 20000);
+
+// The p-quantile (0..1) of the values (linear between order statistics); 0 when empty.
+double quantile(std::vector<double> values, double p);
 
 }  // namespace modelcap

@@ -1,0 +1,55 @@
+// `modelcap avatar build` in one process: a capture folder's frame through the front end
+// (segmenter, feature detector) into the avatar builder, and the files it writes:
+//   OUT/avatar.binpb     the Avatar message (msgs/avatar.proto)
+//   OUT/texture.png      the atlas
+//   OUT/avatar.obj/.mtl  the rest-pose mesh, textured (v, vt, vn)
+//   OUT/preview.png      the captured views above, the avatar rendered from 8 directions below
+#pragma once
+
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "modelcap/avatar/builder.hpp"
+#include "modelcap/camera/camera.hpp"
+#include "modelcap/features/front_end.hpp"
+#include "modelcap/segment/segmenter.hpp"
+
+namespace modelcap {
+
+struct CaptureBuildOptions {
+  AvatarBuilderOptions builder;
+  SegmenterOptions segmenter;
+  int frame = 0;
+  std::vector<std::string> views;  // empty: every view of the calibration
+
+  Status validate() const;
+};
+
+struct CaptureBuild {
+  Avatar avatar;
+  AvatarBuildDetails details;
+  std::vector<Camera> cameras;  // of the folder (or the selection), calibration order
+  std::vector<cv::Mat> images;  // the frame's images
+  std::vector<FrontEndView> front;
+};
+
+// Reads frame `options.frame` of the capture folder, runs the front end on every view and
+// builds the avatar from the views with an orthogonal role (the others are held out and
+// only measured). Fails only when the folder cannot be read; a person the builder cannot
+// model gives a FAILED avatar with its reason.
+Result<CaptureBuild> buildAvatarFromCapture(const std::string& dir,
+                                            const CaptureBuildOptions& options,
+                                            AvatarBuilder* builder = nullptr);
+
+// The captured views in a row above the avatar rendered from 8 directions around it (lit,
+// textured), each tile `tileHeight` pixels tall.
+cv::Mat avatarPreview(const Avatar& avatar, const std::vector<cv::Mat>& captured,
+                      int tileHeight = 240);
+
+// Writes avatar.binpb, texture.png, avatar.obj + avatar.mtl and preview.png into `outDir`
+// (created when missing). A FAILED avatar writes avatar.binpb only.
+Status writeAvatarOutputs(const std::string& outDir, const Avatar& avatar,
+                          const std::vector<cv::Mat>& captured);
+
+}  // namespace modelcap

@@ -1,0 +1,122 @@
+#include "modelcap/avatar/avatar_capture.hpp"
+
+#include <filesystem>
+#include <opencv2/imgproc.hpp>
+
+#include "modelcap/camera/rigs.hpp"
+#include "modelcap/core/strings.hpp"
+#include "modelcap/studio/capture_folder.hpp"
+
+namespace modelcap {
+
+Status CaptureBuildOptions::validate() const {
+  if (frame < 0) return invalidArgument(str("frame ", frame, ": frames count from 0"));
+  MC_RETURN_IF_ERROR(builder.validate());
+  return segmenter.validate();
+}
+
+Result<CaptureBuild> buildAvatarFromCapture(const std::string& dir, const CaptureBuildOptions& o,
+                                            AvatarBuilder* builder) {
+  MC_RETURN_IF_ERROR(o.validate());
+  CaptureOpenOptions oo;
+  oo.views = o.views;
+  auto folder = openCaptureFolder(dir, oo);
+  if (!folder.isOk()) return folder.status();
+  if (o.frame >= folder->frames) {
+    return invalidArgument(
+        str(dir, ": has ", folder->frames, " frame(s); frame ", o.frame, " is past the end"));
+  }
+  CaptureBuild out;
+  out.cameras = folder->cameras;
+  for (size_t v = 0; v < out.cameras.size(); ++v) {
+    auto img = readCaptureImage(*folder, static_cast<int>(v), o.frame);
+    if (!img.isOk()) return img.status();
+    out.images.push_back(*img);
+  }
+  std::vector<Segmenter> segmenters;
+  for (size_t v = 0; v < out.cameras.size(); ++v) segmenters.emplace_back(o.segmenter);
+  const FeatureDetector detector(o.builder.features);
+  out.front = runFrontEnd(out.images, out.cameras, &segmenters, detector);
+  std::vector<AvatarInputView> inputs(out.cameras.size());
+  for (size_t v = 0; v < out.cameras.size(); ++v) {
+    inputs[v].camera = out.cameras[v];
+    inputs[v].image = out.images[v];
+    inputs[v].mask = out.front[v].segmentation.mask;
+    inputs[v].features = out.front[v].features;
+    if (out.front[v].segmentation.hasPerson())
+      inputs[v].keyColour = out.front[v].segmentation.keyColour;
+  }
+  std::unique_ptr<AvatarBuilder> local;
+  if (!builder) {
+    local = std::make_unique<AvatarBuilder>(o.builder);
+    builder = local.get();
+  }
+  out.avatar = builder->build(inputs, &out.details);
+  out.avatar.seq = static_cast<uint64_t>(o.frame);
+  return out;
+}
+
+cv::Mat avatarPreview(const Avatar& avatar, const std::vector<cv::Mat>& captured, int tileHeight) {
+  const int th = std::max(64, tileHeight);
+  const int tw = th * 3 / 4;
+  std::vector<cv::Mat> top;
+  for (const auto& c : captured) {
+    if (c.empty()) continue;
+    cv::Mat s;
+    cv::resize(c, s, cv::Size(std::max(1, c.cols * th / c.rows), th), 0, 0, cv::INTER_AREA);
+    top.push_back(s);
+  }
+  std::vector<cv::Mat> bottom;
+  if (avatar.built()) {
+    const Aabb box = boundingBox(avatar.mesh);
+    RigOptions rig;
+    rig.width = tw;
+    rig.height = th;
+    rig.distance = 4.0;
+    rig.aimHeight = 0.5 * (box.min.y() + box.max.y());
+    rig.verticalCoverage = 1.15 * std::max(box.size().y(), 0.5);
+    std::vector<Camera> cams = ring(8, rig);
+    const Eigen::Vector3d centre(0.5 * (box.min.x() + box.max.x()), 0,
+                                 0.5 * (box.min.z() + box.max.z()));
+    for (auto& c : cams) c.t = c.t - c.R * centre;  // ring around the avatar's own axis
+    const RenderMesh mesh = toRenderMesh(avatar.mesh, avatar.texture);
+    RenderOptions ro;
+    ro.background = cv::Vec3b(60, 60, 60);
+    applyAvatarLighting(avatar, &ro);
+    Renderer r;
+    RenderOutput out;
+    for (const auto& c : cams) {
+      if (r.render(mesh, c, ro, &out).isOk()) bottom.push_back(out.colour.clone());
+    }
+  }
+  auto row = [](const std::vector<cv::Mat>& tiles, int h) {
+    if (tiles.empty()) return cv::Mat(h, h, CV_8UC3, cv::Scalar(0, 0, 0));
+    cv::Mat r;
+    cv::hconcat(tiles, r);
+    return r;
+  };
+  cv::Mat a = row(top, th), b = row(bottom, th);
+  const int w = std::max(a.cols, b.cols);
+  cv::Mat sheet(2 * th + 24, w, CV_8UC3, cv::Scalar(30, 30, 30));
+  a.copyTo(sheet(cv::Rect(0, 0, a.cols, th)));
+  b.copyTo(sheet(cv::Rect(0, th, b.cols, th)));
+  const std::string caption =
+      str("avatar ", toString(avatar.status), ": ", avatar.reason.substr(0, 160));
+  cv::putText(sheet, caption, cv::Point(6, 2 * th + 17), cv::FONT_HERSHEY_SIMPLEX, 0.45,
+              cv::Scalar(230, 230, 230), 1, cv::LINE_AA);
+  return sheet;
+}
+
+Status writeAvatarOutputs(const std::string& outDir, const Avatar& avatar,
+                          const std::vector<cv::Mat>& captured) {
+  std::error_code ec;
+  std::filesystem::create_directories(outDir, ec);
+  if (ec) return invalidArgument(str(outDir, ": cannot create the folder (", ec.message(), ")"));
+  MC_RETURN_IF_ERROR(writeAvatarFile(outDir + "/avatar.binpb", avatar));
+  if (!avatar.built()) return Status::ok();
+  MC_RETURN_IF_ERROR(writePng(outDir + "/texture.png", avatar.texture));
+  MC_RETURN_IF_ERROR(writeObj(outDir + "/avatar.obj", avatar.mesh, "texture.png"));
+  return writePng(outDir + "/preview.png", avatarPreview(avatar, captured));
+}
+
+}  // namespace modelcap
