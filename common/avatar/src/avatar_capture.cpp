@@ -58,7 +58,7 @@ Result<CaptureBuild> buildAvatarFromCapture(const std::string& dir, const Captur
 
 cv::Mat avatarPreview(const Avatar& avatar, const std::vector<cv::Mat>& captured, int tileHeight) {
   const int th = std::max(64, tileHeight);
-  const int tw = th * 3 / 4;
+  const int tw = th * 4 / 3;  // the renders as wide as a 4:3 camera tile
   std::vector<cv::Mat> top;
   for (const auto& c : captured) {
     if (c.empty()) continue;

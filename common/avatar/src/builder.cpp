@@ -343,6 +343,15 @@ Avatar AvatarBuilder::build(const std::vector<AvatarInputView>& inputs,
   for (size_t i : used) {
     const ViewFeatures& f = inputs[i].features;
     const bool side = isSideRole(f.role);
+    if (f.flags & kFeatureInPieces) {
+      avatar.flags |= kAvatarFeaturesPartial;
+      return fail(str("In the ", toString(f.role),
+                      " view the person fell into pieces against the "
+                      "screen, so the silhouette is only the largest piece (",
+                      f.reason,
+                      "): wear clothes without the screen's colour and keep the limbs joined to "
+                      "the body in the image."));
+    }
     if (!side && (f.flags & kFeatureNoArmpitGap)) {
       avatar.flags |= kAvatarArmsOnBody;
       return fail(str("An arm touches the body in the ", toString(f.role),
@@ -490,6 +499,10 @@ Avatar AvatarBuilder::build(const std::vector<AvatarInputView>& inputs,
     const cv::Mat& labels = dv.modelFeatures.labels;
     const Vector3d axis = cam.viewDirection();
     const Matrix3d P = Matrix3d::Identity() - axis * axis.transpose();
+    Vector3d across = cam.R.row(0).transpose();  // the image's x axis, in the world
+    across.y() = 0;
+    across.normalize();
+    const Matrix3d Pdepth = across * across.transpose();
     for (int v = 0; v < nv; ++v) {
       const Vector3d& x = gm.positions[static_cast<size_t>(v)];
       const Camera::Projection pr = cam.project(x);
@@ -520,13 +533,17 @@ Avatar AvatarBuilder::build(const std::vector<AvatarInputView>& inputs,
       const auto target = map.map(pr.pixel);
       if (!target) continue;
       const Vector3d moved = backProject(cam, *target, pr.depth);
-      const Vector3d d = P * (moved - x);
-      problem.weight[static_cast<size_t>(v)] += P;
+      // A side view's near arm lies on the body, its label carried over from the front view:
+      // it tells the arm's depth (across the image), not its height.
+      const bool depthOnly = side && (part == BodyPart::kLeftArm || part == BodyPart::kRightArm);
+      const Matrix3d& Pv = depthOnly ? Pdepth : P;
+      const Vector3d d = Pv * (moved - x);
+      problem.weight[static_cast<size_t>(v)] += Pv;
       problem.rhs[static_cast<size_t>(v)] += d;
       ++dv.constrainedVertices;
       uint8_t& bits = det.constrainedAxes[static_cast<size_t>(v)];
       for (int a = 0; a < 3; ++a) {
-        if (P(a, a) > 0.5) bits |= static_cast<uint8_t>(1u << a);
+        if (Pv(a, a) > 0.5) bits |= static_cast<uint8_t>(1u << a);
       }
     }
   }
@@ -588,7 +605,7 @@ Avatar AvatarBuilder::build(const std::vector<AvatarInputView>& inputs,
   if (options_.refine) {
     std::vector<RefineView> rv;
     for (size_t i : used) rv.push_back({&inputs[i].camera, inputs[i].mask});
-    refineToSilhouettes(&mesh, rv, options_.refineOptions, &det.refine);
+    refineToSilhouettes(&mesh, rv, options_.refineOptions, &det.refine, &gm);
     avatar.refined = true;
   }
 

@@ -142,8 +142,10 @@ PartSlices slicePart(const cv::Mat& labels, BodyPart part, const PartLimits& lim
       p.valid[k] = 1;
     }
     if (isArm(part)) {
-      p.sMin = rowMin - 0.5;
-      p.sMax = rowMax + 0.5;
+      // A side view's near arm lies on the body: its label is the front view's arm carried
+      // over, not a measure of its length. Its rows map as the whole body's do.
+      p.sMin = limits.headTopY;
+      p.sMax = limits.soleY;
     } else {
       std::tie(p.sMin, p.sMax) = rowLimits(part, limits);
     }
@@ -271,6 +273,17 @@ ViewPartMaps buildViewPartMaps(const ViewFeatures& model, const ViewFeatures& da
     const bool acrossAxis = isArm(part) && !side;
     m.model = slicePart(model.labels, part, model.limits, acrossAxis, o);
     m.data = slicePart(data.labels, part, data.limits, acrossAxis, o);
+    if (side && isArm(part) && m.valid()) {
+      // The near arm of a side view is laid along the body from the front view's arm; where
+      // the detector could not follow it (a coat, a sleeve on the torso) its label covers a
+      // fraction of the arm's rows, and the map would move the whole arm by its error.
+      const double scale = (data.limits.soleY - data.limits.headTopY) /
+                           std::max(model.limits.soleY - model.limits.headTopY, 1.0);
+      const double want = static_cast<double>(m.model.valid.size()) * scale;
+      if (static_cast<double>(m.data.valid.size()) < o.minSideArmCoverage * want) {
+        m.data.present = false;
+      }
+    }
   }
   return v;
 }

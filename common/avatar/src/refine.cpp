@@ -73,13 +73,14 @@ std::vector<std::vector<int>> vertexNeighbours(const TriMesh& mesh) {
 }
 
 void refineToSilhouettes(TriMesh* mesh, const std::vector<RefineView>& views,
-                         const RefineOptions& o, RefineReport* report) {
+                         const RefineOptions& o, RefineReport* report, const TriMesh* reference) {
   MC_CHECK(o.validate().isOk(), o.validate().message());
   if (views.empty() || o.iterations == 0) return;
   const auto neighbours = vertexNeighbours(*mesh);
   const int nv = mesh->numVertices();
   std::vector<cv::Mat> target;
   for (const auto& v : views) target.push_back(signedDistance(v.mask));
+  const std::vector<Vector3d> start = reference ? reference->positions : mesh->positions;
   Renderer renderer;
   RenderOutput out;
   RenderOptions ro;
@@ -134,9 +135,35 @@ void refineToSilhouettes(TriMesh* mesh, const std::vector<RefineView>& views,
     for (auto& s : offset) s.setZero();
     internal::solveSmoothField<1>(neighbours, problem, o.smoothness, o.solverIterations, 1e-6,
                                   &offset);
-    for (int v = 0; v < nv; ++v) {
-      const double s = std::clamp(offset[static_cast<size_t>(v)](0), -o.maxStep_m, o.maxStep_m);
-      mesh->positions[static_cast<size_t>(v)] += s * mesh->normals[static_cast<size_t>(v)];
+    // The step, halved around any triangle it would turn over from the reference (then left
+    // out there), so refining never folds the surface.
+    const std::vector<Vector3d> before = mesh->positions;
+    std::vector<double> scale(static_cast<size_t>(nv), 1.0);
+    for (int attempt = 0; attempt < 5; ++attempt) {
+      for (int v = 0; v < nv; ++v) {
+        const size_t k = static_cast<size_t>(v);
+        const double s = std::clamp(offset[k](0), -o.maxStep_m, o.maxStep_m) * scale[k];
+        mesh->positions[k] = before[k] + s * mesh->normals[k];
+      }
+      bool folded = false;
+      for (const auto& t : mesh->triangles) {
+        auto normal = [&](const std::vector<Vector3d>& p) {
+          return (p[static_cast<size_t>(t[1])] - p[static_cast<size_t>(t[0])])
+              .cross(p[static_cast<size_t>(t[2])] - p[static_cast<size_t>(t[0])]);
+        };
+        const Vector3d ref = normal(start);
+        // Only what this step turns over (a triangle already turned over stays as it is).
+        if (ref.dot(normal(mesh->positions)) > 0 || ref.dot(normal(before)) <= 0) continue;
+        folded = true;
+        const double f = attempt >= 3 ? 0.0 : 0.5;
+        for (int c = 0; c < 3; ++c) {
+          const size_t k = static_cast<size_t>(t[c]);
+          scale[k] *= f;
+          for (int u : neighbours[k]) scale[static_cast<size_t>(u)] *= f;
+        }
+      }
+      if (!folded) break;
+      if (attempt == 4) mesh->positions = before;
     }
   }
   computeNormals(mesh);

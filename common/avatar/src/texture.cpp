@@ -179,6 +179,8 @@ struct SurfaceBuffer {
   int size = 0;
   std::vector<Vector3d> point, normal;
   std::vector<uint8_t> covered, inChart;
+  std::vector<int> triangle;                 // the triangle behind the texel
+  std::vector<Eigen::Vector3f> barycentric;  // and where in it
 };
 
 SurfaceBuffer rasterizeSurface(const TriMesh& mesh, int S) {
@@ -189,6 +191,8 @@ SurfaceBuffer rasterizeSurface(const TriMesh& mesh, int S) {
   b.normal.assign(n, Vector3d::Zero());
   b.covered.assign(n, 0);
   b.inChart.assign(n, 0);
+  b.triangle.assign(n, -1);
+  b.barycentric.assign(n, Eigen::Vector3f::Zero());
   std::vector<Vector3d> normals = mesh.normals;
   if (normals.size() != mesh.positions.size()) {
     TriMesh copy = mesh;
@@ -244,6 +248,9 @@ SurfaceBuffer rasterizeSurface(const TriMesh& mesh, int S) {
         b.point[i] = (w0 * *p[0] + w1 * *p[1] + w2 * *p[2]) / ws;
         b.normal[i] = (w0 * *nn[0] + w1 * *nn[1] + w2 * *nn[2]).normalized();
         b.covered[i] = 1;
+        b.triangle[i] = static_cast<int>(t);
+        b.barycentric[i] = Eigen::Vector3f(static_cast<float>(w0 / ws), static_cast<float>(w1 / ws),
+                                           static_cast<float>(w2 / ws));
         if (inside) b.inChart[i] = 1;
       }
     }
@@ -253,7 +260,8 @@ SurfaceBuffer rasterizeSurface(const TriMesh& mesh, int S) {
 
 struct Sample {
   cv::Vec3f colour;
-  double weight = 0;
+  double weight = 0;     // for blending: cos^cosPower x the rim and occlusion ramps
+  double fitWeight = 0;  // for the lighting fit: cos^2 x the ramps
   Vector3d normalInCamera;
 };
 
@@ -270,10 +278,13 @@ bool sampleView(const PreparedView& view, const Vector3d& centre, const Vector3d
   if (!view.mask.at<uint8_t>(py, px)) return false;
   const float z = view.depth.empty() ? 0.f : view.depth.at<float>(py, px);
   if (z > 0 && pr.depth > z + o.visibilityTolerance_m) return false;
-  double w = c * c * ramp(view.rimDistance.at<float>(py, px), o.rimMarginPx, o.rimRampPx);
-  if (!view.edgeDistance.empty())
-    w *= ramp(view.edgeDistance.at<float>(py, px), 0.5, o.occlusionRampPx);
+  double ramps = ramp(view.rimDistance.at<float>(py, px), o.rimMarginPx, o.rimRampPx);
+  if (!view.edgeDistance.empty()) {
+    ramps *= ramp(view.edgeDistance.at<float>(py, px), 0.5, o.occlusionRampPx);
+  }
+  const double w = std::pow(c, o.cosPower) * ramps;
   if (w <= 1e-6) return false;
+  out->fitWeight = c * c * ramps;
   out->colour = bilinear(view.image, pr.pixel.x(), pr.pixel.y());
   out->weight = w;
   out->normalInCamera = view.camera->R * n;
@@ -401,9 +412,9 @@ cv::Mat bakeTexture(const TriMesh& mesh, const std::vector<TextureView>& views,
         for (size_t v = 0; v < pv.size() && q.logI.size() < 8; ++v) {
           if (!sampleView(pv[v], centres[v], surf.point[i], surf.normal[i], o, &smp)) continue;
           const double grey = (smp.colour[0] + smp.colour[1] + smp.colour[2]) / 3.0;
-          if (grey < 12 || grey > 250 || smp.weight < 0.05) continue;
+          if (grey < 12 || grey > 250 || smp.fitWeight < 0.05) continue;
           q.logI.push_back(std::log(grey));
-          q.w.push_back(smp.weight);
+          q.w.push_back(smp.fitWeight);
           q.n.push_back(smp.normalInCamera);
         }
         if (q.logI.size() >= 2) pts.push_back(std::move(q));
@@ -432,8 +443,9 @@ cv::Mat bakeTexture(const TriMesh& mesh, const std::vector<TextureView>& views,
     }
   }
 
-  cv::Mat atlas(S, S, CV_8UC3, cv::Scalar(128, 128, 128));
-  cv::Mat valid(S, S, CV_8U, cv::Scalar(0));
+  // Every texel's blend of the views, and its confidence (the sum of the views' weights).
+  std::vector<cv::Vec3f> colour(nTex, cv::Vec3f(0, 0, 0));
+  std::vector<float> confidence(nTex, 0.f);
   Sample smp;
   for (size_t i = 0; i < nTex; ++i) {
     if (!surf.covered[i]) continue;
@@ -448,13 +460,76 @@ cv::Mat bakeTexture(const TriMesh& mesh, const std::vector<TextureView>& views,
       wsum += smp.weight;
     }
     if (wsum <= 0) continue;
-    const cv::Vec3f col = sum / static_cast<float>(wsum);
+    colour[i] = sum / static_cast<float>(wsum);
+    confidence[i] = static_cast<float>(wsum);
+  }
+  // The surface's own colour at every vertex (from the confident texels around it), spread
+  // over the mesh to the vertices no view saw: what hidden or grazing texels fall back on,
+  // so a hidden armpit takes the colour of the skin around it, not of its atlas neighbour.
+  const size_t nv = mesh.positions.size();
+  std::vector<cv::Vec3f> vcol(nv, cv::Vec3f(0, 0, 0));
+  std::vector<float> vw(nv, 0.f);
+  for (size_t i = 0; i < nTex; ++i) {
+    if (confidence[i] < o.minConfidence || surf.triangle[i] < 0) continue;
+    const Eigen::Vector3i& tri = mesh.triangles[static_cast<size_t>(surf.triangle[i])];
+    for (int k = 0; k < 3; ++k) {
+      const float w = surf.barycentric[i][k];
+      vcol[static_cast<size_t>(tri[k])] += colour[i] * w;
+      vw[static_cast<size_t>(tri[k])] += w;
+    }
+  }
+  {
+    std::vector<std::vector<int>> nb(nv);
+    for (const auto& t : mesh.triangles) {
+      for (int k = 0; k < 3; ++k) {
+        nb[static_cast<size_t>(t[k])].push_back(t[(k + 1) % 3]);
+        nb[static_cast<size_t>(t[k])].push_back(t[(k + 2) % 3]);
+      }
+    }
+    std::vector<uint8_t> known(nv, 0);
+    for (size_t v = 0; v < nv; ++v) {
+      if (vw[v] > 0) {
+        vcol[v] /= vw[v];
+        known[v] = 1;
+      }
+    }
+    // Rings of unknown vertices take the mean of their known neighbours, outwards.
+    for (bool grew = true; grew;) {
+      grew = false;
+      std::vector<uint8_t> next = known;
+      for (size_t v = 0; v < nv; ++v) {
+        if (known[v]) continue;
+        cv::Vec3f sum(0, 0, 0);
+        int n = 0;
+        for (int u : nb[v]) {
+          if (!known[static_cast<size_t>(u)]) continue;
+          sum += vcol[static_cast<size_t>(u)];
+          ++n;
+        }
+        if (n == 0) continue;
+        vcol[v] = sum / static_cast<float>(n);
+        next[v] = 1;
+        grew = true;
+      }
+      known = std::move(next);
+    }
+  }
+  cv::Mat atlas(S, S, CV_8UC3, cv::Scalar(128, 128, 128));
+  cv::Mat valid(S, S, CV_8U, cv::Scalar(0));
+  for (size_t i = 0; i < nTex; ++i) {
+    if (!surf.covered[i] || surf.triangle[i] < 0) continue;
+    const Eigen::Vector3i& tri = mesh.triangles[static_cast<size_t>(surf.triangle[i])];
+    cv::Vec3f fallback(0, 0, 0);
+    for (int k = 0; k < 3; ++k)
+      fallback += vcol[static_cast<size_t>(tri[k])] * surf.barycentric[i][k];
+    const float a = std::min(1.f, confidence[i] / static_cast<float>(o.minConfidence));
+    const cv::Vec3f col = colour[i] * a + fallback * (1 - a);
     const int y = static_cast<int>(i / static_cast<size_t>(S)),
               x = static_cast<int>(i % static_cast<size_t>(S));
     atlas.at<cv::Vec3b>(y, x) =
         cv::Vec3b(cv::saturate_cast<uchar>(col[0]), cv::saturate_cast<uchar>(col[1]),
                   cv::saturate_cast<uchar>(col[2]));
-    valid.at<uint8_t>(y, x) = 255;
+    if (confidence[i] > 0) valid.at<uint8_t>(y, x) = 255;
   }
   if (report) {
     size_t charts = 0, seen = 0;
@@ -469,7 +544,15 @@ cv::Mat bakeTexture(const TriMesh& mesh, const std::vector<TextureView>& views,
     report->lighting = lighting;
     report->lightingSamples = lightingSamples;
   }
-  pullPushFill(&atlas, valid);
+  // The space between the charts, from the charts' edges (filtering never reaches a grey
+  // gutter).
+  cv::Mat covered(S, S, CV_8U, cv::Scalar(0));
+  for (size_t i = 0; i < nTex; ++i) {
+    if (surf.covered[i])
+      covered.at<uint8_t>(static_cast<int>(i / static_cast<size_t>(S)),
+                          static_cast<int>(i % static_cast<size_t>(S))) = 255;
+  }
+  pullPushFill(&atlas, covered);
   return atlas;
 }
 

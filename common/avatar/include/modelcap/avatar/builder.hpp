@@ -71,7 +71,7 @@ struct AvatarBuilderOptions {
   int solverIterations = 400;  // conjugate gradient, displacement field
   // Rounds of fold repair: the vertices around turned-over triangles have their estimates'
   // weight multiplied by foldRepairWeight and the field is solved again.
-  int foldRepairRounds = 3;
+  int foldRepairRounds = 5;
   double foldRepairWeight = 0.1;
   double solverTolerance = 1e-7;  // relative residual
   // A vertex is visible in a view when it lies within this of the model's depth buffer there.

@@ -9,7 +9,9 @@
 // arm's pixels, pointing from the shoulder to the hand), in side views along rows.
 // Axial limits: head [head top, neck], shoulders [neck, armpits], torso [armpits, crotch],
 // legs [crotch, soles] (BodyFeatures' limits, which side views take from the front view),
-// arms the extent of their pixels along the axis.
+// arms in front and back views the extent of their pixels along the axis; in side views the
+// near arm lies on the body and its label is the front view's arm carried over, so its rows
+// map as the whole body's do [head top, soles] (and the builder takes only its depth).
 // Several runs on one slice: a slice's limits are the outermost pixels of the part on it, so
 // a torso slice in a side view that the near arm cuts in two still spans chest to back, and a
 // hand's fingers count as one run with the gaps between them.
@@ -58,6 +60,9 @@ struct PartMapOptions {
   // A model pixel further than this outside its part's slice (a hidden vertex whose own part
   // does not reach its pixel) has no answer, pixels: the map is not extrapolated.
   double maxOutsidePx = 2.0;
+  // A side view's near arm whose label spans fewer rows than this share of the model's arm
+  // (scaled to the person) is not used: the detector could not lay it along the body.
+  double minSideArmCoverage = 0.6;
 };
 
 // One part's map from model to data pixels.

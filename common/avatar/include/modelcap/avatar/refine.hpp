@@ -47,9 +47,11 @@ struct RefineReport {
   std::vector<int> rimVertices;         // per iteration
 };
 
-// Moves `mesh`'s positions (normals recomputed) towards the silhouettes.
+// Moves `mesh`'s positions (normals recomputed) towards the silhouettes. No triangle turns
+// over from its orientation in `reference` (same topology; default: the mesh as given).
 void refineToSilhouettes(TriMesh* mesh, const std::vector<RefineView>& views,
-                         const RefineOptions& options = {}, RefineReport* report = nullptr);
+                         const RefineOptions& options = {}, RefineReport* report = nullptr,
+                         const TriMesh* reference = nullptr);
 
 // The mesh's vertex adjacency (each vertex's neighbours, sorted, no duplicates).
 std::vector<std::vector<int>> vertexNeighbours(const TriMesh& mesh);

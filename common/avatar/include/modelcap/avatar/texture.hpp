@@ -8,9 +8,11 @@
 // in) contributes its colour, weighted by how squarely it sees the surface (cos^2 of the
 // angle between the normal and the view ray) and by the distance from the silhouette's rim
 // and from occluding edges, so neighbouring views blend without seams. The rim band is
-// despilled first (the key's dominant channel limited to the others). Texels no view sees,
-// and the space between charts, are filled from their neighbours by pull-push, so there is
-// no hole and no dark seam when the atlas is filtered.
+// despilled first (the key's dominant channel limited to the others). Texels no view sees
+// confidently (hidden, grazing, near rims) take the colour of the surface around them: each
+// vertex's colour from its confident texels, spread over the mesh to the vertices no view
+// saw. The space between the charts is filled from their edges by pull-push, so filtering the
+// atlas never mixes in a grey gutter.
 //
 // Lighting: lamps beside the cameras (the synthetic studio's, and many real rigs') light
 // every view differently: a surface facing between two cameras is dimmer in both than in a
@@ -52,14 +54,20 @@ struct TextureOptions {
   int size = 1024;  // atlas width and height, texels (power of two, 64..8192)
   // Samples closer than this to the silhouette's rim are not used, pixels; the weight then
   // rises to full over `rimRampPx`.
-  double rimMarginPx = 1.5;
+  double rimMarginPx = 2.5;
   double rimRampPx = 2.5;
   // A surface point is seen when it is within this of the avatar's depth there, metres;
   // pixels within `occlusionRampPx` of a depth step weigh less.
   double visibilityTolerance_m = 0.02;
   double occlusionRampPx = 3.0;
-  // Views seeing the surface at more than acos(minCos) from its normal are not used.
+  // Views seeing the surface at more than acos(minCos) from its normal are not used; a view's
+  // weight is cos^cosPower of that angle (higher: narrower blends between views, less
+  // ghosting where the surface is off by a little).
   double minCos = 0.15;
+  double cosPower = 4.0;
+  // A texel whose views weigh less than this in all (grazing, or near rims) leans towards the
+  // surface colour around it (the vertices' colours, spread over the mesh to what no view saw).
+  double minConfidence = 0.1;
   double despillBandPx = 4;  // band inside the rim that is despilled, pixels (0: none)
   // Estimate the lighting and store the albedo (see above); off: colours as seen.
   bool delight = true;
