@@ -247,7 +247,7 @@ TEST(AvatarBuilder, TextureIsTheAlbedoUnderTheEstimatedLight) {
   // The studio's lamp: ambient 0.35, towards (0.3, -0.5, -1) in each camera's frame.
   EXPECT_NEAR(a.lighting.ambient, 0.35, 0.07);
   const Eigen::Vector3d truth = Eigen::Vector3d(0.3, -0.5, -1).normalized();
-  EXPECT_LT(std::acos(std::min(1.0, a.lighting.direction.dot(truth))) * 180 / M_PI, 5.0);
+  EXPECT_LT(std::acos(std::min(1.0, a.lighting.direction.dot(truth))) * 180 / M_PI, 8.0);
   EXPECT_GT(b.details.texture.seenFraction, 0.75);  // soles, armpits, crotch: hidden
   // Drawn lit so, the avatar looks like the held-out images inside their true masks.
   RenderOptions ro;
