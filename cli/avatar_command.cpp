@@ -3,7 +3,10 @@
 #include <memory>
 
 #include "commands.hpp"
+#include "image.pb.h"
 #include "modelcap/avatar/avatar_capture.hpp"
+#include "modelcap/bag/reader.hpp"
+#include "modelcap/camera_node/camera_node.hpp"
 #include "modelcap/core/strings.hpp"
 
 namespace modelcap::cli {
@@ -61,6 +64,67 @@ int runBuild(const BuildArgs& a) {
   return av.built() ? 0 : 4;
 }
 
+struct ExtractArgs {
+  std::string bag;
+  std::string out;
+  std::string topic = "/avatar";
+  std::string images;
+};
+
+// The last Avatar on `topic` of a bag (a recording of the avatar-builder), and the first
+// frame set's camera images of another bag for the preview.
+int runExtract(const ExtractArgs& a) {
+  auto reader = bag::McapReader::open(a.bag);
+  if (!reader) return fail(reader.status().message());
+  bag::ReadFilter filter;
+  filter.topics = {a.topic};
+  std::string payload;
+  std::string type;
+  Status s = (*reader)->forEach(filter, [&](const bag::MessageView& m) {
+    type = m.schema ? m.schema->name : "";
+    payload = m.message.data;
+    return true;
+  });
+  if (!s.isOk()) return fail(s.message());
+  if (payload.empty())
+    return fail(str(a.bag, ": no message on ", a.topic, " (see 'modelcap bag info')"));
+  if (type != "modelcap.msgs.Avatar") {
+    return fail(str(a.bag, ": ", a.topic, " carries ", type.empty() ? "no schema" : type,
+                    ", not modelcap.msgs.Avatar"));
+  }
+  msgs::Avatar msg;
+  if (!msg.ParseFromString(payload))
+    return fail(str(a.bag, ": the last ", a.topic, " message does not parse"));
+  auto avatar = fromMessage(msg);
+  if (!avatar) return fail(str(a.bag, ": ", avatar.status().message()));
+  std::vector<cv::Mat> captured;
+  if (!a.images.empty()) {
+    auto imgs = bag::McapReader::open(a.images);
+    if (!imgs) return fail(imgs.status().message());
+    std::map<std::string, cv::Mat> byTopic;
+    std::vector<std::string> order;
+    s = (*imgs)->forEach({}, [&](const bag::MessageView& m) {
+      if (!m.schema || m.schema->name != "modelcap.msgs.Image" || !m.channel) return true;
+      const std::string& t = m.channel->topic;
+      if (byTopic.count(t) || !startsWith(t, "/camera/") || !endsWith(t, "/image")) return true;
+      msgs::Image im;
+      if (!im.ParseFromString(m.message.data) || im.header().seq() != 0) return true;
+      auto bgr = fromImageMsg(im);
+      if (!bgr) return true;
+      byTopic[t] = *bgr;
+      order.push_back(t);
+      return true;
+    });
+    if (!s.isOk()) return fail(s.message());
+    for (const auto& t : order) captured.push_back(byTopic[t]);
+  }
+  if (auto w = writeAvatarOutputs(a.out, *avatar, captured); !w.isOk()) return fail(w.message());
+  std::printf("avatar %s: %s\n", toString(avatar->status), avatar->reason.c_str());
+  std::printf("wrote %s/avatar.binpb%s\n", a.out.c_str(),
+              avatar->built() ? ", texture.png, avatar.obj, avatar.mtl, preview.png" : "");
+  return avatar->built() ? 0 : 4;
+}
+
 }  // namespace
 
 void addAvatarCommand(CLI::App& app, Globals& /*g*/, Runner& run) {
@@ -87,6 +151,20 @@ void addAvatarCommand(CLI::App& app, Globals& /*g*/, Runner& run) {
   build->add_option("--texture-size", a->textureSize, "Atlas size, texels (power of two)")
       ->capture_default_str();
   build->callback([a, &run] { run = [a] { return runBuild(*a); }; });
+
+  auto e = std::make_shared<ExtractArgs>();
+  auto* extract = avatar->add_subcommand(
+      "extract",
+      "Take the last avatar of a recording (the avatar-builder's /avatar) and write the files "
+      "'avatar build' writes; --images takes the preview's captured views from a camera bag");
+  extract->add_option("bag", e->bag, "MCAP bag with the avatar")
+      ->required()
+      ->check(CLI::ExistingFile);
+  extract->add_option("--out", e->out, "Output folder (created)")->required();
+  extract->add_option("--topic", e->topic, "Topic of the avatar")->capture_default_str();
+  extract->add_option("--images", e->images, "MCAP bag with /camera/<view>/image for the preview")
+      ->check(CLI::ExistingFile);
+  extract->callback([e, &run] { run = [e] { return runExtract(*e); }; });
 }
 
 }  // namespace modelcap::cli

@@ -67,3 +67,17 @@ grep '^run ' "$work/segment.log"
 say "overlays: silhouette border chain coloured by part, landmarks, part limits, body parts"
 "$bin/modelcap-feature-overlay" bags/studio_still.mcap "$seg_out/segment.mcap" --out "$seg_out"
 echo "open $(cd "$seg_out" && pwd)/sheet_000000.png (all views) or <view>_000000.png"
+
+# The avatar (launch/avatar_nodes.yaml: segmenter -> feature-detector -> avatar-builder) of the
+# same capture, in lock-step replay, then its files and a preview picture.
+av_out="$build/demo/avatar"
+say "avatar: bags/studio_still.mcap -> segmenter -> feature-detector -> avatar-builder (modelcap bag replay)"
+rm -rf "$av_out"
+mkdir -p "$av_out"
+"$bin/modelcap" bag replay launch/avatar_nodes.yaml bags/studio_still.mcap \
+  --play "${play[@]}" --record /avatar --out "$av_out/avatar.mcap" \
+  >"$work/avatar.log" 2>&1 || { cat "$work/avatar.log"; exit 1; }
+grep '^run ' "$work/avatar.log"
+"$bin/modelcap" avatar extract "$av_out/avatar.mcap" --images bags/studio_still.mcap --out "$av_out"
+echo "open $(cd "$av_out" && pwd)/preview.png (the captured views above, the avatar from 8 directions below);"
+echo "avatar.obj + avatar.mtl + texture.png open in any mesh viewer (Blender, MeshLab)"

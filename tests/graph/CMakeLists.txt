@@ -11,6 +11,7 @@ endif()
 
 modelcap_bench(NAME bench_graph SOURCES bench_graph.cpp DEPS modelcap_graph)
 modelcap_test(NAME test_lockstep SOURCES test_lockstep.cpp DEPS modelcap_graph)
+modelcap_test(NAME test_frame_sync SOURCES test_frame_sync.cpp DEPS modelcap_graph)
 # Two network namespaces joined by a veth pair (root only; skips without the privileges).
 modelcap_test(NAME test_graph_netns SOURCES test_graph_netns.cpp DEPS modelcap_graph TIMEOUT 180)
 if(MODELCAP_BUILD_TESTS)

@@ -61,10 +61,15 @@ cv::Mat avatarPreview(const Avatar& avatar, const std::vector<cv::Mat>& captured
   const int tw = th * 4 / 3;  // the renders as wide as a 4:3 camera tile
   std::vector<cv::Mat> top;
   for (const auto& c : captured) {
-    if (c.empty()) continue;
-    cv::Mat s;
+    if (c.empty() || (c.type() != CV_8UC3 && c.type() != CV_8UC1)) continue;
+    cv::Mat s, bgr;
     cv::resize(c, s, cv::Size(std::max(1, c.cols * th / c.rows), th), 0, 0, cv::INTER_AREA);
-    top.push_back(s);
+    if (s.type() == CV_8UC1) {
+      cv::cvtColor(s, bgr, cv::COLOR_GRAY2BGR);
+    } else {
+      bgr = s;
+    }
+    top.push_back(bgr);
   }
   std::vector<cv::Mat> bottom;
   if (avatar.built()) {
