@@ -3,8 +3,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include <Eigen/Eigenvalues>
-
 namespace modelcap {
 namespace {
 
@@ -96,26 +94,19 @@ PartSlices slicePart(const cv::Mat& labels, BodyPart part, const PartLimits& lim
   PartSlices p;
   if (labels.empty() || labels.type() != CV_8U) return p;
   const uint8_t want = static_cast<uint8_t>(part);
-  // The part's pixels: count, centroid, second moments, row extent.
-  double n = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
-  int rowMin = labels.rows, rowMax = -1;
+  // The part's pixels: count and row extent.
+  int count0 = 0, rowMin = labels.rows, rowMax = -1;
   for (int y = 0; y < labels.rows; ++y) {
     const uint8_t* l = labels.ptr<uint8_t>(y);
     for (int x = 0; x < labels.cols; ++x) {
       if (l[x] != want) continue;
-      n += 1;
-      sx += x;
-      sy += y;
-      sxx += static_cast<double>(x) * x;
-      syy += static_cast<double>(y) * y;
-      sxy += static_cast<double>(x) * y;
+      ++count0;
       rowMin = std::min(rowMin, y);
       rowMax = std::max(rowMax, y);
     }
   }
-  if (n < 4) return p;
+  if (count0 < 4) return p;
   p.present = true;
-  const Eigen::Vector2d centroid(sx / n, sy / n);
 
   if (!sliceAcrossAxis) {
     // Rows: s = row, b = column.
@@ -154,15 +145,14 @@ PartSlices slicePart(const cv::Mat& labels, BodyPart part, const PartLimits& lim
   }
 
   // Across the principal axis of the part's pixels, oriented away from the body's column
-  // (from the shoulder towards the hand).
-  Eigen::Matrix2d cov;
-  cov << sxx / n - centroid.x() * centroid.x(), sxy / n - centroid.x() * centroid.y(),
-      sxy / n - centroid.x() * centroid.y(), syy / n - centroid.y() * centroid.y();
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(cov);
-  Eigen::Vector2d axis = eig.eigenvectors().col(1).normalized();
-  // Left arm in a front view lies on the image right of the body: both arms point away
-  // from the image column of the limits' body centre, which `limits` does not carry; the
-  // part's own centroid against the mean column of the image's person is used instead.
+  // (from the shoulder towards the hand): the arm's centroid against the mean column of the
+  // other parts of the person.
+  cv::Point2d c;
+  const cv::Point2d a =
+      partAxis(labels, part, cv::Point2d(1, 0), cv::Rect(0, 0, labels.cols, labels.rows), &c);
+  if (count0 < 10) c = cv::Point2d(labels.cols / 2.0, labels.rows / 2.0);
+  const Eigen::Vector2d centroid(c.x, c.y);
+  Eigen::Vector2d axis(a.x, a.y);
   {
     double pc = 0, pn = 0;
     for (int y = 0; y < labels.rows; y += 2) {

@@ -22,14 +22,6 @@ namespace {
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
-std::string fixed(double v, int digits) {
-  std::ostringstream o;
-  o.setf(std::ios::fixed);
-  o.precision(digits);
-  o << v;
-  return o.str();
-}
-
 // The true joint centres of `frame`: joints.jsonl's line for it, else skeleton.json (rest).
 // `rest` tells whether they equal the rest skeleton (the subject mesh is in the rest pose).
 Result<std::map<std::string, Eigen::Vector3d>> readTrueJoints(const std::string& dir, int frame,
@@ -228,19 +220,19 @@ std::string formatAvatarEvaluation(const AvatarEvaluation& e) {
     name.resize(std::max<size_t>(name.size(), 9), ' ');
     std::string role = v.role.empty() ? "-" : v.role;
     role.resize(std::max<size_t>(role.size(), 7), ' ');
-    o << name << " " << role << " " << (v.used ? "yes " : "no  ") << "  " << fixed(v.iou, 4)
-      << (v.iouAgainstTruth ? " " : "*") << "  " << (v.hasPsnr ? fixed(v.psnrDb, 2) : "-   ")
-      << "    " << (v.hasPsnr ? fixed(v.interiorPsnrDb, 2) : "-") << "\n";
+    o << name << " " << role << " " << (v.used ? "yes " : "no  ") << "  " << toFixed(v.iou, 4)
+      << (v.iouAgainstTruth ? " " : "*") << "  " << (v.hasPsnr ? toFixed(v.psnrDb, 2) : "-   ")
+      << "    " << (v.hasPsnr ? toFixed(v.interiorPsnrDb, 2) : "-") << "\n";
   }
   auto line = [&](const char* what, bool used) {
     bool any = false;
     for (const auto& v : e.views) any = any || v.used == used;
     if (!any) return;
-    o << what << ": IoU mean " << fixed(e.meanIou(used), 4) << ", worst "
-      << fixed(e.worstIou(used), 4);
+    o << what << ": IoU mean " << toFixed(e.meanIou(used), 4) << ", worst "
+      << toFixed(e.worstIou(used), 4);
     if (e.meanPsnr(used) > 0) {
-      o << "; PSNR mean " << fixed(e.meanPsnr(used), 2) << " dB (interior "
-        << fixed(e.meanPsnr(used, true), 2) << " dB)";
+      o << "; PSNR mean " << toFixed(e.meanPsnr(used), 2) << " dB (interior "
+        << toFixed(e.meanPsnr(used, true), 2) << " dB)";
     }
     o << "\n";
   };
@@ -248,17 +240,17 @@ std::string formatAvatarEvaluation(const AvatarEvaluation& e) {
   line("used views    ", true);
   line("held-out views", false);
   if (e.hasSurface) {
-    o << "\nsurface distance, avatar -> subject: mean " << fixed(e.avatarToTruthMeanMm, 1)
-      << " mm, p95 " << fixed(e.avatarToTruthP95Mm, 1) << " mm\n"
-      << "surface distance, subject -> avatar: mean " << fixed(e.truthToAvatarMeanMm, 1)
-      << " mm, p95 " << fixed(e.truthToAvatarP95Mm, 1) << " mm\n";
+    o << "\nsurface distance, avatar -> subject: mean " << toFixed(e.avatarToTruthMeanMm, 1)
+      << " mm, p95 " << toFixed(e.avatarToTruthP95Mm, 1) << " mm\n"
+      << "surface distance, subject -> avatar: mean " << toFixed(e.truthToAvatarMeanMm, 1)
+      << " mm, p95 " << toFixed(e.truthToAvatarP95Mm, 1) << " mm\n";
   }
   if (e.hasJoints) {
-    o << "\njoint centres: mean " << fixed(e.jointMeanMm, 1) << " mm\n";
+    o << "\njoint centres: mean " << toFixed(e.jointMeanMm, 1) << " mm\n";
     for (const auto& [name, mm] : e.jointErrorMm) {
       std::string n = name;
       n.resize(std::max<size_t>(n.size(), 14), ' ');
-      o << "  " << n << fixed(mm, 1) << " mm\n";
+      o << "  " << n << toFixed(mm, 1) << " mm\n";
     }
   }
   for (const auto& n : e.notes) o << "note: " << n << "\n";

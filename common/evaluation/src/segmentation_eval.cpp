@@ -265,14 +265,6 @@ std::string pad(const std::string& s, size_t w) {
   return s.size() >= w ? s + " " : s + std::string(w - s.size(), ' ');
 }
 
-std::string fixed(double v, int digits) {
-  std::ostringstream o;
-  o.setf(std::ios::fixed);
-  o.precision(digits);
-  o << v;
-  return o.str();
-}
-
 struct Summary {
   Acc iouClean, iouNoisy;  // by realism
   double iouMinClean = 1, iouMinNoisy = 1;
@@ -314,11 +306,11 @@ std::vector<TargetCheck> targetChecks(const Summary& sum) {
   std::vector<TargetCheck> out;
   if (sum.iouClean.n) {
     out.push_back({"IoU >= 0.99, clean realism (mean)", sum.iouClean.mean() >= 0.99,
-                   fixed(sum.iouClean.mean(), 4)});
+                   toFixed(sum.iouClean.mean(), 4)});
   }
   if (sum.iouNoisy.n) {
     out.push_back({"IoU >= 0.98, studio/harsh realism (mean)", sum.iouNoisy.mean() >= 0.98,
-                   fixed(sum.iouNoisy.mean(), 4)});
+                   toFixed(sum.iouNoisy.mean(), 4)});
   }
   Acc ext, key;
   for (int k = 0; k < kLandmarkCount; ++k) {
@@ -328,15 +320,16 @@ std::vector<TargetCheck> targetChecks(const Summary& sum) {
     into.n += a.n;
   }
   if (ext.n) {
-    out.push_back({"extremities <= 2 px (mean)", ext.mean() <= 2.0, fixed(ext.mean(), 2) + " px"});
+    out.push_back(
+        {"extremities <= 2 px (mean)", ext.mean() <= 2.0, toFixed(ext.mean(), 2) + " px"});
   }
   if (key.n) {
     out.push_back(
-        {"armpits and crotch <= 3 px (mean)", key.mean() <= 3.0, fixed(key.mean(), 2) + " px"});
+        {"armpits and crotch <= 3 px (mean)", key.mean() <= 3.0, toFixed(key.mean(), 2) + " px"});
   }
   if (sum.partPixels) {
     const double acc = sum.partHits / sum.partPixels;
-    out.push_back({"part-label accuracy >= 97 %", acc >= 0.97, fixed(100 * acc, 2) + " %"});
+    out.push_back({"part-label accuracy >= 97 %", acc >= 0.97, toFixed(100 * acc, 2) + " %"});
   }
   return out;
 }
@@ -369,8 +362,8 @@ std::string formatEvaluation(const std::vector<ViewEvaluation>& rs) {
       o << pad(name, 8) << pad(std::to_string(v.size()), 8) << "(no ground truth)\n";
       return;
     }
-    o << pad(name, 8) << pad(std::to_string(v.size()), 8) << pad(fixed(iou.mean(), 4), 10)
-      << pad(fixed(imin, 4), 9) << pad(fixed(bm.mean(), 2), 18) << fixed(bmax, 2) << "\n";
+    o << pad(name, 8) << pad(std::to_string(v.size()), 8) << pad(toFixed(iou.mean(), 4), 10)
+      << pad(toFixed(imin, 4), 9) << pad(toFixed(bm.mean(), 2), 18) << toFixed(bmax, 2) << "\n";
   };
   std::vector<const ViewEvaluation*> all;
   for (const auto& [name, v] : byView) {
@@ -397,15 +390,15 @@ std::string formatEvaluation(const std::vector<ViewEvaluation>& rs) {
           a.add(r.errorPx[static_cast<size_t>(k)], r.estimated[static_cast<size_t>(k)]);
         }
       }
-      o << pad(a.n ? str(fixed(a.mean(), 2), " / ", fixed(a.max, 2), " (", a.n,
+      o << pad(a.n ? str(toFixed(a.mean(), 2), " / ", toFixed(a.max, 2), " (", a.n,
                          a.estimated ? str(", ", a.estimated, "e") : std::string(), ")")
                    : std::string("-"),
                20);
     }
     const Acc& a = sum.lm[static_cast<size_t>(k)];
     const double target = isExtremity(l) ? 2.0 : 3.0;
-    o << pad(a.n ? str(fixed(a.mean(), 2), " / ", fixed(a.max, 2), " (", a.n, ")") : "-", 20)
-      << "mean <= " << fixed(target, 0) << " px "
+    o << pad(a.n ? str(toFixed(a.mean(), 2), " / ", toFixed(a.max, 2), " (", a.n, ")") : "-", 20)
+      << "mean <= " << toFixed(target, 0) << " px "
       << (a.n == 0             ? ""
           : a.mean() <= target ? "ok"
                                : "FAIL")
@@ -430,10 +423,10 @@ std::string formatEvaluation(const std::vector<ViewEvaluation>& rs) {
       }
     }
     if (!px) return;
-    o << pad(name, 8) << pad(fixed(100.0 * hits / px, 2) + " %", 10);
+    o << pad(name, 8) << pad(toFixed(100.0 * hits / px, 2) + " %", 10);
     for (int p = 1; p < kBodyPartCount; ++p) {
       const auto k = static_cast<size_t>(p);
-      o << pad(t[k] ? fixed(100.0 * h[k] / t[k], 1) + " %" : "-", 11);
+      o << pad(t[k] ? toFixed(100.0 * h[k] / t[k], 1) + " %" : "-", 11);
     }
     o << "\n";
   };

@@ -1,10 +1,10 @@
 #include "modelcap/features/features.hpp"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <climits>
 #include <cmath>
 #include <numeric>
-#include <Eigen/Dense>
 #include <opencv2/imgproc.hpp>
 
 #include "modelcap/core/strings.hpp"
@@ -56,12 +56,16 @@ int argminOn(const Walk& w, int lo, int hi, Score score) {
   return runMiddle(w, best, lo, hi, [&](const cv::Point& q) { return score(q) == bestScore; });
 }
 
-cv::Point2d toD(const cv::Point& p) { return {static_cast<double>(p.x), static_cast<double>(p.y)}; }
+cv::Point2d toD(const cv::Point& p) {
+  return {static_cast<double>(p.x), static_cast<double>(p.y)};
+}
 cv::Point2d unit(cv::Point2d v) {
   const double n = std::hypot(v.x, v.y);
   return n > 1e-12 ? cv::Point2d(v.x / n, v.y / n) : cv::Point2d(0, 0);
 }
-double dot(cv::Point2d a, cv::Point2d b) { return a.x * b.x + a.y * b.y; }
+double dot(cv::Point2d a, cv::Point2d b) {
+  return a.x * b.x + a.y * b.y;
+}
 
 // The first and last columns of the mask's run in row y through column x; false (a, b
 // untouched) when (x, y) is off the mask.
@@ -152,8 +156,9 @@ double headColumn(const cv::Mat& mask, cv::Point top, int depth) {
 // the person. A seed off the mask marks nothing; of two seeds in one component (an arm that
 // the cut did not separate) the later one's part wins. Each component is flood-filled from
 // its seed, so only its own bounding box is visited.
-void labelComponents(const cv::Mat& cutMask, const std::vector<std::pair<cv::Point, BodyPart>>& seeds,
-                     const cv::Rect& roi, cv::Mat* labels) {
+void labelComponents(const cv::Mat& cutMask,
+                     const std::vector<std::pair<cv::Point, BodyPart>>& seeds, const cv::Rect& roi,
+                     cv::Mat* labels) {
   if (seeds.empty()) return;
   cv::Mat fill = cutMask(roi).clone();  // 255 on the mask; a filled component gets its mark
   uint8_t mark = 0;
@@ -173,7 +178,8 @@ void labelComponents(const cv::Mat& cutMask, const std::vector<std::pair<cv::Poi
   }
   for (size_t k = 0; k < filled.size(); ++k) {
     const auto& [box, part] = filled[k];
-    (*labels)(box + roi.tl()).setTo(static_cast<uint8_t>(part), fill(box) == static_cast<int>(k + 1));
+    (*labels)(box + roi.tl())
+        .setTo(static_cast<uint8_t>(part), fill(box) == static_cast<int>(k + 1));
   }
 }
 
@@ -198,7 +204,8 @@ void finishLabels(const std::vector<cv::Point>& chain, const cv::Rect& roi, View
     const uint8_t* l = out->labels.ptr<uint8_t>(y);
     for (int x = x0; x < x1; ++x) ++count[l[x]];
   }
-  for (int k = 1; k < kBodyPartCount; ++k) out->partArea[static_cast<size_t>(k)] = count[static_cast<size_t>(k)];
+  for (int k = 1; k < kBodyPartCount; ++k)
+    out->partArea[static_cast<size_t>(k)] = count[static_cast<size_t>(k)];
   out->partArea[0] = 0;
   chainSpans(chain, out->labels, &out->spans);
 }
@@ -236,7 +243,7 @@ PartLimits proportionalLimits(double headTopY, double soleY, const FeatureOption
 struct Prepared {
   cv::Mat mask;  // 0/255
   std::vector<cv::Point> chain;
-  cv::Rect box;  // of the chain: every pixel of the person is inside
+  cv::Rect box;   // of the chain: every pixel of the person is inside
   cv::Mat image;  // the colour image (CV_8UC3, the mask's size) or empty
   int height = 0;
   double cx = 0;  // column of the body's axis (mask centroid)
@@ -305,12 +312,12 @@ bool prepare(const ViewSilhouette& v, ViewFeatures* out, Prepared* pr) {
     out->reason = "the border chain is not closed and 8-connected";
     return false;
   }
-  if (!v.image.empty() &&
-      (v.image.type() != CV_8UC3 || v.image.size() != v.mask.size())) {
+  if (!v.image.empty() && (v.image.type() != CV_8UC3 || v.image.size() != v.mask.size())) {
     addReason(out, str("The colour image given with the silhouette is ", v.image.cols, "x",
                        v.image.rows, " with ", v.image.channels(),
-                       " channel(s), not an 8-bit BGR image of the mask's size (", v.mask.cols,
-                       "x", v.mask.rows, "), so it is not used: give the camera image the "
+                       " channel(s), not an 8-bit BGR image of the mask's size (", v.mask.cols, "x",
+                       v.mask.rows,
+                       "), so it is not used: give the camera image the "
                        "silhouette was cut from."));
   } else {
     pr->image = v.image;
@@ -421,8 +428,8 @@ std::vector<FootBlob> footBlobs(const Prepared& pr, int bandTop) {
   for (int i = 1; i < k; ++i) {
     FootBlob b;
     b.box = cv::Rect(stats.at<int>(i, cv::CC_STAT_LEFT) + pr.box.x,
-                     stats.at<int>(i, cv::CC_STAT_TOP) + y0,
-                     stats.at<int>(i, cv::CC_STAT_WIDTH), stats.at<int>(i, cv::CC_STAT_HEIGHT));
+                     stats.at<int>(i, cv::CC_STAT_TOP) + y0, stats.at<int>(i, cv::CC_STAT_WIDTH),
+                     stats.at<int>(i, cv::CC_STAT_HEIGHT));
     b.area = stats.at<int>(i, cv::CC_STAT_AREA);
     blobs.push_back(b);
   }
@@ -464,15 +471,16 @@ constexpr LegTopKnot kFrontLegTop[] = {
     {0.00, 0.000}, {0.10, 0.005}, {0.20, 0.011}, {0.25, 0.016}, {0.30, 0.029}, {0.35, 0.045},
     {0.40, 0.065}, {0.45, 0.072}, {0.50, 0.079}, {0.55, 0.082}, {0.60, 0.084}, {0.70, 0.086},
     {0.80, 0.091}, {0.85, 0.090}, {0.90, 0.086}, {0.95, 0.060}, {1.00, 0.033}};
-constexpr LegTopKnot kBackLegTop[] = {
-    {0.10, -0.009}, {0.20, -0.005}, {0.30, 0.000}, {0.40, 0.008}, {0.50, 0.022}, {0.60, 0.030},
-    {0.70, 0.033},  {0.80, 0.036},  {0.90, 0.042}, {0.95, 0.045}, {1.00, 0.037}};
+constexpr LegTopKnot kBackLegTop[] = {{0.10, -0.009}, {0.20, -0.005}, {0.30, 0.000}, {0.40, 0.008},
+                                      {0.50, 0.022},  {0.60, 0.030},  {0.70, 0.033}, {0.80, 0.036},
+                                      {0.90, 0.042},  {0.95, 0.045},  {1.00, 0.037}};
 
 template <size_t N>
 double legTopProfile(const LegTopKnot (&k)[N], double u) {
   if (u <= k[0].u) return k[0].rise;
   for (size_t i = 1; i < N; ++i) {
-    if (u <= k[i].u) return k[i - 1].rise + (k[i].rise - k[i - 1].rise) * (u - k[i - 1].u) / (k[i].u - k[i - 1].u);
+    if (u <= k[i].u)
+      return k[i - 1].rise + (k[i].rise - k[i - 1].rise) * (u - k[i - 1].u) / (k[i].u - k[i - 1].u);
   }
   return k[N - 1].rise;
 }
@@ -491,7 +499,8 @@ LegTop legTopAt(const cv::Mat& mask, cv::Point2d crotch, double H, bool back,
   const int cx = std::clamp(static_cast<int>(std::lround(crotch.x)), 0, mask.cols - 1);
   const int cy = static_cast<int>(std::lround(crotch.y));
   const int near = runWidthAt(mask, static_cast<int>(std::lround(crotch.y - 0.01 * H)), cx);
-  const int hip = runWidthAt(mask, static_cast<int>(std::lround(crotch.y - o.legTopHipRow * H)), cx);
+  const int hip =
+      runWidthAt(mask, static_cast<int>(std::lround(crotch.y - o.legTopHipRow * H)), cx);
   const double base = back ? o.legTopScaleBack : o.legTopScale;
   const double gain = back ? o.legTopGainBack : o.legTopGain;
   const double scale =
@@ -551,7 +560,8 @@ bool flatHem(const cv::Mat& mask, cv::Point apex, int height, double ratio) {
   return lb - la >= step && ha - hb >= step;
 }
 
-// Principal axis (unit) of the pixels of `part`, oriented along `hint`.
+}  // namespace
+
 cv::Point2d partAxis(const cv::Mat& labels, BodyPart part, cv::Point2d hint, const cv::Rect& roi,
                      cv::Point2d* centroid) {
   double n = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
@@ -576,6 +586,8 @@ cv::Point2d partAxis(const cv::Mat& labels, BodyPart part, cv::Point2d hint, con
   *centroid = {mx, my};
   return a;
 }
+
+namespace {
 
 // Half a pixel outwards: the mask marks pixels whose centre the body covers, so its true
 // boundary lies half a pixel beyond the border pixels, towards the background.
@@ -616,8 +628,7 @@ Result<ViewRole> parseViewRole(std::string_view text) {
   for (ViewRole r : {ViewRole::kFront, ViewRole::kBack, ViewRole::kLeft, ViewRole::kRight}) {
     if (text == toString(r)) return r;
   }
-  return invalidArgument(
-      str("unknown view role '", text, "': use front, back, left or right"));
+  return invalidArgument(str("unknown view role '", text, "': use front, back, left or right"));
 }
 
 ViewRole viewRoleOf(const Camera& camera, double* angleDeg) {
@@ -642,7 +653,9 @@ ViewRole viewRoleOf(const Camera& camera, double* angleDeg) {
   return best;
 }
 
-bool subjectLeftOnImageRight(ViewRole role) { return role == ViewRole::kFront; }
+bool subjectLeftOnImageRight(ViewRole role) {
+  return role == ViewRole::kFront;
+}
 
 const char* toString(BodyPart part) {
   switch (part) {
@@ -681,11 +694,11 @@ std::vector<Landmark> landmarksOf(ViewRole role) {
   using L = Landmark;
   switch (role) {
     case ViewRole::kFront:
-      return {L::kHeadTop,    L::kLeftHandTip,  L::kRightHandTip, L::kLeftFoot,
-              L::kRightFoot,  L::kLeftArmpit,   L::kRightArmpit,  L::kCrotch};
+      return {L::kHeadTop,   L::kLeftHandTip, L::kRightHandTip, L::kLeftFoot,
+              L::kRightFoot, L::kLeftArmpit,  L::kRightArmpit,  L::kCrotch};
     case ViewRole::kBack:
-      return {L::kHeadTop,    L::kLeftHandTip,  L::kRightHandTip, L::kLeftHeel,
-              L::kRightHeel,  L::kLeftArmpit,   L::kRightArmpit,  L::kCrotch};
+      return {L::kHeadTop,   L::kLeftHandTip, L::kRightHandTip, L::kLeftHeel,
+              L::kRightHeel, L::kLeftArmpit,  L::kRightArmpit,  L::kCrotch};
     case ViewRole::kLeft:
       return {L::kHeadTop, L::kLeftFoot, L::kLeftHeel};
     case ViewRole::kRight:
@@ -715,7 +728,8 @@ Status FeatureOptions::validate() const {
     }
     return Status::ok();
   };
-  for (auto s : {frac(footBand, "foot_band", 0.0, 0.3), frac(headBand, "head_band", 0.0, 1.0),
+  for (auto s : {frac(footBand, "foot_band", 0.0, 0.3),
+                 frac(headBand, "head_band", 0.0, 1.0),
                  frac(headCapDepth, "head_cap_depth", -0.01, 0.2),
                  frac(minArmGap, "min_arm_gap", 0.0, 0.5),
                  frac(minCrotchGap, "min_crotch_gap", 0.0, 0.5),
@@ -748,8 +762,10 @@ Status FeatureOptions::validate() const {
   }
   for (double v : {legTopScale, legTopScaleBack, legTopGain, legTopGainBack}) {
     if (!(std::abs(v) < 50)) {
-      return invalidArgument(str("features: leg_top_scale, leg_top_gain and their _back "
-                                 "versions must be finite and within +-50 (got ", v, ")"));
+      return invalidArgument(
+          str("features: leg_top_scale, leg_top_gain and their _back "
+              "versions must be finite and within +-50 (got ",
+              v, ")"));
     }
   }
   if (armEdgeSearch < 0 || armEdgeSearch > 20) {
@@ -847,10 +863,10 @@ void detectFrontBack(const FeatureOptions& o, const Prepared& pr, ViewFeatures* 
   }
   const bool feetCut = sole >= pr.mask.rows - 1;
   auto footConf = [&](bool ok) { return ok && !feetCut ? 0.9 : est; };
-  setPoint(out, footA, onBoundary(w.at(iFootA), {0, 1}), footConf(legsApart),
-           legsApart && !feetCut, origIndex(iFootA));
-  setPoint(out, footB, onBoundary(w.at(iFootB), {0, 1}), footConf(legsApart),
-           legsApart && !feetCut, origIndex(iFootB));
+  setPoint(out, footA, onBoundary(w.at(iFootA), {0, 1}), footConf(legsApart), legsApart && !feetCut,
+           origIndex(iFootA));
+  setPoint(out, footB, onBoundary(w.at(iFootB), {0, 1}), footConf(legsApart), legsApart && !feetCut,
+           origIndex(iFootB));
 
   // Hands: the lateral extremes above the foot band, on each side of the feet on the walk.
   int iHandA = -1, iHandB = -1;
@@ -860,8 +876,8 @@ void detectFrontBack(const FeatureOptions& o, const Prepared& pr, ViewFeatures* 
     if (i < std::max(iFootA, 1) && (iHandA < 0 || q.x < w.at(iHandA).x)) iHandA = i;
     if (i > iFootB && (iHandB < 0 || q.x > w.at(iHandB).x)) iHandB = i;
   }
-  bool plausible = iHandA > 0 && iHandB > 0 && iHandA < iFootA && iFootA <= iFootB &&
-                   iFootB < iHandB;
+  bool plausible =
+      iHandA > 0 && iHandB > 0 && iHandA < iFootA && iFootA <= iFootB && iFootB < iHandB;
   if (!plausible) {
     out->flags |= kFeatureImplausibleShape;
     addReason(out,
@@ -1037,9 +1053,10 @@ void detectFrontBack(const FeatureOptions& o, const Prepared& pr, ViewFeatures* 
       if (s > 2 && !pr.mask.at<uint8_t>(c)) break;
       last = c;
     }
-    cv::line(cut, cv::Point(static_cast<int>(std::lround(p.px.x)),
-                            static_cast<int>(std::lround(p.px.y))),
-             last, cv::Scalar(0), 1, cv::LINE_8);
+    cv::line(
+        cut,
+        cv::Point(static_cast<int>(std::lround(p.px.x)), static_cast<int>(std::lround(p.px.y))),
+        last, cv::Scalar(0), 1, cv::LINE_8);
     *root = 0.5 * (p.px + toD(last));
     *top = toD(last);
   };
@@ -1204,7 +1221,8 @@ void labelFarFoot(const Prepared& pr, const FeatureOptions& o, ViewFeatures* out
   const double lo = std::min(toeX, heelX) - o.farFootMargin * pr.height;
   const double hi = std::max(toeX, heelX) + o.farFootMargin * pr.height;
   const int sole = pr.box.br().y - 1;
-  const int top = std::max(pr.box.y, static_cast<int>(std::floor(sole - o.farFootBand * pr.height)));
+  const int top =
+      std::max(pr.box.y, static_cast<int>(std::floor(sole - o.farFootBand * pr.height)));
   const int lift = std::max(2, static_cast<int>(std::lround(o.farFootLift * pr.height)));
   auto on = [&](int y, int x) { return pr.mask.at<uint8_t>(y, x) != 0; };
   // Per column: -1 while unknown, the row of the far foot's sole where it was seen, or
@@ -1301,7 +1319,6 @@ void finishStatus(ViewFeatures* out) {
   out->status = all && !(out->flags & doubts) ? FeatureStatus::kOk : FeatureStatus::kPartial;
   if (out->reason.empty()) out->reason = "ok";
 }
-
 
 // The subject's vertical axis in the world, from the body's column in two views: each column
 // (ViewFeatures::bodyColumn, below the head's top) spans a plane through its camera; the axis
@@ -1496,14 +1513,18 @@ void refineArmEdges(const cv::Mat& image, const cv::Mat& mask, const cv::Mat& be
   auto inside = [&](int r, int x) {
     return x >= 0 && x < mask.cols && mask.at<uint8_t>(y0 + r, x) != 0;
   };
-  const std::vector<int> left = solve([&](int r) {
-    const int x = lo[static_cast<size_t>(r)];
-    return x >= 0 && inside(r, x - 1) ? x : -1;
-  }, +1);
-  const std::vector<int> right = solve([&](int r) {
-    const int x = hi[static_cast<size_t>(r)];
-    return x >= 0 && inside(r, x + 1) ? x + 1 : -1;
-  }, -1);
+  const std::vector<int> left = solve(
+      [&](int r) {
+        const int x = lo[static_cast<size_t>(r)];
+        return x >= 0 && inside(r, x - 1) ? x : -1;
+      },
+      +1);
+  const std::vector<int> right = solve(
+      [&](int r) {
+        const int x = hi[static_cast<size_t>(r)];
+        return x >= 0 && inside(r, x + 1) ? x + 1 : -1;
+      },
+      -1);
   for (int r = 0; r < rows; ++r) {
     const int a = lo[static_cast<size_t>(r)], z = hi[static_cast<size_t>(r)];
     if (a < 0) continue;
@@ -1704,8 +1725,8 @@ Result<PartLimits> transferLimits(const ViewFeatures& from, const Camera& fromCa
 
 cv::Vec3b partColour(BodyPart part) {
   static const cv::Vec3b palette[kBodyPartCount] = {
-      {0, 0, 0},       {60, 200, 255}, {200, 120, 40}, {60, 60, 220},
-      {60, 200, 60},   {200, 60, 200}, {40, 160, 160}, {200, 200, 60},
+      {0, 0, 0},     {60, 200, 255}, {200, 120, 40}, {60, 60, 220},
+      {60, 200, 60}, {200, 60, 200}, {40, 160, 160}, {200, 200, 60},
   };
   return palette[static_cast<int>(part) % kBodyPartCount];
 }

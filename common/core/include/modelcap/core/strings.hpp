@@ -32,6 +32,8 @@ std::optional<bool> parseBool(std::string_view s);
 // 64-bit FNV-1a, stable across runs and machines (schema hashes, seeds).
 uint64_t fnv1a64(std::string_view bytes, uint64_t seed = 0xcbf29ce484222325ULL);
 
+// `v` with exactly `digits` decimals ("0.9750"), for tables.
+std::string toFixed(double v, int digits);
 // "1.5 MiB", "12.3 KiB/s" style sizes for people.
 std::string humanBytes(double bytes);
 

@@ -47,7 +47,9 @@ ViewRole viewRoleOf(const Camera& camera, double* angleDeg = nullptr);
 // True when the subject's left side is on the image's right (front view).
 bool subjectLeftOnImageRight(ViewRole role);
 // Left and right views: they see the subject from the side.
-inline bool isSideRole(ViewRole role) { return role == ViewRole::kLeft || role == ViewRole::kRight; }
+inline bool isSideRole(ViewRole role) {
+  return role == ViewRole::kLeft || role == ViewRole::kRight;
+}
 
 // The seven major body parts; values of the label image (BodyFeatures.Part).
 enum class BodyPart : uint8_t {
@@ -61,7 +63,7 @@ enum class BodyPart : uint8_t {
   kRightLeg = 7,
 };
 inline constexpr int kBodyPartCount = 8;  // including kNone
-const char* toString(BodyPart part);       // "head", "shoulders", ..., "l_arm", ...
+const char* toString(BodyPart part);      // "head", "shoulders", ..., "l_arm", ...
 
 // The landmarks, named as in the studio's ground truth.
 enum class Landmark {
@@ -106,8 +108,9 @@ enum FeatureFlag : uint32_t {
   kFeatureNoReference = 1u << 4,
   kFeatureImplausibleShape = 1u << 5,
   kFeatureObliqueView = 1u << 6,  // the camera is > kMaxRoleAngleDeg from its role
-  kFeatureKeyColouredClothes = 1u << 7,  // clothes near the key's colour (bands filled, keyed tighter)
-  kFeatureStride = 1u << 8,  // side view: the feet apart front to back (a step)
+  kFeatureKeyColouredClothes =
+      1u << 7,                 // clothes near the key's colour (bands filled, keyed tighter)
+  kFeatureStride = 1u << 8,    // side view: the feet apart front to back (a step)
   kFeatureInPieces = 1u << 9,  // the segmenter kept only the largest piece of the person
 };
 inline constexpr double kMaxRoleAngleDeg = 30.0;
@@ -143,8 +146,8 @@ struct ViewFeatures {
   std::array<FeaturePoint, kLandmarkCount> points{};  // indexed by Landmark
   std::vector<Landmark> reported;                     // landmarksOf(role)
   PartLimits limits;
-  cv::Mat labels;                 // CV_8U BodyPart per pixel, image size
-  std::vector<ChainSpan> spans;   // covering the chain in order
+  cv::Mat labels;                // CV_8U BodyPart per pixel, image size
+  std::vector<ChainSpan> spans;  // covering the chain in order
   std::array<int, kBodyPartCount> partArea{};
   std::array<ArmAxis, 2> arms{};  // the subject's left [0] and right [1] arm (front/back views)
   // The body's column in the image (px): the mean centre of the head's rows within
@@ -177,12 +180,12 @@ struct ViewSilhouette {
 
 struct FeatureOptions {
   // Bands, as fractions of the silhouette's height H.
-  double footBand = 0.05;      // bottom band in which the feet are the two blobs
+  double footBand = 0.05;        // bottom band in which the feet are the two blobs
   double liftedFootBand = 0.25;  // ... or in this one when a foot is off the ground
   // Side views: legs this far apart (fraction of H) below the knees are a stride, not the
   // capture pose.
   double strideGap = 0.03;
-  double headBand = 0.20;      // head top searched within +-headBand*H of the body's column
+  double headBand = 0.20;  // head top searched within +-headBand*H of the body's column
   // The body's column is the mean centre of the head's rows this deep below its top (less
   // than two rows: the head top's own column, which noise and blur move by pixels on a round
   // skull).
@@ -279,11 +282,15 @@ class FeatureDetector {
 Result<PartLimits> transferLimits(const ViewFeatures& from, const Camera& fromCamera,
                                   const ViewFeatures& to, const Camera& toCamera);
 
+// Principal axis (unit) of the pixels of `part` in a BodyPart label image within `roi`,
+// oriented along `hint`, and their centroid; `hint` (unit) when there are fewer than 10.
+cv::Point2d partAxis(const cv::Mat& labels, BodyPart part, cv::Point2d hint, const cv::Rect& roi,
+                     cv::Point2d* centroid);
+
 // The fixed label palette for overlays (BGR; kNone = black).
 cv::Vec3b partColour(BodyPart part);
 // Draws the chain coloured by part, the landmarks (found: filled, estimated: hollow, with
 // names) and the limits as thin lines onto `bgr` (CV_8UC3, the view's image size).
-void drawFeatures(const ViewFeatures& features, const std::vector<cv::Point>& chain,
-                  cv::Mat* bgr);
+void drawFeatures(const ViewFeatures& features, const std::vector<cv::Point>& chain, cv::Mat* bgr);
 
 }  // namespace modelcap
