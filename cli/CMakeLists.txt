@@ -8,6 +8,9 @@ target_link_libraries(modelcap PRIVATE modelcap_studio modelcap_camera_node mode
 # modelcap eval segmentation|avatar, modelcap avatar build
 target_sources(modelcap PRIVATE eval_command.cpp avatar_command.cpp)
 target_link_libraries(modelcap PRIVATE modelcap_avatar_capture)
+# modelcap export
+target_sources(modelcap PRIVATE export_command.cpp)
+target_link_libraries(modelcap PRIVATE modelcap_export)
 target_link_libraries(modelcap PRIVATE modelcap_evaluation)
 # Every message type built in (all_messages.cpp), so `topic pub`/`echo` know all of
 # modelcap.msgs even before a publisher registers one.

@@ -26,7 +26,8 @@ void addStudioCommand(CLI::App& app, Globals& g, Runner& run);  // studio render
 void addReplayCommands(CLI::App& app, Globals& g, Runner& run);  // bag replay/diff (after bag)
 void addBagCommand(CLI::App& app, Globals& g, Runner& run);  // bag record/info/cat/export/recover/play
 void addEvalCommand(CLI::App& app, Globals& g, Runner& run);  // eval segmentation|avatar
-void addAvatarCommand(CLI::App& app, Globals& g, Runner& run);  // avatar build
+void addAvatarCommand(CLI::App& app, Globals& g, Runner& run);  // avatar build|extract
+void addExportCommand(CLI::App& app, Globals& g, Runner& run);  // export
 
 // "/chatter" for "chatter": topic and node names typed on the command line are absolute.
 std::string absoluteName(const std::string& name);

@@ -45,6 +45,7 @@ int main(int argc, char** argv) {
   addStudioCommand(app, g, run);
   addEvalCommand(app, g, run);
   addAvatarCommand(app, g, run);
+  addExportCommand(app, g, run);
   addBagCommand(app, g, run);
   addReplayCommands(app, g, run);
   try {

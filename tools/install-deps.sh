@@ -11,7 +11,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
 )
 # Third-party checkers used by the test suite (real clients nobody here wrote).
-TEST_PACKAGES=(nodejs npm)
+TEST_PACKAGES=(nodejs npm view3dscene assimp-utils)
 
 want=("${PACKAGES[@]}")
 if [[ "${1:-}" == "--with-test-tools" ]]; then

@@ -8,6 +8,7 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "modelcap/core/files.hpp"
 #include "modelcap/core/strings.hpp"
 
 namespace modelcap {
@@ -151,8 +152,7 @@ Eigen::Vector2d cornerUv(const TriMesh& m, size_t tri, int k) {
 }  // namespace
 
 Status writeObj(const std::string& path, const TriMesh& mesh, const std::string& texturePng) {
-  std::ofstream out(path);
-  if (!out) return invalidArgument(str("cannot write ", path));
+  std::ostringstream out;
   out.precision(7);
   out << "# modelcap body mesh: metres, +Y up, facing +Z\n";
   const bool hasUv = !mesh.cornerUvs.empty() || !mesh.uvs.empty();
@@ -160,9 +160,8 @@ Status writeObj(const std::string& path, const TriMesh& mesh, const std::string&
     std::string mtl = path;
     if (mtl.size() > 4 && mtl.substr(mtl.size() - 4) == ".obj") mtl.resize(mtl.size() - 4);
     mtl += ".mtl";
-    std::ofstream m(mtl);
-    if (!m) return invalidArgument(str("cannot write ", mtl));
-    m << "newmtl body\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nmap_Kd " << texturePng << "\n";
+    MC_RETURN_IF_ERROR(writeFileAtomic(
+        mtl, str("newmtl body\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nmap_Kd ", texturePng, "\n")));
     const auto slash = mtl.find_last_of('/');
     out << "mtllib " << (slash == std::string::npos ? mtl : mtl.substr(slash + 1))
         << "\nusemtl body\n";
@@ -171,14 +170,16 @@ Status writeObj(const std::string& path, const TriMesh& mesh, const std::string&
   for (const auto& n : mesh.normals) out << "vn " << n.x() << ' ' << n.y() << ' ' << n.z() << '\n';
   if (hasUv) {
     // OBJ's vt has v up; our atlas has v down (image rows).
-    if (!mesh.cornerUvs.empty())
-      for (size_t t = 0; t < mesh.triangles.size(); ++t)
+    if (!mesh.cornerUvs.empty()) {
+      for (size_t t = 0; t < mesh.triangles.size(); ++t) {
         for (int k = 0; k < 3; ++k) {
           const Eigen::Vector2d uv = cornerUv(mesh, t, k);
           out << "vt " << uv.x() << ' ' << 1.0 - uv.y() << '\n';
         }
-    else
+      }
+    } else {
       for (const auto& uv : mesh.uvs) out << "vt " << uv.x() << ' ' << 1.0 - uv.y() << '\n';
+    }
   }
   const bool hasN = !mesh.normals.empty();
   for (size_t t = 0; t < mesh.triangles.size(); ++t) {
@@ -194,8 +195,7 @@ Status writeObj(const std::string& path, const TriMesh& mesh, const std::string&
     }
     out << '\n';
   }
-  if (!out) return invalidArgument(str("write failed: ", path));
-  return Status::ok();
+  return writeFileAtomic(path, out.str());
 }
 
 Result<TriMesh> readObj(const std::string& path) {
