@@ -14,9 +14,9 @@ namespace modelcap::cli {
 
 int builtInMessageFiles() {
   const google::protobuf::Descriptor* all[] = {
-      msgs::Blob::descriptor(),         msgs::BodyFeatures::descriptor(),
-      msgs::Envelope::descriptor(),     msgs::GroundTruthPose::descriptor(),
-      msgs::Header::descriptor(),       msgs::Image::descriptor(),
+      msgs::Blob::descriptor(),       msgs::BodyFeatures::descriptor(),
+      msgs::Envelope::descriptor(),   msgs::GroundTruthPose::descriptor(),
+      msgs::Header::descriptor(),     msgs::Image::descriptor(),
       msgs::Silhouette::descriptor(),
   };
   return static_cast<int>(sizeof all / sizeof all[0]);

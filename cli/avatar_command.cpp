@@ -19,7 +19,6 @@ struct BuildArgs {
   std::string refine = "on";
   std::string views;
   int textureSize = 1024;
-  bool quiet = false;
 };
 
 int runBuild(const BuildArgs& a) {
@@ -108,7 +107,7 @@ int runExtract(const ExtractArgs& a) {
       const std::string& t = m.channel->topic;
       if (byTopic.count(t) || !startsWith(t, "/camera/") || !endsWith(t, "/image")) return true;
       msgs::Image im;
-      if (!im.ParseFromString(m.message.data) || im.header().seq() != 0) return true;
+      if (!im.ParseFromString(m.message.data) || im.header().seq() != avatar->seq) return true;
       auto bgr = fromImageMsg(im);
       if (!bgr) return true;
       byTopic[t] = *bgr;

@@ -11,8 +11,8 @@
 
 #include "commands.hpp"
 #include "modelcap/bagtools/bagtools.hpp"
-#include "modelcap/graph/lockstep.hpp"
 #include "modelcap/core/strings.hpp"
+#include "modelcap/graph/lockstep.hpp"
 #include "modelcap/graph/master.hpp"
 #include "modelcap/graph/node.hpp"
 
@@ -38,7 +38,8 @@ struct RecordArgs {
 
 int bagRecord(const Globals& g, const RecordArgs& a) {
   if (a.topics.empty() && !a.all)
-    return fail("give the topics to record (e.g. 'modelcap bag record -o run.mcap /chatter') or --all");
+    return fail(
+        "give the topics to record (e.g. 'modelcap bag record -o run.mcap /chatter') or --all");
   std::optional<std::regex> exclude;
   if (!a.exclude.empty()) {
     try {
@@ -72,7 +73,8 @@ int bagRecord(const Globals& g, const RecordArgs& a) {
           const bagtools::IncomingMessage in = bagtools::incomingFrom(m, node.now());
           Status s = (*rec)->write(in);
           if (!s.isOk() && writeErrors++ == 0)
-            std::fprintf(stderr, "modelcap: recording %s: %s\n", in.topic.c_str(), s.message().c_str());
+            std::fprintf(stderr, "modelcap: recording %s: %s\n", in.topic.c_str(),
+                         s.message().c_str());
         },
         QoS::reliable());
     if (!sub) return sub.status();
@@ -90,7 +92,9 @@ int bagRecord(const Globals& g, const RecordArgs& a) {
     for (const auto& t : graph->topics()) {
       if (t.publishers_size() == 0 || subscribed.count(t.name()) || excluded(t.name())) continue;
       Status s = subscribe(t.name());
-      if (!s.isOk()) std::fprintf(stderr, "modelcap: cannot subscribe to %s: %s\n", t.name().c_str(), s.message().c_str());
+      if (!s.isOk())
+        std::fprintf(stderr, "modelcap: cannot subscribe to %s: %s\n", t.name().c_str(),
+                     s.message().c_str());
     }
   };
   if (a.all) {
@@ -115,10 +119,12 @@ int bagRecord(const Globals& g, const RecordArgs& a) {
   std::printf("recorded %llu messages\n", static_cast<unsigned long long>((*rec)->totalMessages()));
   for (const auto& [topic, st] : (*rec)->topics())
     std::printf("  %s [%s]: %llu messages, %s\n", topic.c_str(), st.type.c_str(),
-                static_cast<unsigned long long>(st.messages), humanBytes(static_cast<double>(st.bytes)).c_str());
+                static_cast<unsigned long long>(st.messages),
+                humanBytes(static_cast<double>(st.bytes)).c_str());
   for (const auto& t : subscribed)
     if (!(*rec)->topics().count(t))
-      std::fprintf(stderr, "modelcap: warning: no message on %s (no publisher appeared)\n", t.c_str());
+      std::fprintf(stderr, "modelcap: warning: no message on %s (no publisher appeared)\n",
+                   t.c_str());
   for (const auto& f : (*rec)->files()) {
     struct stat sb;
     uint64_t size = ::stat(f.c_str(), &sb) == 0 ? static_cast<uint64_t>(sb.st_size) : 0;
@@ -126,7 +132,8 @@ int bagRecord(const Globals& g, const RecordArgs& a) {
   }
   std::fflush(stdout);
   if (!closed.isOk()) return fail(str("finishing ", a.output, ": ", closed.message()));
-  if (writeErrors) return fail(str(writeErrors, " messages could not be recorded (first error above)"));
+  if (writeErrors)
+    return fail(str(writeErrors, " messages could not be recorded (first error above)"));
   return 0;
 }
 
@@ -176,7 +183,8 @@ int bagPlay(const Globals& g, const PlayArgs& a) {
       double at = static_cast<double>(p.logTimeNs - p.startNs) / 1e9;
       double total = static_cast<double>(p.endNs - p.startNs) / 1e9;
       std::fprintf(stderr, "\r[playing] %.2f / %.2f s  %llu messages%s   ", at, total,
-                   static_cast<unsigned long long>(p.published), p.pass ? str("  loop ", p.pass).c_str() : "");
+                   static_cast<unsigned long long>(p.published),
+                   p.pass ? str("  loop ", p.pass).c_str() : "");
     };
   }
   Node node(bagNode(g, "play"));
@@ -184,7 +192,7 @@ int bagPlay(const Globals& g, const PlayArgs& a) {
   std::unique_ptr<LockstepCoordinator> coordinator;
   std::unique_ptr<bagtools::PacingStrategy> pacing;
   if (a.lockstep) {
-    o.clock = true;          // lock-step replays drive sim time
+    o.clock = true;           // lock-step replays drive sim time
     o.waitSubscribersMs = 0;  // the coordinator waits for the whole graph instead
     coordinator = std::make_unique<LockstepCoordinator>(node);
     auto lp = std::make_unique<bagtools::LockstepPacing>(*coordinator,
@@ -220,17 +228,20 @@ void addBagCommand(CLI::App& app, Globals& g, Runner& run) {
   r->add_flag("-a,--all", rec->all, "Record every topic, including ones that appear later");
   r->add_option("--exclude", rec->exclude, "Regular expression of topics not to record");
   r->add_option("--compression", rec->compression, "zstd, lz4 or none")->capture_default_str();
-  r->add_option("--chunk-size", rec->chunkSize, "Uncompressed bytes per chunk")->capture_default_str();
+  r->add_option("--chunk-size", rec->chunkSize, "Uncompressed bytes per chunk")
+      ->capture_default_str();
   r->add_option("--split-size", rec->splitSize,
                 "Start a new file (x_0.mcap, x_1.mcap, ...) after this many bytes (0: one file)");
   r->add_option("--flush-interval", rec->flushInterval,
                 "Seconds after which a partly filled chunk is written out anyway (0: only full "
                 "chunks); bounds what a killed recorder loses")
-      ->check(CLI::NonNegativeNumber)->capture_default_str();
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   r->callback([&g, &run, rec] { run = [&g, rec] { return bagRecord(g, *rec); }; });
 
   auto infoFile = std::make_shared<std::string>();
-  auto* info = bagc->add_subcommand("info", "Duration, topics, types, counts and compression of a bag");
+  auto* info =
+      bagc->add_subcommand("info", "Duration, topics, types, counts and compression of a bag");
   info->add_option("FILE", *infoFile, "MCAP file")->required();
   info->callback([&run, infoFile] {
     run = [infoFile] {
@@ -247,7 +258,8 @@ void addBagCommand(CLI::App& app, Globals& g, Runner& run) {
     bool json = false;
   };
   auto cat = std::make_shared<Cat>();
-  auto* c = bagc->add_subcommand("cat", "Print the messages of a bag (Protobuf text or JSON lines)");
+  auto* c =
+      bagc->add_subcommand("cat", "Print the messages of a bag (Protobuf text or JSON lines)");
   c->add_option("FILE", cat->file, "MCAP file")->required();
   c->add_option("-t,--topic", cat->topics, "Only this topic (repeatable)");
   c->add_flag("--json", cat->json, "One JSON object per line");
@@ -267,8 +279,9 @@ void addBagCommand(CLI::App& app, Globals& g, Runner& run) {
   };
   auto ex = std::make_shared<Export>();
   auto* e = bagc->add_subcommand(
-      "export", "Write one topic as JSON lines; image-like messages (width, height, encoding, "
-                "data) also as PNG files");
+      "export",
+      "Write one topic as JSON lines; image-like messages (width, height, encoding, "
+      "data) also as PNG files");
   e->add_option("FILE", ex->file, "MCAP file")->required();
   e->add_option("-t,--topic", ex->topic, "Topic to export")->required();
   e->add_option("--out", ex->out, "Output folder (created)")->required();
@@ -288,7 +301,8 @@ void addBagCommand(CLI::App& app, Globals& g, Runner& run) {
     std::string in, out;
   };
   auto rv = std::make_shared<Recover>();
-  auto* rc = bagc->add_subcommand("recover", "Rebuild a bag whose recorder died into a complete file");
+  auto* rc =
+      bagc->add_subcommand("recover", "Rebuild a bag whose recorder died into a complete file");
   rc->add_option("IN", rv->in, "Damaged MCAP file")->required();
   rc->add_option("OUT", rv->out, "Rebuilt file")->required();
   rc->callback([&run, rv] {
@@ -304,9 +318,11 @@ void addBagCommand(CLI::App& app, Globals& g, Runner& run) {
   auto* p = bagc->add_subcommand("play", "Publish the messages of a bag into the graph");
   p->add_option("FILE", pl->file, "MCAP file")->required();
   p->add_option("-r,--rate", pl->rate, "Speed factor (0: as fast as possible)")
-      ->check(CLI::NonNegativeNumber)->capture_default_str();
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   p->add_option("--topics", pl->topics, "Only these topics");
-  p->add_option("--start", pl->start, "Start this many seconds into the bag")->check(CLI::NonNegativeNumber);
+  p->add_option("--start", pl->start, "Start this many seconds into the bag")
+      ->check(CLI::NonNegativeNumber);
   p->add_option("--duration", pl->duration, "Play this many seconds (0: to the end)")
       ->check(CLI::NonNegativeNumber);
   p->add_flag("-l,--loop", pl->loop, "Start again at the end (until Ctrl-C)");
@@ -314,14 +330,16 @@ void addBagCommand(CLI::App& app, Globals& g, Runner& run) {
   p->add_option("--remap", pl->remaps, "Publish topic FROM as TO: FROM:=TO (repeatable)");
   p->add_option("--wait-subscribers", pl->waitSubscribers,
                 "Seconds to wait for a subscriber on each topic before playing")
-      ->check(CLI::NonNegativeNumber)->capture_default_str();
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   p->add_flag("--lockstep", pl->lockstep,
               "Deterministic: wait for every subscriber, publish /clock, and hand out the next "
               "message only when the graph has finished with the previous one");
   p->add_option("--wait-nodes", pl->waitNodes,
                 "With --lockstep: nodes that must be up and spinning before the first message");
   p->add_option("--step-timeout", pl->stepTimeout,
-                "With --lockstep: seconds the graph may take for one message")->capture_default_str();
+                "With --lockstep: seconds the graph may take for one message")
+      ->capture_default_str();
   p->callback([&g, &run, pl] { run = [&g, pl] { return bagPlay(g, *pl); }; });
 }
 

@@ -23,7 +23,9 @@ namespace modelcap::cli {
 namespace {
 
 std::atomic<bool> g_stop{false};
-extern "C" void onStop(int) { g_stop = true; }
+extern "C" void onStop(int) {
+  g_stop = true;
+}
 
 void installStop() {
   struct sigaction sa;
@@ -157,7 +159,8 @@ int topicInfo(const Globals& g, const std::string& rawTopic) {
   for (const auto& sub : t->subscribers()) {
     const auto& st = ss[sub.id()];
     std::printf("  %s [%s] | received %llu (%s), gaps %llu, type errors %llu, dropped %llu\n",
-                sub.node().c_str(), sub.type().c_str(), static_cast<unsigned long long>(st.received()),
+                sub.node().c_str(), sub.type().c_str(),
+                static_cast<unsigned long long>(st.received()),
                 humanBytes(static_cast<double>(st.bytes())).c_str(),
                 static_cast<unsigned long long>(st.gaps()),
                 static_cast<unsigned long long>(st.type_errors()),
@@ -288,9 +291,10 @@ int topicPub(const Globals& g, const std::string& rawTopic, const std::string& t
   if (!pub) return fail(pub.status().message());
   using Clock = std::chrono::steady_clock;
   auto next = Clock::now();
-  const auto period = rate > 0 ? std::chrono::duration_cast<Clock::duration>(
-                                     std::chrono::duration<double>(1.0 / rate))
-                               : Clock::duration::zero();
+  const auto period =
+      rate > 0
+          ? std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / rate))
+          : Clock::duration::zero();
   for (int i = 0; (count <= 0 || i < count) && node.ok(); ++i) {
     if (i > 0 && rate > 0) {
       next += period;
@@ -318,8 +322,8 @@ int graphVerb(const Globals& g, bool dot) {
     std::printf("digraph modelcap {\n  rankdir=LR;\n");
     for (const auto& n : s->nodes()) std::printf("  \"%s\" [shape=ellipse];\n", n.name().c_str());
     for (const auto& t : s->topics()) {
-      std::printf("  \"%s\" [shape=box, label=\"%s\\n%s\"];\n", t.name().c_str(),
-                  t.name().c_str(), topicType(t).c_str());
+      std::printf("  \"%s\" [shape=box, label=\"%s\\n%s\"];\n", t.name().c_str(), t.name().c_str(),
+                  topicType(t).c_str());
       std::set<std::string> pubs, subs;
       for (const auto& p : t.publishers()) pubs.insert(p.node());
       for (const auto& sub : t.subscribers()) subs.insert(sub.node());
@@ -331,7 +335,8 @@ int graphVerb(const Globals& g, bool dot) {
     return 0;
   }
   std::printf("nodes (%d):\n", s->nodes_size());
-  for (const auto& n : s->nodes()) std::printf("  %s (pid %d on %s)\n", n.name().c_str(), n.pid(), n.host().c_str());
+  for (const auto& n : s->nodes())
+    std::printf("  %s (pid %d on %s)\n", n.name().c_str(), n.pid(), n.host().c_str());
   std::printf("topics (%d):\n", s->topics_size());
   for (const auto& t : s->topics()) {
     std::set<std::string> pubs, subs;
@@ -350,7 +355,8 @@ void addMasterCommand(CLI::App& app, Globals& g, Runner& run) {
   auto* cmd = app.add_subcommand("master", "Run the graph master (registry of nodes and topics)");
   auto verbose = std::make_shared<bool>(false);
   cmd->add_flag("-v,--verbose", *verbose, "Log every registration");
-  cmd->callback([&g, &run, verbose] { run = [&g, verbose] { return runMasterVerb(g, *verbose); }; });
+  cmd->callback(
+      [&g, &run, verbose] { run = [&g, verbose] { return runMasterVerb(g, *verbose); }; });
 }
 
 void addGraphCommands(CLI::App& app, Globals& g, Runner& run) {
@@ -372,7 +378,8 @@ void addGraphCommands(CLI::App& app, Globals& g, Runner& run) {
   tlist->add_flag("-v,--verbose", *tv, "With type and publisher/subscriber counts");
   tlist->callback([&, tv] { run = [&g, tv] { return topicList(g, *tv); }; });
 
-  auto* tinfo = topic->add_subcommand("info", "Type, publishers, subscribers, message and gap counts");
+  auto* tinfo =
+      topic->add_subcommand("info", "Type, publishers, subscribers, message and gap counts");
   auto tname = std::make_shared<std::string>();
   tinfo->add_option("TOPIC", *tname, "Topic name")->required();
   tinfo->callback([&, tname] { run = [&g, tname] { return topicInfo(g, *tname); }; });
@@ -399,11 +406,12 @@ void addGraphCommands(CLI::App& app, Globals& g, Runner& run) {
   };
   for (bool bw : {false, true}) {
     auto r = std::make_shared<Rate>();
-    auto* t = topic->add_subcommand(bw ? "bw" : "hz", bw ? "Bandwidth of a topic"
-                                                        : "Publishing rate of a topic");
+    auto* t = topic->add_subcommand(bw ? "bw" : "hz",
+                                    bw ? "Bandwidth of a topic" : "Publishing rate of a topic");
     t->add_option("TOPIC", r->topic, "Topic name")->required();
     t->add_option("-w,--window", r->window, "Messages in the sliding window")
-        ->check(CLI::PositiveNumber)->capture_default_str();
+        ->check(CLI::PositiveNumber)
+        ->capture_default_str();
     t->add_option("--reports", r->reports, "Stop after N reports (0: until Ctrl-C)")
         ->check(CLI::NonNegativeNumber);
     t->callback([&, r, bw] {
@@ -424,9 +432,11 @@ void addGraphCommands(CLI::App& app, Globals& g, Runner& run) {
   tpub->add_option("TEXT", pub->text, "The message in text format, e.g. 'frame_id: \"x\"'")
       ->required();
   tpub->add_option("-n,--count", pub->count, "How many times (0: until Ctrl-C)")
-      ->check(CLI::NonNegativeNumber)->capture_default_str();
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   tpub->add_option("-r,--rate", pub->rate, "Messages per second (0: as fast as possible)")
-      ->check(CLI::NonNegativeNumber)->capture_default_str();
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   tpub->add_flag("--latch", pub->latch, "Latch the message for late subscribers and keep running");
   tpub->callback([&, pub] {
     run = [&g, pub] {

@@ -2,9 +2,9 @@
 #include <unistd.h>
 
 #include <climits>
+#include <cstdio>
 #include <cstdlib>
 #include <optional>
-#include <cstdio>
 
 #include "commands.hpp"
 #include "modelcap/core/strings.hpp"
@@ -69,12 +69,14 @@ void addLaunchCommand(CLI::App& app, Globals& g, Runner& run) {
   auto a = std::make_shared<LaunchArgs>();
   auto* cmd = app.add_subcommand("launch", "Start the nodes of a launch file and supervise them");
   cmd->add_option("FILE", a->file, "Launch file (YAML), see docs/launch.md")
-      ->required()->check(CLI::ExistingFile);
+      ->required()
+      ->check(CLI::ExistingFile);
   cmd->add_option("ARGS", a->args, "Launch arguments name:=value");
   cmd->add_option("--machine", a->machine, "Start only the nodes of this machine");
   cmd->add_flag("--print", a->print, "Show the resolved plan and start nothing");
   cmd->add_option("--shutdown-timeout", a->shutdownTimeout,
-                  "Seconds a node gets after SIGINT before SIGKILL")->capture_default_str();
+                  "Seconds a node gets after SIGINT before SIGKILL")
+      ->capture_default_str();
   cmd->callback([&g, &run, a] { run = [&g, a] { return runLaunchVerb(g, *a); }; });
 }
 

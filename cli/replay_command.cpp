@@ -49,7 +49,8 @@ int runReplayVerb(const ReplayArgs& a) {
   if (!args) return fail(args.status().message());
   const bool regenerate = std::getenv("MODELCAP_REGENERATE_GOLDEN") != nullptr;
   std::string out = a.out;
-  if (out.empty()) out = (std::filesystem::temp_directory_path() / "modelcap-replay-out.mcap").string();
+  if (out.empty())
+    out = (std::filesystem::temp_directory_path() / "modelcap-replay-out.mcap").string();
   replay::ReplayOptions o;
   o.launchFile = a.launch;
   o.launchArgs = *args;
@@ -72,7 +73,8 @@ int runReplayVerb(const ReplayArgs& a) {
     if (a.expect.empty()) continue;
     if (regenerate) {
       std::error_code ec;
-      std::filesystem::copy_file(o.out, a.expect, std::filesystem::copy_options::overwrite_existing, ec);
+      std::filesystem::copy_file(o.out, a.expect, std::filesystem::copy_options::overwrite_existing,
+                                 ec);
       if (ec) return fail(str("cannot write the golden file ", a.expect, ": ", ec.message()));
       std::printf("regenerated golden %s (MODELCAP_REGENERATE_GOLDEN is set)\n", a.expect.c_str());
       return 0;
@@ -114,18 +116,23 @@ void addReplayCommands(CLI::App& app, Globals& /*g*/, Runner& run) {
     bag = app.add_subcommand("bag", "MCAP bags");
   }
   auto a = std::make_shared<ReplayArgs>();
-  auto* rp = bag->add_subcommand("replay", "Run a launch file under lock-step play of a bag, "
-                                           "record outputs, compare with a golden bag");
-  rp->add_option("LAUNCH", a->launch, "Launch file of the graph under test")->required()->check(CLI::ExistingFile);
+  auto* rp = bag->add_subcommand("replay",
+                                 "Run a launch file under lock-step play of a bag, "
+                                 "record outputs, compare with a golden bag");
+  rp->add_option("LAUNCH", a->launch, "Launch file of the graph under test")
+      ->required()
+      ->check(CLI::ExistingFile);
   rp->add_option("BAG", a->bag, "Input bag")->required()->check(CLI::ExistingFile);
   rp->add_option("--record", a->record, "Output topics to record")->required();
   rp->add_option("--play", a->play, "Topics of the bag to play (default: all)");
   rp->add_option("--expect", a->expect, "Golden bag to compare with");
   rp->add_option("-o,--out", a->out, "Where to write the recording");
-  rp->add_option("--ignore-field", a->ignore, "Field left out of the comparison (wall-clock), "
-                                              "'path' or 'Type:path'");
+  rp->add_option("--ignore-field", a->ignore,
+                 "Field left out of the comparison (wall-clock), "
+                 "'path' or 'Type:path'");
   rp->add_option("--arg", a->args, "Launch argument name:=value");
-  rp->add_option("--repeat", a->repeat, "Run N times; every run must match")->check(CLI::PositiveNumber);
+  rp->add_option("--repeat", a->repeat, "Run N times; every run must match")
+      ->check(CLI::PositiveNumber);
   rp->add_flag("--load", a->load, "Keep every core busy meanwhile");
   rp->add_option("--step-timeout", a->stepTimeoutS, "Seconds the graph may take for one message")
       ->capture_default_str();

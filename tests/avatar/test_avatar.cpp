@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -437,6 +438,28 @@ TEST(AvatarBuilderBadInput, ImagesOfTheWrongSize) {
   EXPECT_NE(b.reason.find("calibration"), std::string::npos) << b.reason;
 }
 
+TEST(AvatarBuilderBadInput, OptionsOutOfRangeAreRefused) {
+  AvatarBuilderOptions o;
+  o.partMap.lateralStep = 0;
+  EXPECT_NE(o.validate().message().find("lateralStep"), std::string::npos);
+  o = {};
+  o.foldRepairWeight = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_NE(o.validate().message().find("foldRepairWeight"), std::string::npos);
+  o = {};
+  o.texture.cosPower = -1;
+  EXPECT_NE(o.validate().message().find("cosPower"), std::string::npos);
+  EXPECT_TRUE(AvatarBuilderOptions{}.validate().isOk());
+}
+
+TEST(AvatarBuilderBadInput, NonFiniteLimitsGiveNoAnswerNotACrash) {
+  const auto& scene = cachedScene(3, "orthogonal4", "clean");
+  std::vector<AvatarInputView> in = scene.inputs;
+  in[1].features.limits.soleY = std::numeric_limits<double>::quiet_NaN();
+  in[0].features.limits.neckY = std::numeric_limits<double>::infinity();
+  const Avatar a = sharedBuilder().build(in);  // must not crash; whatever it makes is valid
+  EXPECT_TRUE(validateAvatar(a).isOk()) << validateAvatar(a).message();
+}
+
 // --- The message. ---
 
 TEST(AvatarMessage, RoundTripKeepsEverything) {
@@ -489,6 +512,18 @@ TEST(AvatarMessage, BrokenMessagesAreRefusedNamingTheField) {
   m = good;
   m.set_status(static_cast<msgs::Avatar::Status>(9));
   expectError(m, "status");
+  m = good;
+  m.set_normals(7, std::numeric_limits<float>::quiet_NaN());
+  expectError(m, "normal of vertex 2");
+  m = good;
+  m.mutable_joints(5)->set_x(1e30);
+  expectError(m, "joint 'r_hip'");
+  m = good;
+  m.mutable_sites()->RemoveLast();
+  expectError(m, "sites");
+  m = good;
+  m.mutable_sites(0)->set_joint(3);
+  expectError(m, "site 'skull_tip'");
   // A FAILED avatar carries its reason and nothing else.
   msgs::Avatar f;
   f.set_status(msgs::Avatar::STATUS_FAILED);

@@ -3,6 +3,8 @@
 // incomplete sets dropped with a warning naming what they missed, bad parameters refused.
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "../feature_detector_node/feature_test_util.hpp"
 #include "modelcap/avatar/avatar.hpp"
 #include "modelcap/avatar_builder/avatar_builder_node.hpp"
@@ -196,13 +198,15 @@ TEST(AvatarBuilderLogic, FeaturesThatDoNotDecodeLeaveTheirViewOut) {
   for (size_t i = 0; i < s.views.size(); ++i) {
     msgs::BodyFeatures f = features()[i];
     if (i == 3) f.set_view_role("sideways");
+    if (i == 1) f.set_sole_y(std::numeric_limits<double>::quiet_NaN());
     out.push_back((*logic)->onSilhouette(s.views[i], s.silhouettes[i]));
     out.push_back((*logic)->onFeatures(s.views[i], f));
     out.push_back((*logic)->onImage(s.views[i], s.images[i]));
   }
   ASSERT_EQ(avatars(out), 1);
   const msgs::Avatar& m = *out.back().avatar;
-  EXPECT_EQ(m.status(), msgs::Avatar::STATUS_PARTIAL);
+  // Both side views left out (one with an unknown role, one with a NaN limit): no depth.
+  EXPECT_EQ(m.status(), msgs::Avatar::STATUS_FAILED);
   EXPECT_NE(m.reason().find("the features of 'right' do not decode"), std::string::npos)
       << m.reason();
 }

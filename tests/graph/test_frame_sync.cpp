@@ -64,6 +64,20 @@ TEST(FrameSetSync, LateAndSecondMessagesAreCountedAndDropped) {
   EXPECT_EQ(*out[0].items[0], "a") << "the first message of a slot is kept";
 }
 
+TEST(FrameSetSync, AnOldKeyIsLateAndPushesNoNewerSetOut) {
+  Sync sync({true, true}, 2);
+  (void)sync.add(0, {10, 10}, "a");
+  (void)sync.add(1, {10, 10}, "b");  // set 10 complete and handed out
+  (void)sync.add(0, {11, 11}, "a");
+  (void)sync.add(0, {12, 12}, "a");  // 11 and 12 wait
+  EXPECT_TRUE(sync.add(0, {3, 3}, "stale").empty()) << "a message of long ago starts no set";
+  EXPECT_EQ(sync.counters().late, 1u);
+  EXPECT_EQ(sync.pending(), 2u);
+  auto out = sync.add(1, {11, 11}, "b");
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_TRUE(out[0].complete);
+}
+
 TEST(FrameSetSync, FlushHandsOutWhatIsLeftOldestFirst) {
   Sync sync({true, true}, 4);
   (void)sync.add(0, {5, 5}, "x");
@@ -77,23 +91,27 @@ TEST(FrameSetSync, FlushHandsOutWhatIsLeftOldestFirst) {
 }
 
 TEST(FrameSetSync, TheSameMessagesInAnotherOrderWithinASetGiveTheSameSets) {
+  std::vector<std::vector<std::string>> results;
   for (int order = 0; order < 2; ++order) {
     Sync sync({true, true, true}, 3);
-    std::vector<Sync::Set> all;
+    std::vector<std::string> got;
     for (uint64_t seq = 0; seq < 5; ++seq) {
       for (size_t k = 0; k < 3; ++k) {
         const size_t slot = order ? 2 - k : k;
-        for (auto& s : sync.add(slot, {seq, static_cast<int64_t>(seq)}, std::to_string(slot))) {
-          all.push_back(std::move(s));
+        for (auto& s : sync.add(slot, {seq, static_cast<int64_t>(seq)},
+                                std::to_string(seq) + "/" + std::to_string(slot))) {
+          std::string row =
+              std::to_string(s.key.seq) + (s.complete ? " complete:" : " incomplete:");
+          for (const auto& item : s.items) row += " " + *item;
+          got.push_back(row);
         }
       }
     }
-    ASSERT_EQ(all.size(), 5u);
-    for (uint64_t seq = 0; seq < 5; ++seq) {
-      EXPECT_EQ(all[seq].key.seq, seq);
-      EXPECT_TRUE(all[seq].complete);
-    }
+    results.push_back(got);
   }
+  ASSERT_EQ(results[0].size(), 5u);
+  EXPECT_EQ(results[0], results[1]);
+  EXPECT_EQ(results[0][2], "2 complete: 2/0 2/1 2/2");
 }
 
 }  // namespace

@@ -256,17 +256,41 @@ Result<Avatar> fromMessage(const msgs::Avatar& m) {
     }
     centres[j.name()] = Eigen::Vector3d(j.x(), j.y(), j.z());
   }
+  // Every joint centre and site within a few metres of the origin (a person, in metres).
+  constexpr double kReach = 20.0;
+  for (const auto& [name, c] : centres) {
+    if (!c.allFinite() || c.norm() > kReach) {
+      return invalidArgument(
+          str("avatar: joint '", name, "' is not at a finite place within ", kReach, " m"));
+    }
+  }
   for (const auto& s : m.sites()) {
     const auto idx = sk.siteIndexOf(s.name());
     if (!idx) return invalidArgument(str("avatar: unknown site '", s.name(), "'"));
-    sites[s.name()] = Eigen::Vector3d(s.x(), s.y(), s.z());
+    if (sites.count(s.name()))
+      return invalidArgument(str("avatar: site '", s.name(), "' given twice"));
+    if (s.joint() != sk.sites()[static_cast<size_t>(*idx)].joint) {
+      return invalidArgument(str("avatar: site '", s.name(), "' is on joint ", s.joint(),
+                                 ", the H-Anim skeleton has it on ",
+                                 sk.sites()[static_cast<size_t>(*idx)].joint));
+    }
+    const Eigen::Vector3d p(s.x(), s.y(), s.z());
+    if (!p.allFinite() || p.norm() > kReach) {
+      return invalidArgument(
+          str("avatar: site '", s.name(), "' is not at a finite place within ", kReach, " m"));
+    }
+    sites[s.name()] = p;
+  }
+  if (static_cast<int>(sites.size()) != static_cast<int>(sk.sites().size())) {
+    return invalidArgument(
+        str("avatar: ", sites.size(), " sites; the H-Anim skeleton has ", sk.sites().size()));
   }
   MC_RETURN_IF_ERROR(sk.setCenters(centres, false));
   MC_RETURN_IF_ERROR(sk.setSites(sites, true));
   a.skeleton = sk;
 
   const int nv = static_cast<int>(m.vertex_count());
-  auto expect = [&](int got, int per, int count, const char* field) -> Status {
+  auto expect = [&](int64_t got, int64_t per, int64_t count, const char* field) -> Status {
     if (got != per * count) {
       return invalidArgument(str("avatar: ", field, " has ", got, " values, expected ", per * count,
                                  " (", per, " per ", field[0] == 't' ? "triangle" : "vertex", ")"));
@@ -305,6 +329,21 @@ Result<Avatar> fromMessage(const msgs::Avatar& m) {
       const uint8_t j = static_cast<uint8_t>(m.skin_joints()[4 * k + static_cast<size_t>(s)]);
       mesh.skin[k].joint[static_cast<size_t>(s)] = j == kNoJoint ? -1 : j;
       mesh.skin[k].weight[static_cast<size_t>(s)] = j == kNoJoint ? 0.f : m.skin_weights(4 * i + s);
+    }
+  }
+  for (int i = 0; i < nv; ++i) {
+    const size_t k = static_cast<size_t>(i);
+    if (!mesh.positions[k].allFinite() || mesh.positions[k].norm() > kReach) {
+      return invalidArgument(
+          str("avatar: vertex ", i, " is not at a finite place within ", kReach, " m"));
+    }
+    if (!mesh.normals[k].allFinite() || std::abs(mesh.normals[k].norm() - 1.0) > 1e-3) {
+      return invalidArgument(str("avatar: the normal of vertex ", i, " is not a unit vector"));
+    }
+  }
+  for (const auto& f : a.fits) {
+    if (!std::isfinite(f.iou) || f.iou < 0 || f.iou > 1) {
+      return invalidArgument(str("avatar: the fit of view '", f.view, "' is not an IoU in [0, 1]"));
     }
   }
   mesh.triangles.resize(static_cast<size_t>(nt));

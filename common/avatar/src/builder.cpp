@@ -137,6 +137,13 @@ Status AvatarBuilderOptions::validate() const {
   if (!(maxFoldFraction >= 0 && maxFoldFraction < 1)) {
     return invalidArgument("maxFoldFraction must be in [0, 1)");
   }
+  if (!(solverTolerance > 0 && solverTolerance < 1))
+    return invalidArgument("solverTolerance must be in (0, 1)");
+  if (foldRepairRounds < 0 || foldRepairRounds > 20)
+    return invalidArgument("foldRepairRounds must be in 0..20");
+  if (!(foldRepairWeight > 0 && foldRepairWeight <= 1))
+    return invalidArgument("foldRepairWeight must be in (0, 1]");
+  MC_RETURN_IF_ERROR(partMap.validate());
   MC_RETURN_IF_ERROR(refineOptions.validate());
   MC_RETURN_IF_ERROR(texture.validate());
   return features.validate();
@@ -203,6 +210,16 @@ AvatarBuilder::AvatarBuilder(const AvatarBuilderOptions& options, const BodyMode
     : options_(options), generic_(generic ? generic : &genericModel()) {
   MC_CHECK(options_.validate().isOk(), options_.validate().message());
   impl_ = std::make_unique<Impl>(options_);
+  // The builder's skeleton steps name H-Anim's joints and sites.
+  for (const char* j :
+       {"HumanoidRoot", "sacroiliac", "l_hip", "l_knee", "l_ankle", "r_hip", "r_knee", "r_ankle"}) {
+    MC_CHECK(generic_->skeleton.indexOf(j).has_value(),
+             std::string("generic model without joint ") + j);
+  }
+  for (const char* site : {"skull_tip", "l_heel", "r_heel", "l_forefoot_tip", "r_forefoot_tip"}) {
+    MC_CHECK(generic_->skeleton.siteIndexOf(site).has_value(),
+             std::string("generic model without site ") + site);
+  }
   impl_->neighbours = vertexNeighbours(generic_->mesh);
   const Skeleton& sk = generic_->skeleton;
   impl_->limbOfJoint.resize(static_cast<size_t>(sk.size()));
@@ -369,8 +386,9 @@ Avatar AvatarBuilder::build(const std::vector<AvatarInputView>& inputs,
   if (avatar.flags & kAvatarLegsHidden) {
     sentences.push_back(
         "The crotch is not seen in the front/back views (a skirt or coat, or the legs together): "
-        "the legs' shape is the garment's and the hip, knee and ankle joints are placed from body "
-        "proportions; for an avatar that walks well, wear trousers or shorts and stand with the "
+        "the legs' shape is the garment's, the hips and knees are placed from body proportions and "
+        "the ankles from the feet; for an avatar that walks well, wear trousers or shorts and "
+        "stand with the "
         "feet apart.");
   }
   if (avatar.flags & kAvatarStride) {
@@ -609,6 +627,14 @@ Avatar AvatarBuilder::build(const std::vector<AvatarInputView>& inputs,
     avatar.refined = true;
   }
 
+  bool finite = true;
+  for (const auto& p : mesh.positions) finite = finite && p.allFinite();
+  if (!finite) {
+    return fail(
+        "The deformation gave non-finite vertex positions (a bug, or options out of range): "
+        "report it with the capture.");
+  }
+
   // --- 4. The skeleton from the total displacement around each joint. ---
   const Skeleton& gs = generic_->skeleton;
   std::map<std::string, Vector3d> centres, sites;
@@ -658,19 +684,20 @@ Avatar AvatarBuilder::build(const std::vector<AvatarInputView>& inputs,
     }
   }
   Skeleton skeleton = gs;
-  MC_CHECK(skeleton.setCenters(centres, false).isOk(), "generic joint names");
-  MC_CHECK(skeleton.setSites(sites, true).isOk(), "generic site names");
+  if (Status st = skeleton.setCenters(centres, false); !st.isOk()) {
+    return fail(
+        str("The skeleton could not be placed (", st.message(), "): report it with the capture."));
+  }
+  if (Status st = skeleton.setSites(sites, true); !st.isOk()) {
+    return fail(str("The skeleton's sites could not be placed (", st.message(),
+                    "): report it with the capture."));
+  }
 
   // --- Checks of the mesh. ---
   int folded = 0;
   for (const auto& t : gm.triangles) {
     if (triangleNormal(gm.positions, t).dot(triangleNormal(mesh.positions, t)) <= 0) ++folded;
   }
-  bool finite = true;
-  for (const auto& p : mesh.positions) finite = finite && p.allFinite();
-  if (!finite)
-    return fail(
-        "The deformation gave non-finite vertex positions (a bug): report it with the capture.");
   if (folded > options_.maxFoldFraction * gm.numTriangles()) {
     avatar.flags |= kAvatarMeshFolds;
     sentences.push_back(str(folded,

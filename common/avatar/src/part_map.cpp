@@ -72,9 +72,23 @@ void fillAndSmooth(PartSlices* p, const PartMapOptions& o) {
 
 }  // namespace
 
+Status PartMapOptions::validate() const {
+  if (maxGapPx < 0) return invalidArgument("part map maxGapPx must be >= 0");
+  if (!(smoothSigma >= 0 && smoothSigma <= 20))
+    return invalidArgument("part map smoothSigma must be in [0, 20]");
+  if (!(lateralStep >= 0.05 && lateralStep <= 1))
+    return invalidArgument("part map lateralStep must be in [0.05, 1] pixels");
+  if (!(minWidthPx > 0)) return invalidArgument("part map minWidthPx must be > 0");
+  if (!(maxOutsidePx >= 0)) return invalidArgument("part map maxOutsidePx must be >= 0");
+  if (!(minSideArmCoverage >= 0 && minSideArmCoverage <= 1)) {
+    return invalidArgument("part map minSideArmCoverage must be in [0, 1]");
+  }
+  return Status::ok();
+}
+
 std::optional<std::pair<double, double>> PartSlices::limitsAt(double s) const {
   const int n = static_cast<int>(valid.size());
-  if (!present || n == 0) return std::nullopt;
+  if (!present || n == 0 || !std::isfinite(s)) return std::nullopt;
   double k = s - s0;
   if (k < -0.5 || k > n - 0.5) return std::nullopt;
   k = std::clamp(k, 0.0, static_cast<double>(n - 1));
@@ -216,9 +230,9 @@ PartSlices slicePart(const cv::Mat& labels, BodyPart part, const PartLimits& lim
 }
 
 std::optional<Eigen::Vector2d> PartMap::map(const Eigen::Vector2d& pm) const {
-  if (!valid()) return std::nullopt;
+  if (!valid() || !pm.allFinite()) return std::nullopt;
   const double lenM = model.sMax - model.sMin, lenD = data.sMax - data.sMin;
-  if (lenM < 1.0 || lenD < 1.0) return std::nullopt;
+  if (!(lenM >= 1.0) || !(lenD >= 1.0)) return std::nullopt;  // also NaN limits
   const double sM = model.axial(pm);
   const double sD = data.sMin + (sM - model.sMin) * (lenD / lenM);  // s_u, t_u
   const auto limM = model.limitsAt(sM);
@@ -228,7 +242,7 @@ std::optional<Eigen::Vector2d> PartMap::map(const Eigen::Vector2d& pm) const {
   if (bM < limM->first - maxOutsidePx || bM > limM->second + maxOutsidePx) return std::nullopt;
   const double wM = limM->second - limM->first, wD = limD->second - limD->first;
   double bD;
-  if (wM < 1.0 || wD <= 0) {
+  if (wM < minWidthPx || wD <= 0) {
     bD = 0.5 * (limD->first + limD->second) + bM - 0.5 * (limM->first + limM->second);
   } else {
     bD = limD->first + (bM - limM->first) * (wD / wM);  // s_v(u), t_v(u)
@@ -260,6 +274,7 @@ ViewPartMaps buildViewPartMaps(const ViewFeatures& model, const ViewFeatures& da
     PartMap& m = v.parts[static_cast<size_t>(i)];
     m.part = part;
     m.maxOutsidePx = o.maxOutsidePx;
+    m.minWidthPx = o.minWidthPx;
     const bool acrossAxis = isArm(part) && !side;
     m.model = slicePart(model.labels, part, model.limits, acrossAxis, o);
     m.data = slicePart(data.labels, part, data.limits, acrossAxis, o);

@@ -5,6 +5,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "modelcap/avatar/builder.hpp"
+#include "modelcap/avatar/refine.hpp"
 #include "modelcap/core/strings.hpp"
 #include "modelcap/render/render.hpp"
 #include "modelcap/segment/segmenter.hpp"
@@ -98,6 +99,12 @@ Status TextureOptions::validate() const {
   if (!(visibilityTolerance_m > 0))
     return invalidArgument("texture visibilityTolerance_m must be > 0");
   if (!(minCos >= 0 && minCos < 1)) return invalidArgument("texture minCos must be in [0, 1)");
+  if (!(cosPower >= 0 && cosPower <= 32))
+    return invalidArgument("texture cosPower must be in [0, 32]");
+  if (!(minConfidence > 0 && minConfidence <= 1))
+    return invalidArgument("texture minConfidence must be in (0, 1]");
+  if (!(delightGain > 0 && delightGain <= 1))
+    return invalidArgument("texture delightGain must be in (0, 1]");
   return Status::ok();
 }
 
@@ -479,13 +486,7 @@ cv::Mat bakeTexture(const TriMesh& mesh, const std::vector<TextureView>& views,
     }
   }
   {
-    std::vector<std::vector<int>> nb(nv);
-    for (const auto& t : mesh.triangles) {
-      for (int k = 0; k < 3; ++k) {
-        nb[static_cast<size_t>(t[k])].push_back(t[(k + 1) % 3]);
-        nb[static_cast<size_t>(t[k])].push_back(t[(k + 2) % 3]);
-      }
-    }
+    const std::vector<std::vector<int>> nb = vertexNeighbours(mesh);
     std::vector<uint8_t> known(nv, 0);
     for (size_t v = 0; v < nv; ++v) {
       if (vw[v] > 0) {

@@ -52,8 +52,9 @@ Result<std::map<std::string, Eigen::Vector3d>> readTrueJoints(const std::string&
             Eigen::Vector3d(p.at(0).get<double>(), p.at(1).get<double>(), p.at(2).get<double>());
       }
       break;
-    } catch (const std::exception&) {
-      break;
+    } catch (const std::exception& e) {
+      return invalidArgument(
+          str(dir, "/groundtruth/joints.jsonl: unexpected content (", e.what(), ")"));
     }
   }
   *rest = true;
@@ -124,7 +125,7 @@ Result<AvatarEvaluation> evaluateAvatar(const std::string& dir, const Avatar& av
     const Camera& cam = folder->cameras[v];
     AvatarViewEvaluation ve;
     ve.view = cam.name;
-    const auto role = orthogonalRole(cam, 10.0);
+    const auto role = orthogonalRole(cam, AvatarBuilderOptions{}.maxRoleAngleDeg);
     ve.role = role ? toString(*role) : "";
     ve.used = std::find(avatar.views.begin(), avatar.views.end(), cam.name) != avatar.views.end();
     auto image = readCaptureImage(*folder, static_cast<int>(v), o.frame);
@@ -149,12 +150,13 @@ Result<AvatarEvaluation> evaluateAvatar(const std::string& dir, const Avatar& av
     ve.iou = maskIou(out.mask, truth);
     if (ve.iouAgainstTruth) {
       MC_RETURN_IF_ERROR(renderer.render(textured, cam, asSeen, &out));
-      ve.psnrDb = psnr(out.colour, *image, truth);
+      // Equal images read as 99 dB (a finite figure for the tables and the JSON).
+      ve.psnrDb = std::min(99.0, psnr(out.colour, *image, truth));
       cv::Mat interior;
       cv::erode(
           truth, interior,
           cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * o.rimPx + 1, 2 * o.rimPx + 1)));
-      ve.interiorPsnrDb = psnr(out.colour, *image, interior);
+      ve.interiorPsnrDb = std::min(99.0, psnr(out.colour, *image, interior));
       ve.hasPsnr = true;
     } else {
       noPsnr = true;
@@ -195,6 +197,11 @@ Result<AvatarEvaluation> evaluateAvatar(const std::string& dir, const Avatar& av
   } else {
     auto truthMesh = readObj(obj);
     if (!truthMesh.isOk()) return truthMesh.status();
+    const double tall = boundingBox(*truthMesh).size().y();
+    if (!(tall > 0.3 && tall < 3.0)) {
+      return invalidArgument(
+          str(obj, ": ", tall, " units tall: not a person in metres (give the mesh in metres)"));
+    }
     const auto a2t = surfaceDistances(avatar.mesh, *truthMesh, o.surfaceSamples);
     const auto t2a = surfaceDistances(*truthMesh, avatar.mesh, o.surfaceSamples);
     auto mean = [](const std::vector<double>& v) {

@@ -244,7 +244,11 @@ std::vector<double> surfaceDistances(const TriMesh& from, const TriMesh& to, int
                        .norm();
     cumulative.push_back(total);
   }
-  const TriangleGrid grid(to, 0.03);
+  // Cells of 3 cm, coarser when that would take more than about 4 million of them (a mesh in
+  // other units than metres still gets its distances, slowly, instead of exhausting memory).
+  const Eigen::Vector3d size = boundingBox(to).size() + Eigen::Vector3d::Constant(0.06);
+  const double cell = std::max(0.03, std::cbrt(size.prod() / 4e6));
+  const TriangleGrid grid(to, cell);
   uint64_t seed = 0x6d6f64656c636170ULL;
   out.reserve(static_cast<size_t>(samples));
   for (int i = 0; i < samples; ++i) {

@@ -1,5 +1,7 @@
 #include "modelcap/export/export.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <opencv2/imgcodecs.hpp>
 
 #include "modelcap/core/files.hpp"
@@ -48,6 +50,89 @@ Result<MotionClip> loadMotion(const KinematicModel& model, const std::string& so
   if (source == "jump") return jumpMotion(model, o);
   return invalidArgument(
       str("motion '", source, "': give arm-raise, walk, run, jump or a .bvh file"));
+}
+
+Result<Pose> poseFromMessage(const msgs::BodyPose& m, const KinematicModel& model) {
+  if (m.root_rotation_size() != 9 || m.root_translation_size() != 3) {
+    return invalidArgument(str("pose #", m.header().seq(),
+                               ": root_rotation needs 9 values and root_translation 3 (got ",
+                               m.root_rotation_size(), " and ", m.root_translation_size(), ")"));
+  }
+  Eigen::Matrix3d R;
+  for (int k = 0; k < 9; ++k) R(k / 3, k % 3) = m.root_rotation(k);
+  const Eigen::Vector3d t(m.root_translation(0), m.root_translation(1), m.root_translation(2));
+  if (!R.allFinite() || !t.allFinite() ||
+      (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-4 ||
+      std::abs(R.determinant() - 1) > 1e-4) {
+    return invalidArgument(
+        str("pose #", m.header().seq(), ": the root rotation is not a rotation"));
+  }
+  Pose pose = model.zeroPose();
+  const Eigen::Quaterniond q(R);
+  pose.root = SE3(q.normalized().toRotationMatrix(), t);
+  for (const auto& a : m.angles()) {
+    if (!std::isfinite(a.radians()))
+      return invalidArgument(str("pose #", m.header().seq(), ": ", a.name(), " is not finite"));
+    if (!model.setAnatomical(&pose, a.name(), a.radians())) {
+      return invalidArgument(str("pose #", m.header().seq(),
+                                 ": the avatar's model has no degree of freedom '", a.name(), "'"));
+    }
+  }
+  return pose;
+}
+
+msgs::BodyPose poseToMessage(const KinematicModel& model, const Pose& pose,
+                             const msgs::Header& header) {
+  msgs::BodyPose m;
+  *m.mutable_header() = header;
+  m.set_dof_set(model.dofSet() == DofSet::kPaper21 ? "paper21" : "full");
+  const Eigen::Matrix3d& R = pose.root.R;
+  for (int k = 0; k < 9; ++k) m.add_root_rotation(R(k / 3, k % 3));
+  for (int k = 0; k < 3; ++k) m.add_root_translation(pose.root.t[k]);
+  for (const Dof& d : model.dofs()) {
+    auto* a = m.add_angles();
+    a->set_name(d.name);
+    a->set_radians(*model.anatomical(pose, d.name));
+  }
+  const FkResult fk = forwardKinematics(model, pose);
+  for (int j = 0; j < model.skeleton().size(); ++j) {
+    auto* jp = m.add_joints();
+    const Eigen::Vector3d p = fk.jointPosition(model, j);
+    jp->set_name(model.skeleton().joint(j).name);
+    jp->set_x(p.x());
+    jp->set_y(p.y());
+    jp->set_z(p.z());
+  }
+  m.set_status(msgs::BodyPose::STATUS_TRACKING);
+  m.set_reason("ok");
+  return m;
+}
+
+Result<MotionClip> clipFromPoses(const std::vector<msgs::BodyPose>& poses,
+                                 const KinematicModel& model, double defaultFps) {
+  MotionClip clip;
+  clip.fps = defaultFps;
+  std::vector<int64_t> dt;
+  for (size_t i = 1; i < poses.size(); ++i) {
+    const int64_t d = poses[i].header().stamp_ns() - poses[i - 1].header().stamp_ns();
+    if (d > 0) dt.push_back(d);
+  }
+  if (!dt.empty()) {
+    std::sort(dt.begin(), dt.end());
+    clip.fps = 1e9 / static_cast<double>(dt[dt.size() / 2]);
+  }
+  for (const auto& m : poses) {
+    if (m.status() == msgs::BodyPose::STATUS_LOST) {
+      if (!clip.frames.empty()) clip.frames.push_back(clip.frames.back());
+      continue;
+    }
+    auto p = poseFromMessage(m, model);
+    if (!p.isOk()) return p.status();
+    clip.frames.push_back(*p);
+  }
+  if (clip.frames.empty())
+    return invalidArgument("no tracked pose in the stream (every one LOST, or none)");
+  return clip;
 }
 
 JointAnimation sampleAnimation(const KinematicModel& model, const MotionClip& clip) {

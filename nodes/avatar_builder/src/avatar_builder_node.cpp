@@ -206,7 +206,14 @@ void AvatarBuilderLogic::build(const FrameSetSync<Item>::Set& set, Output* out) 
   avatar.stampNs = set.key.stampNs;
   avatar.seq = set.key.seq;
   if (!avatar.built()) {
-    // Publish a failure once per reason, and try the next set.
+    // Publish a failure once per reason, and try the next set; a failed rebuild leaves the
+    // good avatar that is latched in place.
+    if (built_) {
+      out->warnings.push_back(str("frame set #", set.key.seq, ": the rebuild failed (",
+                                  avatar.reason,
+                                  "); the avatar published before stays; trying the next set"));
+      return;
+    }
     if (avatar.reason != lastFailure_) {
       lastFailure_ = avatar.reason;
       out->avatar = toMessage(avatar, options_.pngCompression);
@@ -216,7 +223,8 @@ void AvatarBuilderLogic::build(const FrameSetSync<Item>::Set& set, Output* out) 
   }
   lastFailure_.clear();
   built_ = true;
-  wantBuild_ = false;
+  wantBuild_ = options_.rebuildEachSet;
+  if (!wantBuild_) sync_.clear();  // the half-gathered sets after it are not needed
   out->avatar = toMessage(avatar, options_.pngCompression);
 }
 

@@ -269,6 +269,14 @@ Result<ViewFeatures> fromBodyFeaturesMessage(const msgs::BodyFeatures& msg) {
     f.reported.push_back(*l);
   }
   f.limits = {msg.head_top_y(), msg.neck_y(), msg.armpit_y(), msg.crotch_y(), msg.sole_y()};
+  for (double v : {f.limits.headTopY, f.limits.neckY, f.limits.armpitY, f.limits.crotchY, f.limits.soleY}) {
+    if (!std::isfinite(v)) return invalidArgument("features: a part limit is not a finite row");
+  }
+  for (const auto& m : msg.features()) {
+    if (!std::isfinite(m.x()) || !std::isfinite(m.y())) {
+      return invalidArgument(str("features: landmark '", m.name(), "' is not at a finite pixel"));
+    }
+  }
   // The message does not carry the body's column (the centre of the head's top rows); the head
   // top's column is the nearest it tells.
   f.bodyColumn = f.point(Landmark::kHeadTop).pixel.x;

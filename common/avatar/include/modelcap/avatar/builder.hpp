@@ -25,9 +25,10 @@
 //     least squares) to the displacements of the vertices around it, so the bones are the
 //     person's; H-Anim names, hierarchy and skin weights are the generic model's. Under a
 //     skirt or coat (no crotch in the front/back views) the silhouette says nothing about the
-//     legs inside it (paper 2.5): the hips, knees and ankles are then placed from the body's
-//     proportions and the feet, and the avatar is PARTIAL with kAvatarLegsHidden.
-//  5. Texture (texture.hpp): an atlas in the generic model's UV layout, each texel from the
+//     legs inside it (paper 2.5): the hips and knees are then placed from the body's
+//     proportions, the ankles from the feet, and the avatar is PARTIAL with kAvatarLegsHidden.
+//  5. Texture (texture.hpp, uv_atlas.hpp): an atlas of one chart per segment and box
+//     direction, each texel from the
 //     views that see its surface point, blended, gaps filled.
 //  6. Beyond the paper (refine.hpp, `refine`): vertices move along their normals until the
 //     projections agree with every given silhouette.

@@ -28,6 +28,7 @@
 #include <optional>
 #include <vector>
 
+#include "modelcap/core/status.hpp"
 #include "modelcap/features/features.hpp"
 
 namespace modelcap {
@@ -63,6 +64,8 @@ struct PartMapOptions {
   // A side view's near arm whose label spans fewer rows than this share of the model's arm
   // (scaled to the person) is not used: the detector could not lay it along the body.
   double minSideArmCoverage = 0.6;
+
+  Status validate() const;
 };
 
 // One part's map from model to data pixels.
@@ -70,6 +73,7 @@ struct PartMap {
   BodyPart part = BodyPart::kNone;
   PartSlices model, data;
   double maxOutsidePx = 2.0;
+  double minWidthPx = 1.0;
   bool valid() const { return model.present && data.present; }
   // Eq. 2-3: the data pixel of a model pixel of this part; nullopt where either image has no
   // slice of the part.

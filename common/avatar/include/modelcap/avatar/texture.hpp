@@ -1,12 +1,12 @@
 // Texture mapping from the captured images (paper section 2.4: "texture mapped using the
 // known correspondence between model vertices and the captured 2D images").
 //
-// The atlas keeps the generic model's UV layout (generic_model.hpp: front and back charts).
-// Every texel inside a triangle's corner UVs gets its surface point and normal on the
-// avatar; each view that sees the point (in the image, not hidden in the avatar's own
-// z-buffer, inside the person's silhouette and away from its rim, where the backdrop mixes
-// in) contributes its colour, weighted by how squarely it sees the surface (cos^2 of the
-// angle between the normal and the view ray) and by the distance from the silhouette's rim
+// The atlas is the mesh's UV layout (the builder's: uv_atlas.hpp). Every texel inside a
+// triangle's corner UVs gets its surface point and normal on the avatar; each view that sees
+// the point (in the image, not hidden in the avatar's own z-buffer, inside the person's
+// silhouette and away from its rim, where the backdrop mixes in) contributes its colour,
+// weighted by how squarely it sees the surface (cos^cosPower of the angle between the normal
+// and the view ray) and by the distance from the silhouette's rim
 // and from occluding edges, so neighbouring views blend without seams. The rim band is
 // despilled first (the key's dominant channel limited to the others). Texels no view sees
 // confidently (hidden, grazing, near rims) take the colour of the surface around them: each

@@ -25,6 +25,7 @@
 #include "modelcap/body/kinematics.hpp"
 #include "modelcap/body/motion.hpp"
 #include "modelcap/core/status.hpp"
+#include "pose.pb.h"
 
 namespace modelcap {
 
@@ -36,6 +37,18 @@ KinematicModel avatarModel(const Avatar& avatar);
 // H-Anim names; the file's own frame rate, and `frames` > 0 keeps the first ones).
 Result<MotionClip> loadMotion(const KinematicModel& model, const std::string& source,
                               int frames = 100, double fps = 25.0);
+
+// A tracker's pose message on the model: the root transform and the anatomical angles by
+// name (angles the model has not stay at rest; angles of DOFs the model lacks are an error,
+// as are a root that is not a rotation and non-finite values).
+Result<Pose> poseFromMessage(const msgs::BodyPose& message, const KinematicModel& model);
+// The message of a pose (the angles of every DOF of the model, the joint centres).
+msgs::BodyPose poseToMessage(const KinematicModel& model, const Pose& pose,
+                             const msgs::Header& header);
+// A clip from a stream of pose messages: LOST ones repeat the last pose, the rate from the
+// median stamp interval (or `defaultFps` with fewer than two stamps).
+Result<MotionClip> clipFromPoses(const std::vector<msgs::BodyPose>& poses,
+                                 const KinematicModel& model, double defaultFps = 25.0);
 
 // The per-frame joint rotations and root position a motion gives (what every writer stores).
 struct JointAnimation {

@@ -6,8 +6,9 @@
 // then handed out at once, with the optional slots that have arrived. A set waits at most
 // until `maxPending` newer sets have started: then it is handed out incomplete, with the
 // slots it misses named, so nothing waits for a lost message for ever and at most maxPending
-// sets are held. A message for a set already handed out (late), or a second one for a slot of
-// a pending set, is counted and dropped. Sets come out in the order they complete.
+// sets are held. A message for a set already handed out or older than the newest one handed
+// out (late: by stamp, then seq), or a second one for a slot of a pending set, is counted and
+// dropped. Sets come out in the order they complete.
 // Output is a function of the input order alone (no clock), so a replay gives the same sets.
 #pragma once
 
@@ -58,7 +59,9 @@ class FrameSetSync {
   std::vector<Set> add(size_t slot, const FrameKey& key, Item item) {
     MC_CHECK(slot < required_.size(), "FrameSetSync: slot out of range");
     std::vector<Set> out;
-    if (isDone(key)) {
+    // Late: a set already handed out, or one older than the newest handed out that is not
+    // waiting (it would push newer, waiting sets out).
+    if (isDone(key) || (newestReleased_ && older(key, *newestReleased_) && !isPending(key))) {
       ++counters_.late;
       return out;
     }
@@ -87,6 +90,9 @@ class FrameSetSync {
     return out;
   }
 
+  // Forgets the pending sets (a consumer that needs no more sets for now), not counted.
+  void clear() { pending_.clear(); }
+
   // Every pending set, oldest first, incomplete (end of a stream).
   std::vector<Set> flush() {
     std::vector<Set> out;
@@ -100,6 +106,15 @@ class FrameSetSync {
       if (required_[i] && !s.items[i]) return false;
     }
     return true;
+  }
+  static bool older(const FrameKey& a, const FrameKey& b) {
+    return a.stampNs != b.stampNs ? a.stampNs < b.stampNs : a.seq < b.seq;
+  }
+  bool isPending(const FrameKey& key) const {
+    for (const auto& s : pending_) {
+      if (s.key == key) return true;
+    }
+    return false;
   }
   bool isDone(const FrameKey& key) const {
     for (const auto& k : done_) {
@@ -120,6 +135,7 @@ class FrameSetSync {
       ++counters_.complete;
     }
     done_.push_back(s.key);
+    if (!newestReleased_ || older(*newestReleased_, s.key)) newestReleased_ = s.key;
     while (done_.size() > 4 * maxPending_ + 16) done_.pop_front();
     return s;
   }
@@ -128,6 +144,7 @@ class FrameSetSync {
   size_t maxPending_;
   std::deque<Set> pending_;  // oldest first
   std::deque<FrameKey> done_;
+  std::optional<FrameKey> newestReleased_;
   Counters counters_;
 };
 

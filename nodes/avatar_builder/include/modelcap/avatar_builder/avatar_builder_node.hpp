@@ -18,7 +18,8 @@
 // When: the first complete set is built. An OK or PARTIAL avatar is published and kept
 // (later sets are not built, so a video costs nothing after the capture pose) until a
 // message on avatar/rebuild asks for a new one; a FAILED one is published (once per reason,
-// so a user sees why) and the next complete set is tried. With rebuild_each_set every
+// so a user sees why) and the next complete set is tried. A rebuild that fails leaves the
+// good avatar latched and is said in the log. With rebuild_each_set every
 // complete set is built and published.
 //
 // The logic (AvatarBuilderLogic) needs no sockets; runAvatarBuilderNode() wires it to a Node.
