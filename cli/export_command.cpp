@@ -21,14 +21,15 @@ struct ExportArgs {
 int runExport(const ExportArgs& a) {
   std::string format = a.format;
   if (format.empty()) {
-    for (const char* f : {"glb", "wrl", "bvh", "obj"}) {
+    for (const char* f : {"glb", "wrl", "bvh", "obj", "html"}) {
       if (endsWith(a.out, std::string(".") + f)) format = f;
     }
     if (format.empty())
-      return fail(str("--out ", a.out, ": say --format glb|wrl|bvh|obj, or end the name so"));
+      return fail(str("--out ", a.out, ": say --format glb|wrl|bvh|obj|html, or end the name so"));
   }
-  if (format != "glb" && format != "wrl" && format != "bvh" && format != "obj") {
-    return fail(str("--format ", format, ": give glb, wrl, bvh or obj"));
+  if (format != "glb" && format != "wrl" && format != "bvh" && format != "obj" &&
+      format != "html") {
+    return fail(str("--format ", format, ": give glb, wrl, bvh, obj or html"));
   }
   if (a.frames < 1) return fail(str("--frames ", a.frames, ": give 1 or more"));
   if (!(a.fps > 0 && a.fps <= 1000))
@@ -52,6 +53,8 @@ int runExport(const ExportArgs& a) {
     s = writeGlb(a.out, *avatar, anim ? &*anim : nullptr);
   } else if (format == "wrl") {
     s = writeVrml(a.out, *avatar, anim ? &*anim : nullptr);
+  } else if (format == "html") {
+    s = writeHtmlViewer(a.out, *avatar, anim ? &*anim : nullptr);
   } else if (format == "bvh") {
     s = writeAvatarBvh(a.out, model, *clip);
   } else {
@@ -79,7 +82,7 @@ void addExportCommand(CLI::App& app, Globals& /*g*/, Runner& run) {
       ->required()
       ->check(CLI::ExistingFile);
   e->add_option("--out", a->out, "Output file (written through a temporary name)")->required();
-  e->add_option("--format", a->format, "glb, wrl, bvh or obj (default: from the --out name)");
+  e->add_option("--format", a->format, "glb, wrl, bvh, obj or html (default: from the --out name)");
   e->add_option("--motion", a->motion, "walk, run, jump, arm-raise or a .bvh file (retargeted)");
   e->add_option("--frames", a->frames, "Frames of a procedural motion (or the first of a BVH)")
       ->capture_default_str();

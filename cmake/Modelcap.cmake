@@ -89,7 +89,7 @@ endfunction()
 
 # add_bag_replay_test(NAME n LAUNCH file.yaml BAG in.mcap EXPECT golden.mcap
 #                     RECORD /topic ... [PLAY /topic ...] [IGNORE_FIELDS f ...]
-#                     [REPEAT n] [LOAD] [DEPENDS target ...])
+#                     [REPEAT n] [LOAD] [DEPENDS target ...] [ARGS name:=value ...])
 # Runs the launch file under lock-step play of BAG, records the RECORD topics and compares
 # them with EXPECT message by message (`modelcap bag replay`). To regenerate a golden file
 # on purpose: MODELCAP_REGENERATE_GOLDEN=1 ctest -R <name> (see docs/replay.md).
@@ -97,7 +97,7 @@ function(add_bag_replay_test)
   if(NOT MODELCAP_BUILD_TESTS)
     return()
   endif()
-  cmake_parse_arguments(A "LOAD" "NAME;LAUNCH;BAG;EXPECT;REPEAT;TIMEOUT" "RECORD;PLAY;IGNORE_FIELDS;DEPENDS" ${ARGN})
+  cmake_parse_arguments(A "LOAD" "NAME;LAUNCH;BAG;EXPECT;REPEAT;TIMEOUT" "RECORD;PLAY;IGNORE_FIELDS;DEPENDS;ARGS" ${ARGN})
   if(NOT A_REPEAT)
     set(A_REPEAT 1)
   endif()
@@ -111,6 +111,9 @@ function(add_bag_replay_test)
   endif()
   foreach(f ${A_IGNORE_FIELDS})
     list(APPEND cmd --ignore-field ${f})
+  endforeach()
+  foreach(a ${A_ARGS})
+    list(APPEND cmd --arg ${a})
   endforeach()
   if(A_LOAD)
     list(APPEND cmd --load)

@@ -81,3 +81,13 @@ grep '^run ' "$work/avatar.log"
 "$bin/modelcap" avatar extract "$av_out/avatar.mcap" --images bags/studio_still.mcap --out "$av_out"
 echo "open $(cd "$av_out" && pwd)/preview.png (the captured views above, the avatar from 8 directions below);"
 echo "avatar.obj + avatar.mtl + texture.png open in any mesh viewer (Blender, MeshLab)"
+
+# The avatar walking, in the formats people load (docs/export.md).
+say "export: the sample's avatar walking as glTF, VRML97 H-Anim, BVH and a viewer page"
+for f in glb wrl bvh; do
+  "$bin/modelcap" export "$av_out/avatar.binpb" --motion walk --frames 100 --out "$build/demo/avatar.$f"
+done
+"$bin/modelcap" export "$av_out/avatar.binpb" --motion walk --frames 100 --out "$build/demo/viewer.html"
+demo_abs=$(cd "$build/demo" && pwd)
+echo "open $demo_abs/viewer.html in a browser (orbit with the mouse, play and scrub the walk);"
+echo "$demo_abs/avatar.glb loads in three.js or Blender, avatar.wrl in view3dscene or X_ITE, avatar.bvh in any BVH tool"

@@ -9,9 +9,10 @@ PACKAGES=(
   libopencv-dev libeigen3-dev libcli11-dev libyaml-cpp-dev nlohmann-json3-dev
   libzstd-dev liblz4-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  libjs-three
 )
 # Third-party checkers used by the test suite (real clients nobody here wrote).
-TEST_PACKAGES=(nodejs npm view3dscene assimp-utils)
+TEST_PACKAGES=(nodejs npm view3dscene assimp-utils chromium-headless-shell)
 
 want=("${PACKAGES[@]}")
 if [[ "${1:-}" == "--with-test-tools" ]]; then

@@ -15,9 +15,11 @@
 #include <nlohmann/json.hpp>
 #include <regex>
 
+#include <opencv2/imgcodecs.hpp>
 #include "../avatar/avatar_test_util.hpp"
 #include "modelcap/core/files.hpp"
 #include "modelcap/export/export.hpp"
+#include "modelcap/render/render.hpp"
 
 namespace modelcap {
 namespace {
@@ -310,6 +312,55 @@ TEST(ExportObj, MeshMaterialAndTextureTogether) {
                 "' 2>&1"),
             0);
   EXPECT_NE(slurp(kOut / "assimp_obj.txt").find("Faces:              20000"), std::string::npos);
+}
+
+// The viewer page in headless Chromium (Debian's chromium-headless-shell, software WebGL): at
+// a fixed time and the studio's front camera, the avatar three.js draws from the inlined .glb
+// covers what common/body's skinning at that frame covers, seen by the same camera.
+TEST(ExportHtml, ChromiumShowsThePoseAtTheGivenTime) {
+  const Fixture& f = fixture();
+  const fs::path page = kOut / "viewer.html";
+  auto s = writeHtmlViewer(page.string(), f.avatar, &f.anim);
+  ASSERT_TRUE(s.isOk()) << s.message();
+  ASSERT_EQ(run("chromium-headless-shell --version > /dev/null 2>&1"), 0)
+      << "chromium-headless-shell is not installed (apt-get install chromium-headless-shell)";
+  for (int frame : {5, 20}) {
+    const double t = frame / f.anim.fps;
+    const fs::path shot = kOut / ("viewer_" + std::to_string(frame) + ".png");
+    fs::remove(shot);
+    const std::string cmd =
+        "timeout 120 chromium-headless-shell --no-sandbox --headless --disable-gpu "
+        "--disable-background-networking --disable-component-update --disable-sync --no-first-run "
+        "--use-angle=swiftshader --enable-unsafe-swiftshader --user-data-dir='" +
+        (kOut / "chromium").string() +
+        "' --window-size=640,480 --virtual-time-budget=15000 --screenshot='" + shot.string() +
+        "' 'file://" + page.string() + "#t=" + std::to_string(t) + "&view=front' > '" +
+        (kOut / "chromium.log").string() + "' 2>&1";
+    ASSERT_EQ(run(cmd), 0) << slurp(kOut / "chromium.log");
+    const cv::Mat img = cv::imread(shot.string(), cv::IMREAD_COLOR);
+    ASSERT_FALSE(img.empty()) << slurp(kOut / "chromium.log");
+    ASSERT_EQ(img.size(), cv::Size(640, 480));
+    // What the page shows: everything that is not its background (the controls' strip left out).
+    cv::Mat shown = cv::Mat::zeros(480, 640, CV_8U);
+    for (int y = 0; y < 440; ++y) {
+      for (int x = 0; x < 640; ++x) {
+        const cv::Vec3b c = img.at<cv::Vec3b>(y, x);
+        if (std::abs(c[0] - 0x3c) + std::abs(c[1] - 0x3c) + std::abs(c[2] - 0x3c) > 30)
+          shown.at<uint8_t>(y, x) = 255;
+      }
+    }
+    // Our own render of the same pose: the skinned mesh in the studio's front camera.
+    const Camera cam =
+        Camera::lookAt("front", 640, 480, 240.0 / 0.3125, {0, 1.15, 4}, {0, 1.15, 0});
+    const TriMesh posed = skin(f.avatar.mesh, *f.model, f.clip.frames[static_cast<size_t>(frame)]);
+    RenderOutput out;
+    Renderer r;
+    ASSERT_TRUE(r.render(toRenderMesh(posed), cam, RenderOptions{}, &out).isOk());
+    cv::Mat ours = out.mask.clone();
+    ours(cv::Rect(0, 440, 640, 40)).setTo(0);
+    const double inter = cv::countNonZero(shown & ours), uni = cv::countNonZero(shown | ours);
+    EXPECT_GT(inter / uni, 0.9) << "frame " << frame << ": see " << shot;
+  }
 }
 
 TEST(ExportBadInput, ClearErrorsAndNothingHalfWritten) {

@@ -89,6 +89,22 @@ Result<std::string> vrmlText(const Avatar& avatar, const JointAnimation* motion,
 Status writeVrml(const std::string& path, const Avatar& avatar, const JointAnimation* motion,
                  const VrmlOptions& options = {});
 
+struct HtmlOptions {
+  std::string title = "modelcap avatar";
+  // Where three.js r111 is (Debian's libjs-three): three.min.js,
+  // examples/js/loaders/GLTFLoader.js and examples/js/controls/OrbitControls.js are inlined.
+  std::string threeDir = "/usr/share/javascript/three";
+};
+// One self-contained page (three.js and the .glb inlined: works from a file, no server, no
+// network) that shows the textured avatar, plays its motion with play/pause and a time
+// slider, and orbits with the mouse. For scripts and tests the address's fragment fixes what
+// it shows: "#t=SECONDS" stops the motion there, "view=front|left|back|right" puts the camera
+// where the studio's camera of that name is (640x480, 4 m away, 1.15 m high, 2.5 m seen).
+Result<std::string> htmlViewer(const Avatar& avatar, const JointAnimation* motion,
+                               const HtmlOptions& options = {});
+Status writeHtmlViewer(const std::string& path, const Avatar& avatar, const JointAnimation* motion,
+                       const HtmlOptions& options = {});
+
 // BVH of the avatar's skeleton (its own bone lengths) and the motion (clipToBvh).
 Status writeAvatarBvh(const std::string& path, const KinematicModel& model, const MotionClip& clip);
 
