@@ -10,7 +10,7 @@ namespace modelcap::cli {
 namespace {
 
 struct ExportArgs {
-  std::string avatar;
+  std::vector<std::string> avatars;  // one avatar, or "scene" and several
   std::string format;
   std::string out;
   std::string motion;
@@ -18,7 +18,41 @@ struct ExportArgs {
   double fps = 25.0;
 };
 
+// `export scene A.binpb B.binpb ... --motion walk --out catwalk.glb|.wrl`: the paper's Fig. 4.
+int runScene(const ExportArgs& a) {
+  std::vector<Avatar> avatars;
+  for (size_t i = 1; i < a.avatars.size(); ++i) {
+    auto av = readAvatarFile(a.avatars[i]);
+    if (!av) return fail(av.status().message());
+    if (Status s = checkExportable(*av); !s.isOk())
+      return fail(str(a.avatars[i], ": ", s.message()));
+    avatars.push_back(std::move(*av));
+  }
+  if (avatars.empty()) return fail("export scene: give one or more avatar.binpb files");
+  const std::string motion = a.motion.empty() ? "walk" : a.motion;
+  std::vector<JointAnimation> anims;
+  for (const auto& av : avatars) {
+    const KinematicModel model = avatarModel(av);
+    auto clip = loadMotion(model, motion, a.frames, a.fps);
+    if (!clip) return fail(clip.status().message());
+    anims.push_back(sampleAnimation(model, *clip));
+  }
+  const auto offsets = catwalkOffsets(static_cast<int>(avatars.size()));
+  std::vector<SceneAvatar> scene;
+  for (size_t i = 0; i < avatars.size(); ++i) scene.push_back({&avatars[i], &anims[i], offsets[i]});
+  if (Status s = writeScene(a.out, scene); !s.isOk()) return fail(s.message());
+  std::printf("wrote %s (%zu avatars, %s, %d frames)\n", a.out.c_str(), avatars.size(),
+              motion.c_str(), anims.front().frames());
+  return 0;
+}
+
 int runExport(const ExportArgs& a) {
+  if (!a.avatars.empty() && a.avatars.front() == "scene") return runScene(a);
+  if (a.avatars.size() != 1) {
+    return fail(
+        "give one avatar.binpb (or 'scene' and several: modelcap export scene A B C --out "
+        "catwalk.glb)");
+  }
   std::string format = a.format;
   if (format.empty()) {
     for (const char* f : {"glb", "wrl", "bvh", "obj", "html"}) {
@@ -34,9 +68,10 @@ int runExport(const ExportArgs& a) {
   if (a.frames < 1) return fail(str("--frames ", a.frames, ": give 1 or more"));
   if (!(a.fps > 0 && a.fps <= 1000))
     return fail(str("--fps ", a.fps, ": give a rate in (0, 1000]"));
-  auto avatar = readAvatarFile(a.avatar);
+  const std::string& path = a.avatars.front();
+  auto avatar = readAvatarFile(path);
   if (!avatar) return fail(avatar.status().message());
-  if (Status s = checkExportable(*avatar); !s.isOk()) return fail(str(a.avatar, ": ", s.message()));
+  if (Status s = checkExportable(*avatar); !s.isOk()) return fail(str(path, ": ", s.message()));
   const KinematicModel model = avatarModel(*avatar);
   std::optional<MotionClip> clip;
   if (!a.motion.empty()) {
@@ -78,9 +113,10 @@ void addExportCommand(CLI::App& app, Globals& /*g*/, Runner& run) {
       "export",
       "Write an avatar (avatar.binpb) and a motion as glTF 2.0 binary (.glb: skinned, textured, "
       "animated), VRML97 H-Anim 1.1 (.wrl), BVH or OBJ; see docs/export.md");
-  e->add_option("avatar", a->avatar, "avatar.binpb written by 'modelcap avatar build'")
-      ->required()
-      ->check(CLI::ExistingFile);
+  e->add_option("avatar", a->avatars,
+                "avatar.binpb written by 'modelcap avatar build'; or 'scene' and several of them "
+                "(the paper's Fig. 4: the avatars walking one behind another, .glb or .wrl)")
+      ->required();
   e->add_option("--out", a->out, "Output file (written through a temporary name)")->required();
   e->add_option("--format", a->format, "glb, wrl, bvh, obj or html (default: from the --out name)");
   e->add_option("--motion", a->motion, "walk, run, jump, arm-raise or a .bvh file (retargeted)");

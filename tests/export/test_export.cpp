@@ -175,6 +175,50 @@ TEST(ExportGltf, TheAnimationIsTheForwardKinematics) {
   EXPECT_LT(worst, 0.001) << "metres";
 }
 
+TEST(ExportScene, SeveralAvatarsWalkOneBehindAnother) {
+  // The paper's Fig. 4: the same avatar three times (a real catwalk takes several people's).
+  const Fixture& f = fixture();
+  const auto offsets = catwalkOffsets(3);
+  std::vector<SceneAvatar> scene;
+  for (const auto& o : offsets) scene.push_back({&f.avatar, &f.anim, o});
+  const fs::path glb = kOut / "catwalk.glb", wrl = kOut / "catwalk.wrl";
+  ASSERT_TRUE(writeScene(glb.string(), scene).isOk());
+  ASSERT_TRUE(writeScene(wrl.string(), scene).isOk());
+  EXPECT_TRUE(fs::exists(kOut / "catwalk_texture_3.png"));
+  // The third avatar's root, at a frame, is the first's moved by its offset.
+  const Glb g = readGlb(slurp(glb));
+  ASSERT_EQ(g.json["skins"].size(), 3u);
+  ASSERT_EQ(g.json["meshes"].size(), 3u);
+  const int nj = f.avatar.skeleton.size();
+  const Json& anim = g.json["animations"][0];
+  std::vector<float> root1, root3;
+  for (const Json& c : anim["channels"]) {
+    if (c["target"]["path"] != "translation") continue;
+    const int node = c["target"]["node"];
+    auto v = g.floats(anim["samplers"][c["sampler"].get<size_t>()]["output"]);
+    if (node == 0) root1 = v;
+    if (node == 2 * (nj + 1)) root3 = v;
+  }
+  ASSERT_FALSE(root1.empty());
+  ASSERT_FALSE(root3.empty());
+  for (int c = 0; c < 3; ++c)
+    EXPECT_NEAR(root3[30 + c] - root1[30 + c], offsets[2][c] - offsets[0][c], 1e-5);
+  // Both read cleanly in the third-party clients.
+  if (fs::exists(kNpmDir / "validate_gltf.mjs")) {
+    ASSERT_EQ(run("node '" + (kNpmDir / "validate_gltf.mjs").string() + "' '" + glb.string() +
+                  "' > '" + (kOut / "catwalk_report.json").string() + "'"),
+              0);
+    const Json r = Json::parse(slurp(kOut / "catwalk_report.json"));
+    EXPECT_EQ(r["errors"], 0) << r.dump(1);
+    EXPECT_EQ(r["warnings"], 0) << r.dump(1);
+  }
+  ASSERT_EQ(run("cd '" + kOut.string() + "' && tovrmlx3d catwalk.wrl > /dev/null 2> catwalk.err"),
+            0);
+  EXPECT_EQ(slurp(kOut / "catwalk.err"), "");
+  EXPECT_FALSE(writeScene((kOut / "catwalk.fbx").string(), scene).isOk());
+  EXPECT_FALSE(writeScene(glb.string(), {}).isOk());
+}
+
 TEST(ExportGltf, AssimpImportsTheBonesAndTheAnimation) {
   const Fixture& f = fixture();
   const fs::path file = kOut / "assimp.glb";

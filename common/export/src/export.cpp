@@ -153,6 +153,12 @@ JointAnimation sampleAnimation(const KinematicModel& model, const MotionClip& cl
   return a;
 }
 
+std::vector<Eigen::Vector3d> catwalkOffsets(int n) {
+  std::vector<Eigen::Vector3d> out;
+  for (int i = 0; i < n; ++i) out.emplace_back(i % 2 ? 0.35 : -0.35, 0.0, -1.6 * i);
+  return out;
+}
+
 Status checkExportable(const Avatar& avatar) {
   if (!avatar.built()) {
     return failedPrecondition(

@@ -138,16 +138,14 @@ std::string axisAngle(const Eigen::Quaterniond& q) {
   if (std::abs(aa.angle()) < 1e-9) return "0 0 1 0";
   return vec(aa.axis()) + " " + num(aa.angle());
 }
-// DEF names: H-Anim's "hanim_" prefix and the joint or segment name.
-std::string def(const std::string& name) {
-  return "hanim_" + name;
-}
-
-}  // namespace
-
-Result<std::string> vrmlText(const Avatar& avatar, const JointAnimation* motion,
-                             const VrmlOptions& o) {
+// One Humanoid (and its interpolators) into `w`. DEF names are `prefix` + H-Anim's "hanim_"
+// and the joint or segment name (a scene gives each avatar its own prefix); the Humanoid stands
+// at `offset`.
+Status writeHumanoid(std::ostream& w, const Avatar& avatar, const JointAnimation* motion,
+                     const std::string& humanoidName, const std::string& texture,
+                     const std::string& prefix, const Eigen::Vector3d& offset) {
   MC_RETURN_IF_ERROR(checkExportable(avatar));
+  auto def = [&](const std::string& name) { return prefix + "hanim_" + name; };
   const Skeleton& sk = avatar.skeleton;
   const TriMesh& mesh = avatar.mesh;
   const int nj = sk.size();
@@ -155,7 +153,6 @@ Result<std::string> vrmlText(const Avatar& avatar, const JointAnimation* motion,
     return invalidArgument(
         str("VRML: the motion has ", motion->rotation.front().size(), " joints, the avatar ", nj));
   }
-  const std::string texture = o.textureFile.empty() ? "texture.png" : o.textureFile;
   // Each triangle to the segment most of its corners belong to (ties: the first corner's).
   std::vector<std::vector<int>> trianglesOf(static_cast<size_t>(nj));
   for (size_t t = 0; t < mesh.triangles.size(); ++t) {
@@ -170,20 +167,12 @@ Result<std::string> vrmlText(const Avatar& avatar, const JointAnimation* motion,
   for (size_t s = 0; s < sk.sites().size(); ++s)
     sitesOf[sk.sites()[s].joint].push_back(static_cast<int>(s));
 
-  std::ostringstream w;
-  w << "#VRML V2.0 utf8\n"
-    << "# modelcap avatar (H-Anim 1.1, VRML97): metres, +Y up, facing +Z; the rest pose is the\n"
-    << "# capture pose. Joints rotate about their centres (the rest joint centres).\n\n"
-    << kProtos << "\n"
-    << "WorldInfo { title \"" << o.name << "\" info [ \"made by modelcap from its cameras\" ] }\n"
-    << "NavigationInfo { type [ \"EXAMINE\" \"ANY\" ] headlight TRUE }\n"
-    << "Background { skyColor [ 0.25 0.25 0.27 ] }\n\n";
   const std::string appearance =
-      avatar.lighting.estimated
-          ? "Appearance { material Material { diffuseColor 1 1 1 } texture "
-            "DEF atlas ImageTexture { url \"" +
-                texture + "\" } }"
-          : "Appearance { texture DEF atlas ImageTexture { url \"" + texture + "\" } }";
+      avatar.lighting.estimated ? "Appearance { material Material { diffuseColor 1 1 1 } texture "
+                                  "DEF " +
+                                      prefix + "atlas ImageTexture { url \"" + texture + "\" } }"
+                                : "Appearance { texture DEF " + prefix +
+                                      "atlas ImageTexture { url \"" + texture + "\" } }";
   bool appearanceDefined = false;
   std::vector<std::string> segmentNames;
 
@@ -205,9 +194,9 @@ Result<std::string> vrmlText(const Avatar& avatar, const JointAnimation* motion,
       }
       w << indent << "    Shape {\n" << indent << "      appearance ";
       if (appearanceDefined) {
-        w << "USE avatar_look\n";
+        w << "USE " << prefix << "avatar_look\n";
       } else {
-        w << "DEF avatar_look " << appearance << "\n";
+        w << "DEF " << prefix << "avatar_look " << appearance << "\n";
         appearanceDefined = true;
       }
       w << indent << "      geometry IndexedFaceSet {\n"
@@ -260,7 +249,9 @@ Result<std::string> vrmlText(const Avatar& avatar, const JointAnimation* motion,
   const Aabb box = boundingBox(mesh);
   const Eigen::Vector3d mid = 0.5 * (box.min + box.max);
   const double reach = 1.6 * std::max(box.size().y(), 0.5);
-  w << "DEF HumanoidNode Humanoid {\n  name \"" << o.name << "\"\n  version \"1.1\"\n"
+  w << "DEF " << prefix << "HumanoidNode Humanoid {\n  name \"" << humanoidName
+    << "\"\n  version \"1.1\"\n"
+    << "  translation " << vec(offset) << "\n"
     << "  info [ \"authorName=modelcap\" \"usageRestrictions=the person's own\" ]\n"
     << "  humanoidBody [\n";
   writeJoint(0, "    ");
@@ -271,37 +262,79 @@ Result<std::string> vrmlText(const Avatar& avatar, const JointAnimation* motion,
   w << " ]\n  sites [";
   for (const auto& s : sk.sites()) w << " USE " << def(s.name);
   w << " ]\n  viewpoints [\n"
-    << "    DEF front_view Viewpoint { description \"front\" position "
+    << "    DEF " << prefix << "front_view Viewpoint { description \"front\" position "
     << vec(mid + Eigen::Vector3d(0, 0, reach)) << " orientation 0 0 1 0 }\n"
-    << "    DEF side_view Viewpoint { description \"left side\" position "
+    << "    DEF " << prefix << "side_view Viewpoint { description \"left side\" position "
     << vec(mid + Eigen::Vector3d(reach, 0, 0)) << " orientation 0 1 0 1.5708 }\n"
     << "  ]\n}\n";
 
   if (motion && motion->frames() > 1) {
     const int nf = motion->frames();
     const double duration = (nf - 1) / motion->fps;
-    w << "\nDEF motion_clock TimeSensor { cycleInterval " << num(duration) << " loop TRUE }\n";
+    w << "\nDEF " << prefix << "motion_clock TimeSensor { cycleInterval " << num(duration)
+      << " loop TRUE }\n";
     std::ostringstream keys;
     for (int f = 0; f < nf; ++f) keys << (f ? " " : "") << num(static_cast<double>(f) / (nf - 1));
     for (int j = 0; j < nj; ++j) {
       const std::string n = sk.joint(j).name;
-      w << "DEF rot_" << n << " OrientationInterpolator {\n  key [ " << keys.str()
+      w << "DEF " << prefix << "rot_" << n << " OrientationInterpolator {\n  key [ " << keys.str()
         << " ]\n  keyValue [";
       for (int f = 0; f < nf; ++f) {
         w << (f ? ", " : " ")
           << axisAngle(motion->rotation[static_cast<size_t>(f)][static_cast<size_t>(j)]);
       }
-      w << " ]\n}\nROUTE motion_clock.fraction_changed TO rot_" << n << ".set_fraction\n"
-        << "ROUTE rot_" << n << ".value_changed TO " << def(n) << ".set_rotation\n";
+      w << " ]\n}\nROUTE " << prefix << "motion_clock.fraction_changed TO " << prefix << "rot_" << n
+        << ".set_fraction\n"
+        << "ROUTE " << prefix << "rot_" << n << ".value_changed TO " << def(n) << ".set_rotation\n";
     }
     const Eigen::Vector3d c0 = sk.joint(0).center;
-    w << "DEF pos_HumanoidRoot PositionInterpolator {\n  key [ " << keys.str()
+    w << "DEF " << prefix << "pos_HumanoidRoot PositionInterpolator {\n  key [ " << keys.str()
       << " ]\n  keyValue [";
     for (int f = 0; f < nf; ++f)
       w << (f ? ", " : " ") << vec(motion->rootPosition[static_cast<size_t>(f)] - c0);
-    w << " ]\n}\nROUTE motion_clock.fraction_changed TO pos_HumanoidRoot.set_fraction\n"
-      << "ROUTE pos_HumanoidRoot.value_changed TO " << def(sk.joint(0).name)
+    w << " ]\n}\nROUTE " << prefix << "motion_clock.fraction_changed TO " << prefix
+      << "pos_HumanoidRoot.set_fraction\n"
+      << "ROUTE " << prefix << "pos_HumanoidRoot.value_changed TO " << def(sk.joint(0).name)
       << ".set_translation\n";
+  }
+  return Status::ok();
+}
+
+void writeHeader(std::ostream& w, const std::string& title) {
+  w << "#VRML V2.0 utf8\n"
+    << "# modelcap avatar (H-Anim 1.1, VRML97): metres, +Y up, facing +Z; the rest pose is the\n"
+    << "# capture pose. Joints rotate about their centres (the rest joint centres).\n\n"
+    << kProtos << "\n"
+    << "WorldInfo { title \"" << title << "\" info [ \"made by modelcap from its cameras\" ] }\n"
+    << "NavigationInfo { type [ \"EXAMINE\" \"ANY\" ] headlight TRUE }\n"
+    << "Background { skyColor [ 0.25 0.25 0.27 ] }\n\n";
+}
+
+}  // namespace
+
+Result<std::string> vrmlText(const Avatar& avatar, const JointAnimation* motion,
+                             const VrmlOptions& o) {
+  std::ostringstream w;
+  writeHeader(w, o.name);
+  MC_RETURN_IF_ERROR(writeHumanoid(w, avatar, motion, o.name,
+                                   o.textureFile.empty() ? "texture.png" : o.textureFile, "",
+                                   Eigen::Vector3d::Zero()));
+  return w.str();
+}
+
+Result<std::string> sceneVrmlText(const std::vector<SceneAvatar>& avatars,
+                                  const std::vector<std::string>& textures, const VrmlOptions& o) {
+  if (avatars.empty() || textures.size() != avatars.size()) {
+    return invalidArgument("VRML scene: one texture file per avatar, at least one avatar");
+  }
+  std::ostringstream w;
+  writeHeader(w, o.name);
+  for (size_t i = 0; i < avatars.size(); ++i) {
+    if (!avatars[i].avatar) return invalidArgument("VRML scene: an avatar is missing");
+    Status s = writeHumanoid(w, *avatars[i].avatar, avatars[i].motion, str(o.name, "_", i + 1),
+                             textures[i], str("a", i + 1, "_"), avatars[i].offset);
+    if (!s.isOk()) return invalidArgument(str("avatar ", i + 1, ": ", s.message()));
+    w << "\n";
   }
   return w.str();
 }
@@ -320,6 +353,32 @@ Status writeVrml(const std::string& path, const Avatar& avatar, const JointAnima
   if (!cv::imencode(".png", avatar.texture, png))
     return internalError("VRML: the atlas does not encode as PNG");
   MC_RETURN_IF_ERROR(writeFileAtomic(dir + opt.textureFile, std::string(png.begin(), png.end())));
+  return writeFileAtomic(path, *text);
+}
+
+Status writeScene(const std::string& path, const std::vector<SceneAvatar>& avatars) {
+  if (endsWith(path, ".glb")) {
+    auto bytes = sceneGlbBytes(avatars);
+    if (!bytes.isOk()) return bytes.status();
+    return writeFileAtomic(path, *bytes);
+  }
+  if (!endsWith(path, ".wrl"))
+    return invalidArgument(str(path, ": a scene is written as .glb or .wrl"));
+  const std::string stem = path.substr(0, path.size() - 4);
+  const auto slash = stem.find_last_of('/');
+  const std::string dir = slash == std::string::npos ? "" : stem.substr(0, slash + 1);
+  const std::string base = slash == std::string::npos ? stem : stem.substr(slash + 1);
+  std::vector<std::string> textures;
+  for (size_t i = 0; i < avatars.size(); ++i)
+    textures.push_back(str(base, "_texture_", i + 1, ".png"));
+  auto text = sceneVrmlText(avatars, textures);
+  if (!text.isOk()) return text.status();
+  for (size_t i = 0; i < avatars.size(); ++i) {
+    std::vector<uchar> png;
+    if (!cv::imencode(".png", avatars[i].avatar->texture, png))
+      return internalError("VRML: an atlas does not encode");
+    MC_RETURN_IF_ERROR(writeFileAtomic(dir + textures[i], std::string(png.begin(), png.end())));
+  }
   return writeFileAtomic(path, *text);
 }
 

@@ -74,6 +74,18 @@ Result<std::string> glbBytes(const Avatar& avatar, const JointAnimation* motion,
 Status writeGlb(const std::string& path, const Avatar& avatar, const JointAnimation* motion,
                 const GltfOptions& options = {});
 
+// Several avatars in one scene (the paper's Fig. 4: virtual people walking), each placed at
+// `offset` (metres, world) and moved by its motion.
+struct SceneAvatar {
+  const Avatar* avatar = nullptr;
+  const JointAnimation* motion = nullptr;
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+};
+Result<std::string> sceneGlbBytes(const std::vector<SceneAvatar>& avatars, const GltfOptions& options = {});
+// Offsets for `n` avatars walking one behind another along +Z (1.6 m apart, alternately a
+// little left and right of the path).
+std::vector<Eigen::Vector3d> catwalkOffsets(int n);
+
 struct VrmlOptions {
   std::string name = "avatar";
   // The atlas PNG written beside the .wrl and referred to by its ImageTexture (a file name).
@@ -104,6 +116,13 @@ Result<std::string> htmlViewer(const Avatar& avatar, const JointAnimation* motio
                                const HtmlOptions& options = {});
 Status writeHtmlViewer(const std::string& path, const Avatar& avatar, const JointAnimation* motion,
                        const HtmlOptions& options = {});
+
+// The scene of several avatars as VRML (each Humanoid with its own DEF prefix "a1_", "a2_"...,
+// standing at its offset, its atlas in textures[i]) and as files: .glb or .wrl by the name;
+// for .wrl the atlases are written beside it as <stem>_texture_<i>.png.
+Result<std::string> sceneVrmlText(const std::vector<SceneAvatar>& avatars,
+                                  const std::vector<std::string>& textures, const VrmlOptions& options = {});
+Status writeScene(const std::string& path, const std::vector<SceneAvatar>& avatars);
 
 // BVH of the avatar's skeleton (its own bone lengths) and the motion (clipToBvh).
 Status writeAvatarBvh(const std::string& path, const KinematicModel& model, const MotionClip& clip);
