@@ -292,6 +292,63 @@ TEST(ExportVrml, Tovrmlx3dReadsItWithoutAWarning) {
   EXPECT_NE(slurp(kOut / "broken.err").find("Warning"), std::string::npos);
 }
 
+// X_ITE (npm x_ite), a full X3D/VRML browser, in headless Chromium: the rest-pose .wrl seen
+// from its front Viewpoint covers what our renderer draws from the same viewpoint (VRML's
+// default 45-degree field of view, the smaller side of the window).
+TEST(ExportVrml, XiteShowsTheAvatar) {
+  const Fixture& f = fixture();
+  ASSERT_EQ(run("node --version > /dev/null 2>&1"), 0)
+      << "node is not installed (tools/install-deps.sh --with-test-tools)";
+  if (!fs::exists(kNpmDir / "node_modules/x_ite/dist/x_ite.min.js") ||
+      !fs::exists(kNpmDir / "node_modules/playwright-core/package.json")) {
+    fs::create_directories(kNpmDir);
+    ASSERT_EQ(
+        run("npm install --silent --no-audit --no-fund --prefix '" + kNpmDir.string() +
+            "' x_ite playwright-core > '" + (kNpmDir / "install-xite.log").string() + "' 2>&1"),
+        0)
+        << "npm install x_ite playwright-core failed, see " << (kNpmDir / "install-xite.log");
+  }
+  const fs::path dir = kNpmDir / "xite";
+  fs::create_directories(dir);
+  ASSERT_TRUE(writeVrml((dir / "rest.wrl").string(), f.avatar, nullptr).isOk());
+  for (const char* file : {"xite_shot.mjs", "xite_page.html"}) {
+    fs::copy_file(fs::path(__FILE__).parent_path() / file, dir / file,
+                  fs::copy_options::overwrite_existing);
+  }
+  fs::copy_file(dir / "xite_shot.mjs", kNpmDir / "xite_shot.mjs",
+                fs::copy_options::overwrite_existing);
+  const fs::path shot = kOut / "xite_rest.png";
+  fs::remove(shot);
+  ASSERT_EQ(run("timeout 150 node '" + (kNpmDir / "xite_shot.mjs").string() + "' '" +
+                kNpmDir.string() + "' 'xite/xite_page.html#rest.wrl' '" + shot.string() + "' > '" +
+                (kOut / "xite.log").string() + "' 2>&1"),
+            0)
+      << slurp(kOut / "xite.log");
+  const cv::Mat img = cv::imread(shot.string(), cv::IMREAD_COLOR);
+  ASSERT_EQ(img.size(), cv::Size(640, 480));
+  const cv::Vec3b bg = img.at<cv::Vec3b>(2, 2);
+  cv::Mat shown = cv::Mat::zeros(480, 640, CV_8U);
+  for (int y = 0; y < 480; ++y) {
+    for (int x = 0; x < 640; ++x) {
+      const cv::Vec3b c = img.at<cv::Vec3b>(y, x);
+      if (std::abs(c[0] - bg[0]) + std::abs(c[1] - bg[1]) + std::abs(c[2] - bg[2]) > 30)
+        shown.at<uint8_t>(y, x) = 255;
+    }
+  }
+  // The file's front Viewpoint: in front of the body's box centre, 1.6 times its height away.
+  const Aabb box = boundingBox(f.avatar.mesh);
+  const Eigen::Vector3d mid = 0.5 * (box.min + box.max);
+  const double reach = 1.6 * std::max(box.size().y(), 0.5);
+  const double focal = 240.0 / std::tan(0.785398 / 2);
+  const Camera cam =
+      Camera::lookAt("vrml_front", 640, 480, focal, mid + Eigen::Vector3d(0, 0, reach), mid);
+  RenderOutput out;
+  Renderer r;
+  ASSERT_TRUE(r.render(toRenderMesh(f.avatar.mesh), cam, RenderOptions{}, &out).isOk());
+  const double inter = cv::countNonZero(shown & out.mask), uni = cv::countNonZero(shown | out.mask);
+  EXPECT_GT(inter / uni, 0.9) << "see " << shot;
+}
+
 TEST(ExportVrml, TheInterpolatorsAreTheForwardKinematics) {
   const Fixture& f = fixture();
   auto text = vrmlText(f.avatar, &f.anim);
