@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "modelcap/avatar/avatar_capture.hpp"
 #include "modelcap/avatar/builder.hpp"
 #include "modelcap/body/kinematics.hpp"
 #include "modelcap/features/front_end.hpp"
@@ -61,17 +62,8 @@ inline AvatarScene makeScene(uint64_t seed, const std::string& rig = "orthogonal
     s.truthMasks.push_back(out.mask.clone());
   }
   std::vector<Segmenter> segs(s.cameras.size());
-  const FeatureDetector detector;
-  s.front = runFrontEnd(s.images, s.cameras, &segs, detector);
-  for (size_t v = 0; v < s.cameras.size(); ++v) {
-    AvatarInputView in;
-    in.camera = s.cameras[v];
-    in.image = s.images[v];
-    in.mask = s.front[v].segmentation.mask;
-    in.features = s.front[v].features;
-    in.keyColour = s.front[v].segmentation.keyColour;
-    s.inputs.push_back(in);
-  }
+  s.front = runFrontEnd(s.images, s.cameras, &segs, FeatureDetector());
+  s.inputs = toAvatarInputs(s.cameras, s.images, s.front);
   return s;
 }
 

@@ -7,6 +7,7 @@
 #include <opencv2/core/utility.hpp>
 
 #include "bench_support.hpp"
+#include "modelcap/avatar/avatar_capture.hpp"
 #include "modelcap/avatar/builder.hpp"
 #include "modelcap/features/front_end.hpp"
 #include "modelcap/studio/studio.hpp"
@@ -33,17 +34,7 @@ const Inputs& inputs() {
     out.cameras = (*st)->cameras();
     std::vector<cv::Mat> images;
     for (const auto& v : f.views) images.push_back(v.render.colour);
-    std::vector<Segmenter> segs(out.cameras.size());
-    const auto fe = runFrontEnd(images, out.cameras, &segs, FeatureDetector());
-    for (size_t v = 0; v < out.cameras.size(); ++v) {
-      AvatarInputView in;
-      in.camera = out.cameras[v];
-      in.image = images[v];
-      in.mask = fe[v].segmentation.mask;
-      in.features = fe[v].features;
-      in.keyColour = fe[v].segmentation.keyColour;
-      out.views.push_back(in);
-    }
+    out.views = frontEndInputs(out.cameras, images);
     return out;
   }();
   return in;

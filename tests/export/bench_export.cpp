@@ -7,6 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "bench_support.hpp"
+#include "modelcap/avatar/avatar_capture.hpp"
 #include "modelcap/avatar/builder.hpp"
 #include "modelcap/export/export.hpp"
 #include "modelcap/features/front_end.hpp"
@@ -34,13 +35,7 @@ const Data& data() {
     MC_CHECK((*st)->frame(0, &f).isOk(), "frame");
     std::vector<cv::Mat> images;
     for (const auto& v : f.views) images.push_back(v.render.colour);
-    std::vector<Segmenter> segs(images.size());
-    const auto fe = runFrontEnd(images, (*st)->cameras(), &segs, FeatureDetector());
-    std::vector<AvatarInputView> in;
-    for (size_t v = 0; v < images.size(); ++v) {
-      in.push_back({(*st)->cameras()[v], images[v], fe[v].segmentation.mask, fe[v].features,
-                    fe[v].segmentation.keyColour});
-    }
+    const std::vector<AvatarInputView> in = frontEndInputs((*st)->cameras(), images);
     AvatarBuilderOptions bo;
     bo.texture.size = 2048;
     bo.refine = false;

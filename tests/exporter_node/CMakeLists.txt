@@ -3,7 +3,7 @@
 # names, sizes and hashes (ExportReport on /export/written) byte-identical run after run.
 if(TARGET modelcap_exporter)
   modelcap_test(NAME test_exporter_node SOURCES test_exporter_node.cpp
-    DEPS modelcap_exporter modelcap_avatar modelcap_studio modelcap_features modelcap_segment TIMEOUT 300)
+    DEPS modelcap_exporter modelcap_avatar modelcap_avatar_capture modelcap_studio modelcap_features modelcap_segment TIMEOUT 300)
 endif()
 if(TARGET modelcap_exporter AND TARGET modelcap_avatar_builder AND TARGET modelcap-segmenter)
   set(export_play)

@@ -15,6 +15,30 @@ Status CaptureBuildOptions::validate() const {
   return segmenter.validate();
 }
 
+std::vector<AvatarInputView> toAvatarInputs(const std::vector<Camera>& cameras,
+                                            const std::vector<cv::Mat>& images,
+                                            const std::vector<FrontEndView>& front) {
+  std::vector<AvatarInputView> inputs(cameras.size());
+  for (size_t v = 0; v < cameras.size(); ++v) {
+    inputs[v].camera = cameras[v];
+    inputs[v].image = images[v];
+    inputs[v].mask = front[v].segmentation.mask;
+    inputs[v].features = front[v].features;
+    if (front[v].segmentation.hasPerson()) inputs[v].keyColour = front[v].segmentation.keyColour;
+  }
+  return inputs;
+}
+
+std::vector<AvatarInputView> frontEndInputs(const std::vector<Camera>& cameras,
+                                            const std::vector<cv::Mat>& images,
+                                            const SegmenterOptions& segmenter,
+                                            const FeatureOptions& features) {
+  std::vector<Segmenter> segmenters;
+  for (size_t v = 0; v < cameras.size(); ++v) segmenters.emplace_back(segmenter);
+  return toAvatarInputs(cameras, images,
+                        runFrontEnd(images, cameras, &segmenters, FeatureDetector(features)));
+}
+
 Result<CaptureBuild> buildAvatarFromCapture(const std::string& dir, const CaptureBuildOptions& o,
                                             AvatarBuilder* builder) {
   MC_RETURN_IF_ERROR(o.validate());
@@ -37,15 +61,7 @@ Result<CaptureBuild> buildAvatarFromCapture(const std::string& dir, const Captur
   for (size_t v = 0; v < out.cameras.size(); ++v) segmenters.emplace_back(o.segmenter);
   const FeatureDetector detector(o.builder.features);
   out.front = runFrontEnd(out.images, out.cameras, &segmenters, detector);
-  std::vector<AvatarInputView> inputs(out.cameras.size());
-  for (size_t v = 0; v < out.cameras.size(); ++v) {
-    inputs[v].camera = out.cameras[v];
-    inputs[v].image = out.images[v];
-    inputs[v].mask = out.front[v].segmentation.mask;
-    inputs[v].features = out.front[v].features;
-    if (out.front[v].segmentation.hasPerson())
-      inputs[v].keyColour = out.front[v].segmentation.keyColour;
-  }
+  const std::vector<AvatarInputView> inputs = toAvatarInputs(out.cameras, out.images, out.front);
   std::unique_ptr<AvatarBuilder> local;
   if (!builder) {
     local = std::make_unique<AvatarBuilder>(o.builder);

@@ -34,6 +34,17 @@ struct CaptureBuild {
   std::vector<FrontEndView> front;
 };
 
+// The builder's inputs from the front end's output: each view's camera, image, mask, features
+// and key colour.
+std::vector<AvatarInputView> toAvatarInputs(const std::vector<Camera>& cameras,
+                                            const std::vector<cv::Mat>& images,
+                                            const std::vector<FrontEndView>& front);
+// The front end (segmenter, feature detector) run on one frame set, as builder inputs.
+std::vector<AvatarInputView> frontEndInputs(const std::vector<Camera>& cameras,
+                                            const std::vector<cv::Mat>& images,
+                                            const SegmenterOptions& segmenter = {},
+                                            const FeatureOptions& features = {});
+
 // Reads frame `options.frame` of the capture folder, runs the front end on every view and
 // builds the avatar from the views with an orthogonal role (the others are held out and
 // only measured). Fails only when the folder cannot be read; a person the builder cannot
