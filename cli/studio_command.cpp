@@ -22,6 +22,8 @@ struct RenderArgs {
   int frames = 0;
   double fps = 25.0;
   std::string realism = "clean";
+  int leadIn = 0;
+  bool centre = false;
   std::string out;
   bool quiet = false;
 };
@@ -36,6 +38,8 @@ int runRender(const RenderArgs& a) {
   o.frames = a.frames;
   o.fps = a.fps;
   o.realism = a.realism;
+  o.leadIn = a.leadIn;
+  o.centre = a.centre;
   auto studio = Studio::create(o);
   if (!studio) return fail(studio.status().message());
   auto s = writeStudioCapture(**studio, a.out, [&](int done, int total) {
@@ -161,6 +165,14 @@ void addStudioCommand(CLI::App& app, Globals& /*g*/, Runner& run) {
   render->add_option("--fps", ra->fps, "Frame rate of still and procedural motions")
       ->capture_default_str();
   render->add_option("--realism", ra->realism, "clean, studio or harsh")->capture_default_str();
+  render
+      ->add_option("--lead-in", ra->leadIn,
+                   "Frames before the motion that blend from the capture pose into its first frame "
+                   "(so a tracker starting in the capture pose can follow it)")
+      ->capture_default_str();
+  render->add_flag(
+      "--centre", ra->centre,
+      "Keep the subject where it starts (the root's horizontal travel removed: a treadmill)");
   render->add_option("--out", ra->out, "Output folder")->required();
   render->add_flag("--quiet", ra->quiet, "No progress on stderr");
   render->callback([ra, &run] { run = [ra] { return runRender(*ra); }; });

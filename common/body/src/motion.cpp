@@ -16,7 +16,8 @@ std::string canonical(std::string_view name) {
   if (colon != std::string_view::npos) name = name.substr(colon + 1);
   std::string out;
   for (char c : name) {
-    if (c != '_' && c != ' ' && c != '-') out.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(c))));
+    if (c != '_' && c != ' ' && c != '-')
+      out.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(c))));
   }
   return out;
 }
@@ -35,7 +36,8 @@ const std::vector<Candidates>& candidateTable() {
       {"l_hip", {"LeftUpLeg", "LeftUpperLeg", "LeftThigh", "LeftHip", "LThigh"}},
       {"l_knee", {"LeftLeg", "LeftLowerLeg", "LeftShin", "LeftKnee", "LShin"}},
       {"l_ankle", {"LeftFoot", "LeftAnkle", "LFoot"}},
-      {"vl5", {"Spine2", "Spine1", "Chest2", "Chest", "UpperChest", "Spine", "LowerBack", "Abdomen"}},
+      {"vl5",
+       {"Spine2", "Spine1", "Chest2", "Chest", "UpperChest", "Spine", "LowerBack", "Abdomen"}},
       {"vc4", {"Neck1", "Neck", "LowerNeck"}},
       {"skullbase", {"Head"}},
       {"l_shoulder", {"LeftArm", "LeftUpperArm", "LeftShoulder", "LShldr"}},
@@ -69,20 +71,29 @@ double smoothstep01(double x) {
 
 double metresPerUnit(BvhUnits units) {
   switch (units) {
-    case BvhUnits::kAuto: return 0.0;
-    case BvhUnits::kMetres: return 1.0;
-    case BvhUnits::kCentimetres: return 0.01;
-    case BvhUnits::kMillimetres: return 0.001;
-    case BvhUnits::kInches: return 0.0254;
-    case BvhUnits::kFeet: return 0.3048;
-    case BvhUnits::kCmuAsf: return 0.0254 / 0.45;
+    case BvhUnits::kAuto:
+      return 0.0;
+    case BvhUnits::kMetres:
+      return 1.0;
+    case BvhUnits::kCentimetres:
+      return 0.01;
+    case BvhUnits::kMillimetres:
+      return 0.001;
+    case BvhUnits::kInches:
+      return 0.0254;
+    case BvhUnits::kFeet:
+      return 0.3048;
+    case BvhUnits::kCmuAsf:
+      return 0.0254 / 0.45;
   }
   return 1.0;
 }
 
-std::vector<std::pair<std::string, int>> mapBvhJoints(const BvhData& bvh, const Skeleton& skeleton) {
+std::vector<std::pair<std::string, int>> mapBvhJoints(const BvhData& bvh,
+                                                      const Skeleton& skeleton) {
   std::vector<std::string> canon(bvh.joints.size());
-  for (size_t i = 0; i < bvh.joints.size(); ++i) canon[i] = bvh.joints[i].endSite ? "" : canonical(bvh.joints[i].name);
+  for (size_t i = 0; i < bvh.joints.size(); ++i)
+    canon[i] = bvh.joints[i].endSite ? "" : canonical(bvh.joints[i].name);
   auto find = [&](const std::string& want, const std::vector<bool>& used) -> int {
     const std::string c = canonical(want);
     for (size_t i = 0; i < canon.size(); ++i) {
@@ -111,8 +122,8 @@ std::vector<std::pair<std::string, int>> mapBvhJoints(const BvhData& bvh, const 
   return out;
 }
 
-Result<MotionClip> retargetBvh(const BvhData& bvh, const KinematicModel& model, const RetargetOptions& options,
-                               RetargetReport* report) {
+Result<MotionClip> retargetBvh(const BvhData& bvh, const KinematicModel& model,
+                               const RetargetOptions& options, RetargetReport* report) {
   const Skeleton& sk = model.skeleton();
   const int n = sk.size();
   if (bvh.joints.empty()) return invalidArgument("retargetBvh: the BVH has no joints");
@@ -133,7 +144,8 @@ Result<MotionClip> retargetBvh(const BvhData& bvh, const KinematicModel& model, 
   if (options.up == BvhUp::kAuto) {
     int head = mapped("skullbase");
     if (head < 0) head = mapped("vc4");
-    if (head >= 0 && (restPos(head) - restPos(map[0])).norm() > 1e-9) up = snapToAxis(restPos(head) - restPos(map[0]));
+    if (head >= 0 && (restPos(head) - restPos(map[0])).norm() > 1e-9)
+      up = snapToAxis(restPos(head) - restPos(map[0]));
   }
   Eigen::Vector3d left = Eigen::Vector3d::Zero();
   for (auto [l, r] : {std::pair{"l_hip", "r_hip"}, std::pair{"l_shoulder", "r_shoulder"}}) {
@@ -146,7 +158,9 @@ Result<MotionClip> retargetBvh(const BvhData& bvh, const KinematicModel& model, 
       }
     }
   }
-  if (left.isZero() || std::abs(left.dot(up)) > 0.5) left = up.isApprox(Eigen::Vector3d::UnitX()) ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
+  if (left.isZero() || std::abs(left.dot(up)) > 0.5)
+    left =
+        up.isApprox(Eigen::Vector3d::UnitX()) ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
   const Eigen::Vector3d forward = left.cross(up);
   Eigen::Matrix3d M;
   M.row(0) = left.transpose();
@@ -162,10 +176,11 @@ Result<MotionClip> retargetBvh(const BvhData& bvh, const KinematicModel& model, 
   const double fileHeight = hi - lo;
   double s = metresPerUnit(options.units);
   if (s == 0.0) {
-    if (!(fileHeight > 0.0)) return invalidArgument("retargetBvh: the rest pose has no height; give the units");
+    if (!(fileHeight > 0.0))
+      return invalidArgument("retargetBvh: the rest pose has no height; give the units");
     double best = 1e300;
-    for (BvhUnits u : {BvhUnits::kMetres, BvhUnits::kCentimetres, BvhUnits::kMillimetres, BvhUnits::kInches,
-                       BvhUnits::kFeet, BvhUnits::kCmuAsf}) {
+    for (BvhUnits u : {BvhUnits::kMetres, BvhUnits::kCentimetres, BvhUnits::kMillimetres,
+                       BvhUnits::kInches, BvhUnits::kFeet, BvhUnits::kCmuAsf}) {
       const double e = std::abs(std::log(fileHeight * metresPerUnit(u) / 1.7));
       if (e < best) {
         best = e;
@@ -193,9 +208,11 @@ Result<MotionClip> retargetBvh(const BvhData& bvh, const KinematicModel& model, 
       theirs = conv(restPos(map[static_cast<size_t>(d)]) - restPos(b));
     } else {
       ours = sk.boneDirection(j);
-      for (int c : bvh.children(b)) theirs += (M * bvh.joints[static_cast<size_t>(c)].offset).normalized();
+      for (int c : bvh.children(b))
+        theirs += (M * bvh.joints[static_cast<size_t>(c)].offset).normalized();
     }
-    if (ours.norm() > 1e-9 && theirs.norm() > 1e-9) C[static_cast<size_t>(j)] = rotationBetween(ours, theirs);
+    if (ours.norm() > 1e-9 && theirs.norm() > 1e-9)
+      C[static_cast<size_t>(j)] = rotationBetween(ours, theirs);
   }
 
   const int root = map[0];
@@ -214,12 +231,16 @@ Result<MotionClip> retargetBvh(const BvhData& bvh, const KinematicModel& model, 
       const int b = map[static_cast<size_t>(j)];
       const int p = sk.joint(j).parent;
       if (b >= 0) {
-        W[static_cast<size_t>(j)] = M * g[static_cast<size_t>(b)].R * M.transpose() * C[static_cast<size_t>(j)];
+        W[static_cast<size_t>(j)] =
+            M * g[static_cast<size_t>(b)].R * M.transpose() * C[static_cast<size_t>(j)];
       } else {
-        W[static_cast<size_t>(j)] = p >= 0 ? W[static_cast<size_t>(p)] : Eigen::Matrix3d::Identity();
+        W[static_cast<size_t>(j)] =
+            p >= 0 ? W[static_cast<size_t>(p)] : Eigen::Matrix3d::Identity();
       }
-      L[static_cast<size_t>(j)] = p >= 0 ? Eigen::Matrix3d(W[static_cast<size_t>(p)].transpose() * W[static_cast<size_t>(j)])
-                                         : W[static_cast<size_t>(j)];
+      L[static_cast<size_t>(j)] =
+          p >= 0
+              ? Eigen::Matrix3d(W[static_cast<size_t>(p)].transpose() * W[static_cast<size_t>(j)])
+              : W[static_cast<size_t>(j)];
     }
     const Eigen::Vector3d q = conv(g[static_cast<size_t>(root)].t);
     if (f == 0) firstRoot = q;
@@ -240,7 +261,8 @@ Result<MotionClip> retargetBvh(const BvhData& bvh, const KinematicModel& model, 
     report->mapping.clear();
     for (int j = 0; j < n; ++j) {
       const int b = map[static_cast<size_t>(j)];
-      report->mapping.emplace_back(sk.joint(j).name, b >= 0 ? bvh.joints[static_cast<size_t>(b)].name : "");
+      report->mapping.emplace_back(sk.joint(j).name,
+                                   b >= 0 ? bvh.joints[static_cast<size_t>(b)].name : "");
     }
   }
   return clip;
@@ -257,11 +279,13 @@ BvhData clipToBvh(const KinematicModel& model, const MotionClip& clip, double un
     BvhJoint b;
     b.name = jt.name;
     b.parent = jt.parent >= 0 ? bvhIndex[static_cast<size_t>(jt.parent)] : -1;
-    b.offset = (jt.parent >= 0 ? jt.center - sk.joint(jt.parent).center : jt.center) * unitsPerMetre;
+    b.offset =
+        (jt.parent >= 0 ? jt.center - sk.joint(jt.parent).center : jt.center) * unitsPerMetre;
     if (jt.parent < 0) {
       b.channels = {BvhChannel::kXposition, BvhChannel::kYposition, BvhChannel::kZposition};
     }
-    b.channels.insert(b.channels.end(), {BvhChannel::kZrotation, BvhChannel::kXrotation, BvhChannel::kYrotation});
+    b.channels.insert(b.channels.end(),
+                      {BvhChannel::kZrotation, BvhChannel::kXrotation, BvhChannel::kYrotation});
     b.firstChannel = channels;
     channels += static_cast<int>(b.channels.size());
     bvhIndex[static_cast<size_t>(j)] = static_cast<int>(bvh.joints.size());
@@ -271,7 +295,8 @@ BvhData clipToBvh(const KinematicModel& model, const MotionClip& clip, double un
       for (const auto& site : sk.sites()) {
         if (site.joint != j) continue;
         const Eigen::Vector3d d = site.position - jt.center;
-        if (sk.boneDirection(j).isZero() || d.normalized().dot(sk.boneDirection(j)) < 0.999) continue;
+        if (sk.boneDirection(j).isZero() || d.normalized().dot(sk.boneDirection(j)) < 0.999)
+          continue;
         BvhJoint e;
         e.name = jt.name + "_End";
         e.parent = bvhIndex[static_cast<size_t>(j)];
@@ -284,7 +309,8 @@ BvhData clipToBvh(const KinematicModel& model, const MotionClip& clip, double un
   }
   // Re-order depth-first so the file lists joints the way formatBvh writes them.
   bvh.motion.resize(static_cast<Eigen::Index>(clip.frames.size()), channels);
-  const Eigen::Vector3d ez = Eigen::Vector3d::UnitZ(), ex = Eigen::Vector3d::UnitX(), ey = Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d ez = Eigen::Vector3d::UnitZ(), ex = Eigen::Vector3d::UnitX(),
+                        ey = Eigen::Vector3d::UnitY();
   for (size_t f = 0; f < clip.frames.size(); ++f) {
     const Pose& p = clip.frames[f];
     const auto L = model.localRotations(p);
@@ -321,7 +347,9 @@ MotionClip buildClip(const KinematicModel& model, const ProceduralOptions& o, F&
     Pose p = model.zeroPose();
     Eigen::Vector3d rootOffset = Eigen::Vector3d::Zero();
     double yaw = 0.0;
-    auto set = [&](const std::string& dof, double deg) { model.setAnatomical(&p, dof, deg * kDeg); };
+    auto set = [&](const std::string& dof, double deg) {
+      model.setAnatomical(&p, dof, deg * kDeg);
+    };
     // Arms hang at the sides unless the motion says otherwise.
     set("l_shoulder.abduction", 8.0);
     set("r_shoulder.abduction", 8.0);
@@ -336,13 +364,15 @@ MotionClip buildClip(const KinematicModel& model, const ProceduralOptions& o, F&
 }
 
 template <typename Set>
-void gait(double phase, double hipAmp, double kneeAmp, double kneeBase, double armAmp, double elbow, Set& set) {
+void gait(double phase, double hipAmp, double kneeAmp, double kneeBase, double armAmp, double elbow,
+          Set& set) {
   for (int side = 0; side < 2; ++side) {
     const std::string s = side == 0 ? "l_" : "r_";
     const double ph = phase + (side == 0 ? 0.0 : M_PI);
     set(s + "hip.flexion", hipAmp * std::sin(ph));
     // The knee flexes most in swing, just after the hip starts forwards.
-    set(s + "knee.flexion", kneeBase + kneeAmp * 0.5 * (1.0 + std::sin(ph + 0.9 * M_PI / 2 + M_PI / 2)));
+    set(s + "knee.flexion",
+        kneeBase + kneeAmp * 0.5 * (1.0 + std::sin(ph + 0.9 * M_PI / 2 + M_PI / 2)));
     set(s + "ankle.flexion", 8.0 * std::sin(ph - 0.5));
     set(s + "shoulder.flexion", -armAmp * std::sin(ph));
     set(s + "elbow.flexion", elbow + 0.5 * armAmp * (1.0 - std::sin(ph)));
@@ -352,9 +382,11 @@ void gait(double phase, double hipAmp, double kneeAmp, double kneeBase, double a
 }  // namespace
 
 MotionClip armRaiseMotion(const KinematicModel& model, const ProceduralOptions& o) {
-  const double rest = model.dofIndex("l_shoulder.abduction")
-                          ? model.dofs()[static_cast<size_t>(*model.dofIndex("l_shoulder.abduction"))].restOffset / kDeg
-                          : 0.0;
+  const double rest =
+      model.dofIndex("l_shoulder.abduction")
+          ? model.dofs()[static_cast<size_t>(*model.dofIndex("l_shoulder.abduction"))].restOffset /
+                kDeg
+          : 0.0;
   return buildClip(model, o, [&](int f, double, auto& set, Eigen::Vector3d*, double*) {
     const double u = o.frames > 1 ? static_cast<double>(f) / (o.frames - 1) : 0.0;
     const double a = rest + (150.0 - rest) * 0.5 * (1.0 - std::cos(2.0 * M_PI * u));
@@ -414,9 +446,42 @@ MotionClip jumpMotion(const KinematicModel& model, const ProceduralOptions& o) {
     // The pelvis drops as the knees bend: thigh and shank lengths (0.245 H each) times the
     // loss of vertical extent.
     const double H = model.skeleton().height();
-    const double drop = 0.245 * H * ((1.0 - std::cos(0.55 * knee * kDeg)) + (1.0 - std::cos(0.45 * knee * kDeg)));
+    const double drop =
+        0.245 * H * ((1.0 - std::cos(0.55 * knee * kDeg)) + (1.0 - std::cos(0.45 * knee * kDeg)));
     *root = Eigen::Vector3d(0.0, height - drop, 0.0);
   });
+}
+
+MotionClip withLeadIn(const KinematicModel& model, const MotionClip& clip, int frames) {
+  if (frames <= 0 || clip.frames.empty()) return clip;
+  MotionClip out;
+  out.fps = clip.fps;
+  const Pose rest = model.zeroPose();
+  const Pose& first = clip.frames.front();
+  const Eigen::Vector3d c0 = model.skeleton().joint(0).center;
+  const Eigen::Vector3d p0 = rest.root * c0, p1 = first.root * c0;
+  const Eigen::Quaterniond q0(rest.root.R), q1(first.root.R);
+  for (int i = 0; i < frames; ++i) {
+    const double u = static_cast<double>(i) / frames;
+    const double s = u * u * (3.0 - 2.0 * u);  // smoothstep: no jump in speed at either end
+    Pose p = rest;
+    p.angles = (1.0 - s) * rest.angles + s * first.angles;
+    const Eigen::Matrix3d R = q0.slerp(s, q1).toRotationMatrix();
+    p.root = SE3(R, (1.0 - s) * p0 + s * p1 - R * c0);
+    out.frames.push_back(p);
+  }
+  out.frames.insert(out.frames.end(), clip.frames.begin(), clip.frames.end());
+  return out;
+}
+
+void centreClip(const KinematicModel& model, MotionClip* clip) {
+  if (clip->frames.empty()) return;
+  const Eigen::Vector3d c0 = model.skeleton().joint(0).center;
+  const Eigen::Vector3d start = clip->frames.front().root * c0;
+  for (Pose& p : clip->frames) {
+    const Eigen::Vector3d now = p.root * c0;
+    p.root.t -= Eigen::Vector3d(now.x() - start.x(), 0.0, now.z() - start.z());
+  }
 }
 
 }  // namespace modelcap

@@ -42,6 +42,8 @@ Result<std::vector<Camera>> makeRig(const std::string& rig, int width, int heigh
 Status StudioOptions::validate() const {
   if (width < 16 || height < 16) return invalidArgument("studio: image size too small");
   if (frames < 0) return invalidArgument("studio: frames must be >= 0");
+  if (leadIn < 0 || leadIn > 10000)
+    return invalidArgument("studio: lead-in must be in 0..10000 frames");
   if (!(fps > 0) || !std::isfinite(fps)) return invalidArgument("studio: fps must be > 0");
   if (auto r = RealismOptions::preset(realism); !r) return r.status();
   return Status::ok();
@@ -99,6 +101,8 @@ Result<std::unique_ptr<Studio>> Studio::create(const StudioOptions& options) {
         str("motion '", m, "': expected still, arm-raise, walk, run, jump or a .bvh file"));
   }
   if (st->clip_.frames.empty()) return invalidArgument(str("motion '", m, "': no frames"));
+  if (options.centre) centreClip(model, &st->clip_);
+  if (options.leadIn > 0) st->clip_ = withLeadIn(model, st->clip_, options.leadIn);
   auto realism = RealismOptions::preset(options.realism, options.subjectSeed);
   if (!realism) return realism.status();
   st->renderOptions_.realism = *realism;

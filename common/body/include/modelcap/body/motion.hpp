@@ -67,6 +67,15 @@ Result<MotionClip> retargetBvh(const BvhData& bvh, const KinematicModel& model,
 // file units (`unitsPerMetre`, default centimetres), +Y up, facing +Z.
 BvhData clipToBvh(const KinematicModel& model, const MotionClip& clip, double unitsPerMetre = 100.0);
 
+// The clip with `frames` frames before it that go from the model's rest pose (the capture
+// pose) to the clip's first frame (smooth in time; the angles interpolated, the root's centre
+// linearly and its orientation by slerp), so a tracker that starts from the capture pose can
+// follow any motion.
+MotionClip withLeadIn(const KinematicModel& model, const MotionClip& clip, int frames);
+// Removes the root's horizontal travel (its centre's x and z relative to the first frame), so
+// a walk stays where the cameras see it (a treadmill); heights, turns and angles stay.
+void centreClip(const KinematicModel& model, MotionClip* clip);
+
 // Procedural motions: deterministic functions of the frame index, in anatomical angles (so they
 // look the same on the neutral and capture skeletons), clamped to the limits, the root starting
 // at the rest position. DOFs the model lacks are skipped.

@@ -31,6 +31,10 @@ struct StudioOptions {
   int frames = 0;     // 0: 1 for a still, 100 for procedural motions, the file's for a BVH
   double fps = 25.0;  // procedural / still; a BVH keeps its own frame time
   std::string realism = "clean";  // clean | studio | harsh (seeded by the subject seed)
+  // Frames in the capture pose's blend into the motion's first frame before it (withLeadIn),
+  // so a tracker starting from the capture pose can follow any motion. Not counted in `frames`.
+  int leadIn = 0;
+  bool centre = false;  // keep the subject where it started (the root's horizontal travel removed)
 
   Status validate() const;
 };
