@@ -11,6 +11,9 @@ target_link_libraries(modelcap PRIVATE modelcap_avatar_capture)
 # modelcap export
 target_sources(modelcap PRIVATE export_command.cpp)
 target_link_libraries(modelcap PRIVATE modelcap_export)
+# modelcap track, modelcap eval tracking
+target_sources(modelcap PRIVATE track_command.cpp)
+target_link_libraries(modelcap PRIVATE modelcap_track)
 target_link_libraries(modelcap PRIVATE modelcap_evaluation)
 # Every message type built in (all_messages.cpp), so `topic pub`/`echo` know all of
 # modelcap.msgs even before a publisher registers one.

@@ -22,12 +22,15 @@ using Runner = std::function<int()>;
 void addMasterCommand(CLI::App& app, Globals& g, Runner& run);
 void addGraphCommands(CLI::App& app, Globals& g, Runner& run);  // node, topic, graph
 void addLaunchCommand(CLI::App& app, Globals& g, Runner& run);
-void addStudioCommand(CLI::App& app, Globals& g, Runner& run);  // studio render/sheet/bag
+void addStudioCommand(CLI::App& app, Globals& g, Runner& run);   // studio render/sheet/bag
 void addReplayCommands(CLI::App& app, Globals& g, Runner& run);  // bag replay/diff (after bag)
-void addBagCommand(CLI::App& app, Globals& g, Runner& run);  // bag record/info/cat/export/recover/play
-void addEvalCommand(CLI::App& app, Globals& g, Runner& run);  // eval segmentation|avatar
+void addBagCommand(CLI::App& app, Globals& g,
+                   Runner& run);  // bag record/info/cat/export/recover/play
+void addEvalCommand(CLI::App& app, Globals& g, Runner& run);    // eval segmentation|avatar
 void addAvatarCommand(CLI::App& app, Globals& g, Runner& run);  // avatar build|extract
 void addExportCommand(CLI::App& app, Globals& g, Runner& run);  // export
+void addTrackCommand(CLI::App& app, Globals& g, Runner& run);   // track
+void addTrackEvalCommand(CLI::App& eval, Runner& run);          // eval tracking
 
 // "/chatter" for "chatter": topic and node names typed on the command line are absolute.
 std::string absoluteName(const std::string& name);

@@ -124,6 +124,7 @@ void addEvalCommand(CLI::App& app, Globals& /*g*/, Runner& run) {
       ->capture_default_str();
   ava->add_flag("--json", av->json, "One JSON object instead of tables");
   ava->callback([av, &run] { run = [av] { return runAvatarEval(*av); }; });
+  addTrackEvalCommand(*eval, run);
 }
 
 }  // namespace modelcap::cli

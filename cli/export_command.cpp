@@ -119,7 +119,9 @@ void addExportCommand(CLI::App& app, Globals& /*g*/, Runner& run) {
       ->required();
   e->add_option("--out", a->out, "Output file (written through a temporary name)")->required();
   e->add_option("--format", a->format, "glb, wrl, bvh, obj or html (default: from the --out name)");
-  e->add_option("--motion", a->motion, "walk, run, jump, arm-raise or a .bvh file (retargeted)");
+  e->add_option("--motion", a->motion,
+                "walk, run, jump, arm-raise, a .bvh file (retargeted) or a recording of /pose "
+                "(.mcap, e.g. poses.mcap from 'modelcap track')");
   e->add_option("--frames", a->frames, "Frames of a procedural motion (or the first of a BVH)")
       ->capture_default_str();
   e->add_option("--fps", a->fps, "Frame rate of a procedural motion")->capture_default_str();

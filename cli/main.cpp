@@ -46,6 +46,7 @@ int main(int argc, char** argv) {
   addEvalCommand(app, g, run);
   addAvatarCommand(app, g, run);
   addExportCommand(app, g, run);
+  addTrackCommand(app, g, run);
   addBagCommand(app, g, run);
   addReplayCommands(app, g, run);
   try {

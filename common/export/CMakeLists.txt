@@ -2,5 +2,5 @@
 # OBJ (docs/export.md).
 modelcap_library(NAME modelcap_export
   SOURCES src/export.cpp src/gltf.cpp src/vrml.cpp src/html.cpp
-  DEPS modelcap_avatar modelcap_body modelcap_core
+  DEPS modelcap_avatar modelcap_bag modelcap_body modelcap_core
   PRIVATE_DEPS nlohmann_json::nlohmann_json opencv_imgcodecs)

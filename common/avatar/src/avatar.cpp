@@ -1,6 +1,7 @@
 #include "modelcap/avatar/avatar.hpp"
 
 #include <cmath>
+#include <filesystem>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
 
@@ -399,9 +400,22 @@ Status writeAvatarFile(const std::string& path, const Avatar& avatar) {
   return writeFileAtomic(path, bytes);
 }
 
-Result<Avatar> readAvatarFile(const std::string& path) {
+Result<Avatar> readAvatarFile(const std::string& given) {
+  // 'modelcap avatar build' writes a directory; its avatar.binpb is what is meant.
+  std::error_code ec;
+  const std::string path = std::filesystem::is_directory(given, ec)
+                               ? (std::filesystem::path(given) / "avatar.binpb").string()
+                               : given;
+  if (!std::filesystem::exists(path, ec)) {
+    return notFound(str(path,
+                        ": no such file; give the avatar.binpb that 'modelcap avatar "
+                        "build' wrote (or its output directory)"));
+  }
   auto bytes = readFile(path);
   if (!bytes.isOk()) return bytes.status();
+  if (bytes->empty()) {
+    return invalidArgument(str(path, ": the file is empty; build the avatar again"));
+  }
   msgs::Avatar m;
   if (!m.ParseFromString(*bytes)) {
     return invalidArgument(str(path,

@@ -4,8 +4,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include "modelcap/camera/rigs.hpp"
+#include "modelcap/core/files.hpp"
 #include "modelcap/core/strings.hpp"
 #include "modelcap/studio/capture_folder.hpp"
+#include "modelcap/studio/studio_subject.hpp"
 
 namespace modelcap {
 
@@ -126,6 +128,40 @@ cv::Mat avatarPreview(const Avatar& avatar, const std::vector<cv::Mat>& captured
   cv::putText(sheet, caption, cv::Point(6, 2 * th + 17), cv::FONT_HERSHEY_SIMPLEX, 0.45,
               cv::Scalar(230, 230, 230), 1, cv::LINE_AA);
   return sheet;
+}
+
+Result<Avatar> groundTruthAvatar(const std::string& dir) {
+  const std::string info = dir + "/groundtruth/info.json";
+  auto text = readFile(info);
+  if (!text.isOk()) return notFound(str(info, ": missing: the folder has no studio ground truth"));
+  // The two fields this needs, without a JSON library: "subject_seed": N and the model.
+  const auto seedAt = text->find("\"subject_seed\":");
+  if (seedAt == std::string::npos) return invalidArgument(str(info, ": no subject_seed"));
+  const auto seed =
+      parseInt(trim(text->substr(seedAt + 15, text->find_first_of(",}", seedAt) - seedAt - 15)));
+  if (!seed || *seed < 0) return invalidArgument(str(info, ": subject_seed is not a number"));
+  const std::string model =
+      text->find("studio-ellipsoids") != std::string::npos ? "ellipsoids" : "body";
+  auto subject = makeStudioSubject(static_cast<uint64_t>(*seed), model);
+  if (!subject.isOk()) return subject.status();
+  Avatar a;
+  a.status = AvatarStatus::kOk;
+  a.reason = "the studio's ground-truth subject";
+  a.source = subject->source;
+  a.skeleton = subject->skeleton;
+  a.mesh.positions = subject->positions;
+  a.mesh.triangles = subject->triangles;
+  a.mesh.segment = subject->segment;
+  a.mesh.uvs = subject->uvs;
+  for (size_t i = 0; i < subject->positions.size(); ++i) {
+    SkinInfluence si;
+    si.joint = subject->skinJoints[i];
+    si.weight = subject->skinWeights[i];
+    a.mesh.skin.push_back(si);
+  }
+  computeNormals(&a.mesh);
+  a.texture = subject->texture;
+  return a;
 }
 
 Status writeAvatarOutputs(const std::string& outDir, const Avatar& avatar,

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <opencv2/imgcodecs.hpp>
 
+#include "modelcap/bag/reader.hpp"
 #include "modelcap/core/files.hpp"
 #include "modelcap/core/strings.hpp"
 
@@ -40,6 +41,16 @@ Result<MotionClip> loadMotion(const KinematicModel& model, const std::string& so
     if (clip->frames.empty()) return invalidArgument(str(source, ": the file has no frames"));
     return clip;
   }
+  if (endsWith(source, ".mcap")) {
+    auto rec = readPoseRecording(source);
+    if (!rec.isOk()) return rec.status();
+    if (rec->poses.empty()) return invalidArgument(str(source, ": the recording has no /pose"));
+    auto clip = clipFromPoses(rec->poses, model, fps);
+    if (!clip.isOk()) return invalidArgument(str(source, ": ", clip.status().message()));
+    if (frames > 0 && static_cast<int>(clip->frames.size()) > frames)
+      clip->frames.resize(static_cast<size_t>(frames));
+    return clip;
+  }
   ProceduralOptions o;
   o.frames = frames;
   o.fps = fps;
@@ -48,8 +59,52 @@ Result<MotionClip> loadMotion(const KinematicModel& model, const std::string& so
   if (source == "walk") return walkMotion(model, o);
   if (source == "run") return runMotion(model, o);
   if (source == "jump") return jumpMotion(model, o);
-  return invalidArgument(
-      str("motion '", source, "': give arm-raise, walk, run, jump or a .bvh file"));
+  return invalidArgument(str("motion '", source,
+                             "': give arm-raise, walk, run, jump, a .bvh file or a .mcap "
+                             "recording of /pose"));
+}
+
+Result<PoseRecording> readPoseRecording(const std::string& path) {
+  auto reader = bag::McapReader::open(path);
+  if (!reader.isOk()) return reader.status();
+  PoseRecording rec;
+  bag::ReadFilter filter;
+  filter.topics = {"/pose", "/avatar"};
+  Status bad;
+  Status s = (*reader)->forEach(filter, [&](const bag::MessageView& m) {
+    const bool isPose = m.channel && m.channel->topic == "/pose";
+    const char* want = isPose ? "modelcap.msgs.BodyPose" : "modelcap.msgs.Avatar";
+    if (!m.schema || m.schema->name != want) {
+      bad = invalidArgument(str(path, ": ", isPose ? "/pose" : "/avatar", " carries ",
+                                m.schema ? m.schema->name : "no schema", ", not ", want));
+      return false;
+    }
+    if (isPose) {
+      msgs::BodyPose p;
+      if (!p.ParseFromString(m.message.data)) {
+        bad = dataLoss(
+            str(path, ": the /pose message at log time ", m.message.logTime, " does not parse"));
+        return false;
+      }
+      rec.poses.push_back(std::move(p));
+      return true;
+    }
+    msgs::Avatar am;
+    if (!am.ParseFromString(m.message.data)) {
+      bad = dataLoss(str(path, ": the /avatar message does not parse"));
+      return false;
+    }
+    auto a = fromMessage(am);
+    if (!a.isOk()) {
+      bad = invalidArgument(str(path, ": /avatar: ", a.status().message()));
+      return false;
+    }
+    rec.avatar = std::move(*a);
+    return true;
+  });
+  MC_RETURN_IF_ERROR(s);
+  MC_RETURN_IF_ERROR(bad);
+  return rec;
 }
 
 Result<Pose> poseFromMessage(const msgs::BodyPose& m, const KinematicModel& model) {

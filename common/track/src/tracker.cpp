@@ -435,7 +435,6 @@ Tracker::Solution Tracker::solve(const std::vector<TrackerView>& views,
 TrackResult Tracker::track(const std::vector<TrackerView>& views) {
   Impl& I = *impl_;
   const KinematicModel& model = I.model;
-  const int P = model.numParams();
   TrackResult result;
   result.correspondences.assign(views.size(), 0);
 

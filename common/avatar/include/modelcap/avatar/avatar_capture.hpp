@@ -58,6 +58,12 @@ Result<CaptureBuild> buildAvatarFromCapture(const std::string& dir,
 cv::Mat avatarPreview(const Avatar& avatar, const std::vector<cv::Mat>& captured,
                       int tileHeight = 240);
 
+// The studio's own subject of a capture folder as an avatar (groundtruth/info.json names the
+// seed and the model): its true skeleton, mesh, skin weights and texture. What a tracker does
+// with the avatar it would have if the builder were perfect (an upper bound). Its mesh is cut
+// along the texture seams, so it is not the closed manifold a built avatar is.
+Result<Avatar> groundTruthAvatar(const std::string& dir);
+
 // Writes avatar.binpb, texture.png, avatar.obj + avatar.mtl and preview.png into `outDir`
 // (created when missing). A FAILED avatar writes avatar.binpb only.
 Status writeAvatarOutputs(const std::string& outDir, const Avatar& avatar,

@@ -16,6 +16,7 @@
 // written.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -33,8 +34,10 @@ namespace modelcap {
 KinematicModel avatarModel(const Avatar& avatar);
 
 // A motion for the avatar: "arm-raise", "walk", "run", "jump" (procedural; `frames` and
-// `fps`), or a path ending in .bvh (retargeted onto the avatar's skeleton; CMU, Mixamo and
-// H-Anim names; the file's own frame rate, and `frames` > 0 keeps the first ones).
+// `fps`), a path ending in .bvh (retargeted onto the avatar's skeleton; CMU, Mixamo and
+// H-Anim names; the file's own frame rate, and `frames` > 0 keeps the first ones), or a
+// recording ending in .mcap (its /pose messages: what 'modelcap track' or a recorded graph
+// wrote; the rate from their stamps).
 Result<MotionClip> loadMotion(const KinematicModel& model, const std::string& source,
                               int frames = 100, double fps = 25.0);
 
@@ -49,6 +52,15 @@ msgs::BodyPose poseToMessage(const KinematicModel& model, const Pose& pose,
 // median stamp interval (or `defaultFps` with fewer than two stamps).
 Result<MotionClip> clipFromPoses(const std::vector<msgs::BodyPose>& poses,
                                  const KinematicModel& model, double defaultFps = 25.0);
+
+// A recording's /pose messages (in log order) and its /avatar (the last one, if any): the
+// tracker's poses.mcap, or a bag recorded from the graph. Other topics are skipped; a /pose
+// or /avatar of another type, or one that does not parse, is an error naming the file.
+struct PoseRecording {
+  std::vector<msgs::BodyPose> poses;
+  std::optional<Avatar> avatar;
+};
+Result<PoseRecording> readPoseRecording(const std::string& mcapPath);
 
 // The per-frame joint rotations and root position a motion gives (what every writer stores).
 struct JointAnimation {
@@ -81,7 +93,8 @@ struct SceneAvatar {
   const JointAnimation* motion = nullptr;
   Eigen::Vector3d offset = Eigen::Vector3d::Zero();
 };
-Result<std::string> sceneGlbBytes(const std::vector<SceneAvatar>& avatars, const GltfOptions& options = {});
+Result<std::string> sceneGlbBytes(const std::vector<SceneAvatar>& avatars,
+                                  const GltfOptions& options = {});
 // Offsets for `n` avatars walking one behind another along +Z (1.6 m apart, alternately a
 // little left and right of the path).
 std::vector<Eigen::Vector3d> catwalkOffsets(int n);
@@ -121,7 +134,8 @@ Status writeHtmlViewer(const std::string& path, const Avatar& avatar, const Join
 // standing at its offset, its atlas in textures[i]) and as files: .glb or .wrl by the name;
 // for .wrl the atlases are written beside it as <stem>_texture_<i>.png.
 Result<std::string> sceneVrmlText(const std::vector<SceneAvatar>& avatars,
-                                  const std::vector<std::string>& textures, const VrmlOptions& options = {});
+                                  const std::vector<std::string>& textures,
+                                  const VrmlOptions& options = {});
 Status writeScene(const std::string& path, const std::vector<SceneAvatar>& avatars);
 
 // BVH of the avatar's skeleton (its own bone lengths) and the motion (clipToBvh).
