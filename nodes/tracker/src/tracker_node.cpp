@@ -77,14 +77,24 @@ void TrackerLogic::onCalibration(const std::string& view, const msgs::CameraCali
   }
 }
 
-std::vector<std::string> TrackerLogic::onAvatar(const msgs::Avatar& m) {
+std::vector<TrackerLogic::Output> TrackerLogic::onAvatar(const msgs::Avatar& m) {
+  auto warn = [](std::string w) {
+    Output o;
+    o.warnings.push_back(std::move(w));
+    return std::vector<Output>{std::move(o)};
+  };
   auto a = fromMessage(m);
   if (!a.isOk())
-    return {str("the avatar message is broken (", a.status().message(), "): not tracking with it")};
-  if (!a->built()) return {str("the avatar is FAILED (", a->reason, "): waiting for a good one")};
+    return warn(
+        str("the avatar message is broken (", a.status().message(), "): not tracking with it"));
+  if (!a->built())
+    return warn(str("the avatar is FAILED (", a->reason, "): waiting for a good one"));
   avatar_ = std::move(*a);
   tracker_ = std::make_unique<Tracker>(*avatar_, options_.tracker);
-  return {};
+  std::vector<Output> out;
+  for (const auto& set : held_) out.push_back(trackSet(set));
+  held_.clear();
+  return out;
 }
 
 std::vector<TrackerLogic::Output> TrackerLogic::onSilhouette(const std::string& view,
@@ -112,9 +122,11 @@ TrackerLogic::Output TrackerLogic::trackSet(const FrameSetSync<msgs::Silhouette>
   Output out;
   if (!tracker_) {
     if (!saidNoAvatar_)
-      out.warnings.push_back(
-          "no avatar yet (topic avatar): frame sets are not tracked until one arrives");
+      out.warnings.push_back(str("no avatar yet (topic avatar): the last ", options_.pendingSets,
+                                 " frame sets are held until one arrives"));
     saidNoAvatar_ = true;
+    held_.push_back(set);
+    if (held_.size() > static_cast<size_t>(options_.pendingSets)) held_.erase(held_.begin());
     return out;
   }
   std::vector<TrackerView> views;
@@ -187,6 +199,12 @@ int runTrackerNode(Node& node, const TrackerNodeOptions& options) {
     node.error(pub.status().message());
     return 1;
   }
+  auto publish = [&](const TrackerLogic::Output& o) {
+    for (const auto& w : o.warnings) node.warn(w);
+    if (o.pose) {
+      if (Status st = pub->publish(*o.pose); !st.isOk()) node.warn(st.message());
+    }
+  };
   std::vector<Subscription> subs;
   auto keep = [&](Result<Subscription> sub) {
     if (!sub) {
@@ -199,7 +217,7 @@ int runTrackerNode(Node& node, const TrackerNodeOptions& options) {
   if (!keep(node.subscribe<msgs::Avatar>(
           "avatar",
           [&](const msgs::Avatar& a, const MessageInfo&) {
-            for (const auto& w : logic.onAvatar(a)) node.warn(w);
+            for (auto& o : logic.onAvatar(a)) publish(o);
           },
           QoS::latched(1))))
     return 1;
@@ -215,12 +233,7 @@ int runTrackerNode(Node& node, const TrackerNodeOptions& options) {
       return 1;
     if (!keep(node.subscribe<msgs::Silhouette>(
             "silhouette/" + v, [&, v](const msgs::Silhouette& s, const MessageInfo&) {
-              for (auto& o : logic.onSilhouette(v, s)) {
-                for (const auto& w : o.warnings) node.warn(w);
-                if (o.pose) {
-                  if (Status st = pub->publish(*o.pose); !st.isOk()) node.warn(st.message());
-                }
-              }
+              for (auto& o : logic.onSilhouette(v, s)) publish(o);
             })))
       return 1;
   }

@@ -10,9 +10,10 @@
 //
 // Frame sets: the silhouettes of one moment (header seq and stamp), gathered by the shared
 // FrameSetSync; a set still missing a view when `pending_sets` newer ones have started is
-// dropped with a warning. Sets before the avatar arrives are not tracked (said once); the
-// first tracked set starts from the avatar's capture pose, as the paper's. A new avatar
-// (a rebuild) starts the tracking again from its capture pose. A view without a person, or
+// dropped with a warning. Complete sets that arrive before the avatar (the avatar-builder
+// builds it from the first one) are held, the last `pending_sets` of them, and tracked when
+// it arrives; the first tracked set starts from the avatar's capture pose, as the paper's. A new
+// avatar (a rebuild) starts the tracking again from its capture pose. A view without a person, or
 // a set the fit breaks down on, gives a LOST pose with its reason (the last good pose held),
 // and the next set starts from the last good pose (recovery).
 // The logic (TrackerLogic) needs no sockets; runTrackerNode() wires it to a Node. Output is a
@@ -55,7 +56,8 @@ class TrackerLogic {
   };
   void onCalibration(const std::string& view, const msgs::CameraCalibration& c,
                      std::vector<std::string>* warnings);
-  std::vector<std::string> onAvatar(const msgs::Avatar& avatar);
+  // The held frame sets' poses, once a good avatar arrives; else a warning.
+  std::vector<Output> onAvatar(const msgs::Avatar& avatar);
   std::vector<Output> onSilhouette(const std::string& view, const msgs::Silhouette& s);
   size_t tracked() const { return tracked_; }
 
@@ -68,6 +70,7 @@ class TrackerLogic {
   std::vector<std::optional<Camera>> cameras_;
   std::unique_ptr<Tracker> tracker_;
   std::optional<Avatar> avatar_;
+  std::vector<FrameSetSync<msgs::Silhouette>::Set> held_;  // complete sets before the avatar
   bool saidNoAvatar_ = false;
   size_t tracked_ = 0;
 };
