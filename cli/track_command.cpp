@@ -124,24 +124,15 @@ int runTrack(const TrackArgs& a) {
   MotionClip clip;
   clip.fps = a.fps;
   int lost = 0;
+  std::vector<std::string> viewNames;
+  for (const auto& c : tracked->cameras) viewNames.push_back(c.name);
   for (size_t i = 0; i < tracked->results.size(); ++i) {
     const TrackResult& r = tracked->results[i];
     msgs::Header h;
     h.set_seq(static_cast<uint64_t>(tracked->frames[i]));
     h.set_stamp_ns(static_cast<int64_t>(std::llround(tracked->frames[i] * 1e9 / a.fps)));
     h.set_frame_id("world");
-    msgs::BodyPose m = poseToMessage(model, r.pose, h);
-    m.set_status(r.status == TrackStatus::kTracking    ? msgs::BodyPose::STATUS_TRACKING
-                 : r.status == TrackStatus::kUncertain ? msgs::BodyPose::STATUS_UNCERTAIN
-                                                       : msgs::BodyPose::STATUS_LOST);
-    m.set_reason(r.reason);
-    m.set_residual_px(r.residualPx);
-    m.set_iterations(static_cast<uint32_t>(r.iterations));
-    for (size_t v = 0; v < tracked->cameras.size(); ++v) {
-      auto* c = m.add_correspondences();
-      c->set_view(tracked->cameras[v].name);
-      c->set_used(static_cast<uint32_t>(r.correspondences[v]));
-    }
+    msgs::BodyPose m = trackResultToMessage(model, r, h, viewNames);
     std::string bytes;
     m.SerializeToString(&bytes);
     const uint64_t stamp = static_cast<uint64_t>(h.stamp_ns());
@@ -226,6 +217,9 @@ int runTrackEval(const TrackEvalArgs& a) {
   if (rec->poses.empty())
     return fail(str(a.poses, ": no /pose message: give the poses.mcap 'modelcap track' wrote"));
   std::optional<Avatar>& recorded = rec->avatar;
+  if (a.avatar.empty() && !rec->avatarProblem.empty())
+    std::fprintf(stderr, "note: %s: no reprojection IoU (give --avatar)\n",
+                 rec->avatarProblem.c_str());
   if (!a.avatar.empty()) {
     auto av = a.avatar == "groundtruth" ? groundTruthAvatar(a.dir) : readAvatarFile(a.avatar);
     if (!av) return fail(av.status().message());

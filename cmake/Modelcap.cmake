@@ -88,16 +88,21 @@ function(modelcap_add_subdirectories)
 endfunction()
 
 # add_bag_replay_test(NAME n LAUNCH file.yaml BAG in.mcap EXPECT golden.mcap
-#                     RECORD /topic ... [PLAY /topic ...] [IGNORE_FIELDS f ...]
+#                     RECORD /topic ... [PLAY /topic ...] [PLAY_CAMERAS view ...]
+#                     [IGNORE_FIELDS f ...]
 #                     [REPEAT n] [LOAD] [DEPENDS target ...] [ARGS name:=value ...])
-# Runs the launch file under lock-step play of BAG, records the RECORD topics and compares
+# PLAY_CAMERAS v adds /camera/v/image and /camera/v/calibration to PLAY (a camera's topics
+# without the bag's ground truth). Runs the launch file under lock-step play of BAG, records the RECORD topics and compares
 # them with EXPECT message by message (`modelcap bag replay`). To regenerate a golden file
 # on purpose: MODELCAP_REGENERATE_GOLDEN=1 ctest -R <name> (see docs/replay.md).
 function(add_bag_replay_test)
   if(NOT MODELCAP_BUILD_TESTS)
     return()
   endif()
-  cmake_parse_arguments(A "LOAD" "NAME;LAUNCH;BAG;EXPECT;REPEAT;TIMEOUT" "RECORD;PLAY;IGNORE_FIELDS;DEPENDS;ARGS" ${ARGN})
+  cmake_parse_arguments(A "LOAD" "NAME;LAUNCH;BAG;EXPECT;REPEAT;TIMEOUT" "RECORD;PLAY;PLAY_CAMERAS;IGNORE_FIELDS;DEPENDS;ARGS" ${ARGN})
+  foreach(v ${A_PLAY_CAMERAS})
+    list(APPEND A_PLAY /camera/${v}/image /camera/${v}/calibration)
+  endforeach()
   if(NOT A_REPEAT)
     set(A_REPEAT 1)
   endif()

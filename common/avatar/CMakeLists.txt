@@ -11,5 +11,5 @@ modelcap_library(NAME modelcap_avatar
 # process (`modelcap avatar build`), and the files it writes.
 modelcap_library(NAME modelcap_avatar_capture
   SOURCES src/avatar_capture.cpp
-  DEPS modelcap_avatar modelcap_features modelcap_segment
-  PRIVATE_DEPS modelcap_studio opencv_imgproc)
+  DEPS modelcap_avatar modelcap_features modelcap_segment modelcap_studio
+  PRIVATE_DEPS opencv_imgproc)

@@ -3,5 +3,5 @@
 # views; and the capture-folder run behind `modelcap track`.
 modelcap_library(NAME modelcap_track
   SOURCES src/tracker.cpp src/track_capture.cpp
-  DEPS modelcap_avatar modelcap_body modelcap_render modelcap_segment modelcap_camera Eigen3::Eigen opencv_core
-  PRIVATE_DEPS modelcap_studio)
+  DEPS modelcap_avatar modelcap_msgs modelcap_body modelcap_render modelcap_segment modelcap_camera Eigen3::Eigen opencv_core
+  PRIVATE_DEPS modelcap_studio modelcap_export)

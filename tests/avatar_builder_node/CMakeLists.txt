@@ -10,15 +10,11 @@ endif()
 # byte. Regenerate on purpose (docs/replay.md):
 #   MODELCAP_REGENERATE_GOLDEN=1 ctest --test-dir build -R ReplayAvatar
 if(TARGET modelcap_avatar_builder AND TARGET modelcap-segmenter)
-  set(avatar_play)
-  foreach(v front left back right)
-    list(APPEND avatar_play /camera/${v}/image /camera/${v}/calibration)
-  endforeach()
   add_bag_replay_test(NAME ReplayAvatar.StillMatchesGolden
     LAUNCH ${CMAKE_SOURCE_DIR}/launch/avatar_nodes.yaml
     BAG ${CMAKE_SOURCE_DIR}/bags/studio_still.mcap
     EXPECT ${CMAKE_CURRENT_SOURCE_DIR}/data/avatar_still_golden.mcap
-    PLAY ${avatar_play}
+    PLAY_CAMERAS front left back right
     RECORD /avatar
     REPEAT 3
     TIMEOUT 240)

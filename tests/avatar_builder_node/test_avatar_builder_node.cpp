@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "../feature_detector_node/feature_test_util.hpp"
+#include "../support/param_test_util.hpp"
 #include "modelcap/avatar/avatar.hpp"
 #include "modelcap/avatar_builder/avatar_builder_node.hpp"
 #include "modelcap/feature_detector/feature_detector_node.hpp"
@@ -212,20 +213,15 @@ TEST(AvatarBuilderLogic, FeaturesThatDoNotDecodeLeaveTheirViewOut) {
 }
 
 TEST(AvatarBuilderParams, BadValuesAreRefused) {
-  auto check = [](std::vector<std::string> overrides, const std::string& what) {
-    ParamSet p;
-    for (const auto& o : overrides) ASSERT_TRUE(p.addOverride(o).isOk()) << o;
-    auto r = declareAvatarBuilderParams(p);
-    Status s = p.check();
-    if (s.isOk()) s = r.isOk() ? r->validate() : r.status();
-    ASSERT_FALSE(s.isOk()) << what;
-    EXPECT_NE(s.message().find(what), std::string::npos) << s.message();
-  };
-  check({"pending_sets=0"}, "pending_sets");
-  check({"views=front,front"}, "given twice");
-  check({"texture_size=1000"}, "power of two");
-  check({"png_compression=12"}, "png_compression");
-  check({"refine=maybe"}, "refine");
+  EXPECT_TRUE(
+      testing::paramsRefused(declareAvatarBuilderParams, {"pending_sets=0"}, "pending_sets"));
+  EXPECT_TRUE(
+      testing::paramsRefused(declareAvatarBuilderParams, {"views=front,front"}, "given twice"));
+  EXPECT_TRUE(
+      testing::paramsRefused(declareAvatarBuilderParams, {"texture_size=1000"}, "power of two"));
+  EXPECT_TRUE(testing::paramsRefused(declareAvatarBuilderParams, {"png_compression=12"},
+                                     "png_compression"));
+  EXPECT_TRUE(testing::paramsRefused(declareAvatarBuilderParams, {"refine=maybe"}, "refine"));
   ParamSet ok;
   auto r = declareAvatarBuilderParams(ok);
   ASSERT_TRUE(r.isOk());

@@ -24,7 +24,6 @@ using namespace modelcap;
 
 namespace {
 
-
 NodeOptions opts(const std::string& name, const std::string& master) {
   NodeOptions o;
   o.name = name;

@@ -6,15 +6,11 @@ if(TARGET modelcap_exporter)
     DEPS modelcap_exporter modelcap_avatar modelcap_avatar_capture modelcap_studio modelcap_features modelcap_segment TIMEOUT 300)
 endif()
 if(TARGET modelcap_exporter AND TARGET modelcap_avatar_builder AND TARGET modelcap-segmenter)
-  set(export_play)
-  foreach(v front left back right)
-    list(APPEND export_play /camera/${v}/image /camera/${v}/calibration)
-  endforeach()
   add_bag_replay_test(NAME ReplayExport.StillMatchesGolden
     LAUNCH ${CMAKE_SOURCE_DIR}/launch/export_nodes.yaml
     BAG ${CMAKE_SOURCE_DIR}/bags/studio_still.mcap
     EXPECT ${CMAKE_CURRENT_SOURCE_DIR}/data/export_still_golden.mcap
-    PLAY ${export_play}
+    PLAY_CAMERAS front left back right
     RECORD /export/written
     ARGS out_dir:=${CMAKE_BINARY_DIR}/replay/export_files
     REPEAT 2

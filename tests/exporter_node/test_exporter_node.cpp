@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "../avatar/avatar_test_util.hpp"
+#include "../support/param_test_util.hpp"
 #include "modelcap/core/files.hpp"
 #include "modelcap/core/strings.hpp"
 #include "modelcap/exporter/exporter_node.hpp"
@@ -134,18 +135,10 @@ TEST(ExporterLogic, BadInputIsSaidAndNothingIsWritten) {
 }
 
 TEST(ExporterParams, BadValuesAreRefused) {
-  auto check = [](std::vector<std::string> overrides, const std::string& what) {
-    ParamSet p;
-    for (const auto& o : overrides) ASSERT_TRUE(p.addOverride(o).isOk()) << o;
-    auto r = declareExporterParams(p);
-    Status s = p.check();
-    if (s.isOk()) s = r.isOk() ? r->validate() : r.status();
-    ASSERT_FALSE(s.isOk()) << what;
-    EXPECT_NE(s.message().find(what), std::string::npos) << s.message();
-  };
-  check({}, "out_dir");
-  check({"out_dir=/tmp/x", "formats=glb,fbx"}, "fbx");
-  check({"out_dir=/tmp/x", "fps=0"}, "fps");
+  EXPECT_TRUE(testing::paramsRefused(declareExporterParams, {}, "out_dir"));
+  EXPECT_TRUE(
+      testing::paramsRefused(declareExporterParams, {"out_dir=/tmp/x", "formats=glb,fbx"}, "fbx"));
+  EXPECT_TRUE(testing::paramsRefused(declareExporterParams, {"out_dir=/tmp/x", "fps=0"}, "fps"));
   ExporterNodeOptions o;
   o.outDir = "/proc/cannot/create";
   auto r = ExporterLogic::create(o);

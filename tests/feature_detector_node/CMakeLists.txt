@@ -16,17 +16,15 @@ endif()
 #   MODELCAP_REGENERATE_GOLDEN=1 ctest --test-dir build -R ReplaySegment
 if(TARGET modelcap_feature_detector AND TARGET modelcap-segmenter)
   set(segment_views front left back right)
-  set(segment_play)
   set(segment_record)
   foreach(v ${segment_views})
-    list(APPEND segment_play /camera/${v}/image /camera/${v}/calibration)
     list(APPEND segment_record /silhouette/${v} /features/${v})
   endforeach()
   add_bag_replay_test(NAME ReplaySegment.StillMatchesGolden
     LAUNCH ${CMAKE_SOURCE_DIR}/launch/segment_nodes.yaml
     BAG ${CMAKE_SOURCE_DIR}/bags/studio_still.mcap
     EXPECT ${CMAKE_CURRENT_SOURCE_DIR}/data/segment_still_golden.mcap
-    PLAY ${segment_play}
+    PLAY_CAMERAS ${segment_views}
     RECORD ${segment_record}
     TIMEOUT 120)
   # Determinism: five runs in a row, every one byte-identical to the golden bag (~10 s).
@@ -34,7 +32,7 @@ if(TARGET modelcap_feature_detector AND TARGET modelcap-segmenter)
     LAUNCH ${CMAKE_SOURCE_DIR}/launch/segment_nodes.yaml
     BAG ${CMAKE_SOURCE_DIR}/bags/studio_still.mcap
     EXPECT ${CMAKE_CURRENT_SOURCE_DIR}/data/segment_still_golden.mcap
-    PLAY ${segment_play}
+    PLAY_CAMERAS ${segment_views}
     RECORD ${segment_record}
     REPEAT 5
     TIMEOUT 180)

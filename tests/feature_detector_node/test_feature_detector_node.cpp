@@ -582,7 +582,8 @@ TEST(FeatureDetectorNode, ImagesBeforeTheCalibrationsAreKept) {
   FeatureDetectorLogic logic = makeLogic(o, /*calibrate=*/false);
   const auto& s = studioSet();
   for (size_t i = 0; i < 4; ++i) EXPECT_TRUE(logic.onImage(o.views[i], imageOf(i, 1)).empty());
-  for (size_t i = 0; i < 4; ++i) EXPECT_TRUE(logic.onCalibration(o.views[i], s.calibrations[i]).empty());
+  for (size_t i = 0; i < 4; ++i)
+    EXPECT_TRUE(logic.onCalibration(o.views[i], s.calibrations[i]).empty());
   std::vector<Out> out;
   for (size_t i = 0; i < 4; ++i) {
     for (auto& x : logic.onSilhouette(o.views[i], silhouetteOf(i, 1))) out.push_back(x);

@@ -220,6 +220,36 @@ TEST(Render, LabelImageMatchesTheFacesHit) {
   cv::imwrite(outDir() + "/box_labels.png", vis);
 }
 
+TEST(Render, GeometryOnlyGivesTheSameMaskLabelsAndDepth) {
+  Camera cam = Camera::lookAt("oblique", 640, 480, 600, {1.8, 2.2, 2.6}, {0, 0.9, 0});
+  cam.dist = Eigen::VectorXd(5);
+  cam.dist << -0.2, 0.05, 0.001, -0.001, 0.0;  // through the distortion canvas too
+  for (bool distorted : {false, true}) {
+    Camera c = cam;
+    if (!distorted) c.dist = Eigen::VectorXd::Zero(5);
+    RenderMesh s = makeUvSphere({0, 1, 0}, 0.5f, 20, 24);
+    s.vertexLabels.assign(s.positions.size(), 0);
+    for (size_t i = 0; i < s.positions.size(); ++i)
+      s.vertexLabels[i] = s.positions[i].y() > 1.0f ? 3 : 7;
+    RenderOptions shaded, geometry;
+    shaded.realism = *RealismOptions::preset("studio", 1);
+    geometry = shaded;
+    geometry.shade = false;
+    auto a = renderView(s, c, shaded);
+    auto b = renderView(s, c, geometry);
+    ASSERT_TRUE(a.isOk() && b.isOk());
+    EXPECT_EQ(cv::countNonZero(a->mask != b->mask), 0) << distorted;
+    EXPECT_EQ(cv::countNonZero(a->labels != b->labels), 0) << distorted;
+    EXPECT_EQ(cv::countNonZero(a->depth != b->depth), 0) << distorted;
+    EXPECT_GT(cv::countNonZero(b->mask), 10000);
+    // The colour is the background alone.
+    cv::Mat bg(b->colour.size(), CV_8UC3, cv::Scalar(190, 80, 30));
+    cv::Mat diff;
+    cv::absdiff(b->colour, bg, diff);
+    EXPECT_EQ(cv::countNonZero(diff.reshape(1)), 0) << distorted;
+  }
+}
+
 TEST(Render, VertexLabelsAndColours) {
   const Camera cam = frontCamera();
   RenderMesh s = makeUvSphere({0, 1, 0}, 0.5f, 20, 24);

@@ -416,6 +416,11 @@ Result<Avatar> readAvatarFile(const std::string& given) {
   if (bytes->empty()) {
     return invalidArgument(str(path, ": the file is empty; build the avatar again"));
   }
+  if (bytes->rfind("\x89MCAP", 0) == 0) {
+    return invalidArgument(str(path,
+                               ": an MCAP recording, not an avatar; give the avatar.binpb that "
+                               "'modelcap avatar build' wrote (poses go to --motion)"));
+  }
   msgs::Avatar m;
   if (!m.ParseFromString(*bytes)) {
     return invalidArgument(str(path,

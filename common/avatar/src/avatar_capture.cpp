@@ -144,23 +144,30 @@ Result<Avatar> groundTruthAvatar(const std::string& dir) {
       text->find("studio-ellipsoids") != std::string::npos ? "ellipsoids" : "body";
   auto subject = makeStudioSubject(static_cast<uint64_t>(*seed), model);
   if (!subject.isOk()) return subject.status();
+  return subjectAvatar(*subject);
+}
+
+Avatar subjectAvatar(const StudioSubject& subject) {
   Avatar a;
   a.status = AvatarStatus::kOk;
   a.reason = "the studio's ground-truth subject";
-  a.source = subject->source;
-  a.skeleton = subject->skeleton;
-  a.mesh.positions = subject->positions;
-  a.mesh.triangles = subject->triangles;
-  a.mesh.segment = subject->segment;
-  a.mesh.uvs = subject->uvs;
-  for (size_t i = 0; i < subject->positions.size(); ++i) {
+  a.source = subject.source;
+  a.skeleton = subject.skeleton;
+  TriMesh cut;
+  cut.positions = subject.positions;
+  cut.triangles = subject.triangles;
+  cut.segment = subject.segment;
+  cut.uvs = subject.uvs;
+  for (size_t i = 0; i < subject.positions.size(); ++i) {
     SkinInfluence si;
-    si.joint = subject->skinJoints[i];
-    si.weight = subject->skinWeights[i];
-    a.mesh.skin.push_back(si);
+    si.joint = subject.skinJoints[i];
+    si.weight = subject.skinWeights[i];
+    cut.skin.push_back(si);
   }
+  // The renderer's copy is cut along the atlas seams; the avatar is the closed surface.
+  a.mesh = weldUvSeams(cut);
   computeNormals(&a.mesh);
-  a.texture = subject->texture;
+  a.texture = subject.texture;
   return a;
 }
 

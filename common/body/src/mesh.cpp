@@ -273,6 +273,40 @@ Status writePly(const std::string& path, const TriMesh& mesh) {
   return Status::ok();
 }
 
+TriMesh weldUvSeams(const TriMesh& mesh) {
+  TriMesh out;
+  std::map<std::array<double, 3>, int> first;
+  std::vector<int> to(mesh.positions.size());
+  const bool hasUv = mesh.uvs.size() == mesh.positions.size();
+  for (size_t i = 0; i < mesh.positions.size(); ++i) {
+    const Eigen::Vector3d& p = mesh.positions[i];
+    const auto [it, isNew] =
+        first.emplace(std::array<double, 3>{p.x(), p.y(), p.z()}, out.numVertices());
+    to[i] = it->second;
+    if (!isNew) continue;
+    out.positions.push_back(p);
+    if (hasUv) out.uvs.push_back(mesh.uvs[i]);
+    if (mesh.normals.size() == mesh.positions.size()) out.normals.push_back(mesh.normals[i]);
+    if (mesh.segment.size() == mesh.positions.size()) out.segment.push_back(mesh.segment[i]);
+    if (mesh.skin.size() == mesh.positions.size()) out.skin.push_back(mesh.skin[i]);
+  }
+  out.triangles.reserve(mesh.triangles.size());
+  if (hasUv || !mesh.cornerUvs.empty()) out.cornerUvs.reserve(mesh.triangles.size());
+  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const Eigen::Vector3i& tri = mesh.triangles[t];
+    out.triangles.emplace_back(to[static_cast<size_t>(tri[0])], to[static_cast<size_t>(tri[1])],
+                               to[static_cast<size_t>(tri[2])]);
+    if (!mesh.cornerUvs.empty()) {
+      out.cornerUvs.push_back(mesh.cornerUvs[t]);
+    } else if (hasUv) {
+      out.cornerUvs.push_back({mesh.uvs[static_cast<size_t>(tri[0])],
+                               mesh.uvs[static_cast<size_t>(tri[1])],
+                               mesh.uvs[static_cast<size_t>(tri[2])]});
+    }
+  }
+  return out;
+}
+
 TriMesh splitUvSeams(const TriMesh& mesh) {
   TriMesh out = mesh;
   if (mesh.cornerUvs.empty() || mesh.uvs.size() != mesh.positions.size()) return out;

@@ -95,11 +95,13 @@ Result<PoseRecording> readPoseRecording(const std::string& path) {
       return false;
     }
     auto a = fromMessage(am);
-    if (!a.isOk()) {
-      bad = invalidArgument(str(path, ": /avatar: ", a.status().message()));
-      return false;
+    if (!a.isOk()) {  // the poses are still good: said, not fatal
+      rec.avatar.reset();
+      rec.avatarProblem = str(path, ": /avatar: ", a.status().message());
+      return true;
     }
     rec.avatar = std::move(*a);
+    rec.avatarProblem.clear();
     return true;
   });
   MC_RETURN_IF_ERROR(s);

@@ -89,10 +89,11 @@ struct Renderer::Impl {
   std::vector<int32_t> fx, fy;  // fixed-point canvas coordinates
   std::vector<uint8_t> outFlags;
   std::vector<Prim> prims;
-  std::vector<Eigen::Vector3f> clipBary;  // 3 rows per clipped prim
-  std::vector<Eigen::Vector3f> normals;   // computed when the mesh has none
-  cv::Mat zbuf;                           // CV_32F 1/z, 0 = empty
-  cv::Mat ids;                            // CV_32S prim index, -1 = empty
+  std::vector<Eigen::Vector3f> clipBary;             // 3 rows per clipped prim
+  std::vector<Eigen::Vector3f> normals;              // computed when the mesh has none
+  cv::Mat zbuf;                                      // CV_32F 1/z, 0 = empty
+  cv::Mat ids;                                       // CV_32S prim index, -1 = empty
+  int boxX0 = 0, boxY0 = 0, boxX1 = -1, boxY1 = -1;  // the pixels rasterized into, inclusive
   // Canvas images when the camera has distortion.
   RenderOutput canvas;
   // Distortion cache.
@@ -244,6 +245,12 @@ void Renderer::Impl::rasterize(const Prim& p, int primIndex, int w, int h) {
     stepY[k] = dx * kSub;
   }
   (void)h;
+  if (x0 <= x1 && y0 <= y1) {
+    boxX0 = std::min(boxX0, x0);
+    boxX1 = std::max(boxX1, x1);
+    boxY0 = std::min(boxY0, y0);
+    boxY1 = std::max(boxY1, y1);
+  }
   for (int y = y0; y <= y1; ++y) {
     int64_t e0 = row[0], e1 = row[1], e2 = row[2];
     float* zrow = zbuf.ptr<float>(y);
@@ -298,6 +305,10 @@ Status Renderer::render(const RenderMesh& mesh, const Camera& camera, const Rend
   m.ids.create(h, w, CV_32S);
   m.zbuf.setTo(0.0f);
   m.ids.setTo(-1);
+  m.boxX0 = w;
+  m.boxY0 = h;
+  m.boxX1 = -1;
+  m.boxY1 = -1;
 
   // Vertex stage.
   const size_t nv = mesh.positions.size();
@@ -401,8 +412,9 @@ Status Renderer::render(const RenderMesh& mesh, const Camera& camera, const Rend
   }
 
   // Resolve: deferred shading of the visible pixels.
+  const bool shade = options.shade;
   const std::vector<Eigen::Vector3f>* normals = &mesh.normals;
-  if (mesh.normals.empty()) {
+  if (shade && mesh.normals.empty()) {
     m.normals = computeVertexNormals(mesh);
     normals = &m.normals;
   }
@@ -415,30 +427,36 @@ Status Renderer::render(const RenderMesh& mesh, const Camera& camera, const Rend
                                 options.defaultAlbedo[2]);
   const cv::Vec3b bg = options.background;
   int covered = 0;
-  for (int y = 0; y < h; ++y) {
+  // Outside the box nothing was drawn: the background, at memset speed.
+  target.colour.setTo(cv::Scalar(bg[0], bg[1], bg[2]));
+  target.mask.setTo(0);
+  target.labels.setTo(0);
+  target.depth.setTo(0.0f);
+  for (int y = m.boxY0; y <= m.boxY1; ++y) {
     const int32_t* idrow = m.ids.ptr<int32_t>(y);
     cv::Vec3b* crow = target.colour.ptr<cv::Vec3b>(y);
     uint8_t* mrow = target.mask.ptr<uint8_t>(y);
     uint8_t* lrow = target.labels.ptr<uint8_t>(y);
     float* drow = target.depth.ptr<float>(y);
-    for (int x = 0; x < w; ++x) {
+    for (int x = m.boxX0; x <= m.boxX1; ++x) {
       const int id = idrow[x];
-      if (id < 0) {
-        crow[x] = bg;
-        mrow[x] = 0;
-        lrow[x] = 0;
-        drow[x] = 0.0f;
-        continue;
-      }
+      if (id < 0) continue;
       ++covered;
       const Prim& p = m.prims[static_cast<size_t>(id)];
+      const float iz = izAt(p, x, y);
+      drow[x] = 1.0f / iz;
+      mrow[x] = 255;
+      if (!shade && !mesh.triangleLabels.empty()) {
+        crow[x] = bg;
+        lrow[x] = mesh.triangleLabels[static_cast<size_t>(p.tri)];
+        continue;
+      }
       const int64_t PX = int64_t(x) * kSub, PY = int64_t(y) * kSub;
       const double l0 =
           static_cast<double>(edgeAt(p.X[1], p.Y[1], p.X[2], p.Y[2], PX, PY)) * p.invArea;
       const double l1 =
           static_cast<double>(edgeAt(p.X[2], p.Y[2], p.X[0], p.Y[0], PX, PY)) * p.invArea;
       const double l2 = 1.0 - l0 - l1;
-      const float iz = izAt(p, x, y);
       // Perspective-correct weights of the prim's vertices.
       double w0 = l0 * p.iz[0], w1 = l1 * p.iz[1], w2 = l2 * p.iz[2];
       const double ws = w0 + w1 + w2;
@@ -462,6 +480,18 @@ Status Renderer::render(const RenderMesh& mesh, const Camera& camera, const Rend
       const Eigen::Vector3i& tri = mesh.triangles[static_cast<size_t>(p.tri)];
       const size_t v0 = static_cast<size_t>(tri[0]), v1 = static_cast<size_t>(tri[1]),
                    v2 = static_cast<size_t>(tri[2]);
+      if (!mesh.triangleLabels.empty()) {
+        lrow[x] = mesh.triangleLabels[static_cast<size_t>(p.tri)];
+      } else if (!mesh.vertexLabels.empty()) {
+        const int best = (b[0] >= b[1] && b[0] >= b[2]) ? 0 : (b[1] >= b[2] ? 1 : 2);
+        lrow[x] = mesh.vertexLabels[static_cast<size_t>(tri[best])];
+      } else {
+        lrow[x] = 1;
+      }
+      if (!shade) {
+        crow[x] = bg;
+        continue;
+      }
       // Albedo.
       cv::Vec3f albedo = defaultAlbedo;
       const int tex = useTexture0 ? 0
@@ -484,31 +514,21 @@ Status Renderer::render(const RenderMesh& mesh, const Camera& camera, const Rend
       // Lambert + ambient.
       Eigen::Vector3f n = (*normals)[v0] * b[0] + (*normals)[v1] * b[1] + (*normals)[v2] * b[2];
       const float len = n.norm();
-      float shade = options.ambient;
+      float lit = options.ambient;
       if (len > 0.0f) {
         float nl = n.dot(light) / len;
         if (p.backFacing) nl = -nl;
-        if (nl > 0.0f) shade += options.diffuse * nl;
+        if (nl > 0.0f) lit += options.diffuse * nl;
       }
-      crow[x] = cv::Vec3b(toByte(albedo[0] * shade), toByte(albedo[1] * shade),
-                          toByte(albedo[2] * shade));
-      mrow[x] = 255;
-      if (!mesh.triangleLabels.empty()) {
-        lrow[x] = mesh.triangleLabels[static_cast<size_t>(p.tri)];
-      } else if (!mesh.vertexLabels.empty()) {
-        const int best = (b[0] >= b[1] && b[0] >= b[2]) ? 0 : (b[1] >= b[2] ? 1 : 2);
-        lrow[x] = mesh.vertexLabels[static_cast<size_t>(tri[best])];
-      } else {
-        lrow[x] = 1;
-      }
-      drow[x] = 1.0f / iz;
+      crow[x] =
+          cv::Vec3b(toByte(albedo[0] * lit), toByte(albedo[1] * lit), toByte(albedo[2] * lit));
     }
   }
   stats_.coveredPixels = covered;
 
   // Scene-side realism (backdrop) in the ideal canvas.
   const RealismOptions& r = options.realism;
-  if (r.unevenBackdrop > 0.0 || r.contactShadow > 0.0) {
+  if (shade && (r.unevenBackdrop > 0.0 || r.contactShadow > 0.0)) {
     internal::ViewGeometry view;
     view.K = K;
     view.K(0, 2) -= ox;
@@ -519,15 +539,20 @@ Status Renderer::render(const RenderMesh& mesh, const Camera& camera, const Rend
   if (distorted) {
     // Background outside the canvas cannot occur (the canvas holds the whole frame); the
     // border value covers the clamped, extreme-distortion case.
-    cv::remap(m.canvas.colour, out->colour, m.mapX, m.mapY, cv::INTER_LINEAR, cv::BORDER_CONSTANT,
-              cv::Scalar(bg[0], bg[1], bg[2]));
+    if (shade) {
+      cv::remap(m.canvas.colour, out->colour, m.mapX, m.mapY, cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+                cv::Scalar(bg[0], bg[1], bg[2]));
+    } else {
+      out->colour.create(camera.height, camera.width, CV_8UC3);
+      out->colour.setTo(cv::Scalar(bg[0], bg[1], bg[2]));
+    }
     cv::remap(m.canvas.mask, out->mask, m.mapX, m.mapY, cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
     cv::remap(m.canvas.labels, out->labels, m.mapX, m.mapY, cv::INTER_NEAREST, cv::BORDER_CONSTANT,
               0);
     cv::remap(m.canvas.depth, out->depth, m.mapX, m.mapY, cv::INTER_NEAREST, cv::BORDER_CONSTANT,
               0);
   }
-  if (r.spillStrength > 0.0 || r.blur || r.noiseSigma > 0.0) {
+  if (shade && (r.spillStrength > 0.0 || r.blur || r.noiseSigma > 0.0)) {
     internal::applySensorEffects(camera, options, out->mask, out->colour, m.realism);
   }
   return Status::ok();

@@ -4,6 +4,7 @@
 
 #include "modelcap/avatar/builder.hpp"
 #include "modelcap/core/strings.hpp"
+#include "modelcap/export/export.hpp"
 #include "modelcap/studio/capture_folder.hpp"
 
 namespace modelcap {
@@ -67,6 +68,24 @@ Result<TrackedCapture> trackCapture(const std::string& dir, const Avatar& avatar
   }
   out.seconds = seconds;
   return out;
+}
+
+msgs::BodyPose trackResultToMessage(const KinematicModel& model, const TrackResult& r,
+                                    const msgs::Header& header,
+                                    const std::vector<std::string>& views) {
+  msgs::BodyPose m = poseToMessage(model, r.pose, header);
+  m.set_status(r.status == TrackStatus::kTracking    ? msgs::BodyPose::STATUS_TRACKING
+               : r.status == TrackStatus::kUncertain ? msgs::BodyPose::STATUS_UNCERTAIN
+                                                     : msgs::BodyPose::STATUS_LOST);
+  m.set_reason(r.reason);
+  m.set_residual_px(r.residualPx);
+  m.set_iterations(static_cast<uint32_t>(r.iterations));
+  for (size_t v = 0; v < views.size() && v < r.correspondences.size(); ++v) {
+    auto* c = m.add_correspondences();
+    c->set_view(views[v]);
+    c->set_used(static_cast<uint32_t>(r.correspondences[v]));
+  }
+  return m;
 }
 
 }  // namespace modelcap

@@ -1,7 +1,8 @@
 #include "modelcap/track/tracker.hpp"
 
-#include <Eigen/SVD>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -91,10 +92,25 @@ const char* toString(TrackStatus s) {
   return "?";
 }
 
+// Adds the wall time since construction (or the last lap) to a TrackerTimings field.
+class Stopwatch {
+ public:
+  Stopwatch() : t_(std::chrono::steady_clock::now()) {}
+  void lap(double* into) {
+    const auto now = std::chrono::steady_clock::now();
+    *into += std::chrono::duration<double>(now - t_).count();
+    t_ = now;
+  }
+
+ private:
+  std::chrono::steady_clock::time_point t_;
+};
+
 struct Tracker::Impl {
   KinematicModel model;
   TriMesh rest;
   RenderMesh renderMesh;
+  RenderOptions renderOptions;
   Renderer renderer;
   Pose pose, previous, lastGood;
   bool havePrevious = false;
@@ -105,6 +121,8 @@ struct Tracker::Impl {
 
   Impl(const Avatar& a, DofSet dofs) : model(a.skeleton, dofs), rest(a.mesh) {
     renderMesh = toRenderMesh(rest);
+    renderMesh.normals.clear();  // geometry only
+    renderOptions.shade = false;
     const Skeleton& sk = model.skeleton();
     boneChild.assign(static_cast<size_t>(sk.size()), -1);
     boneSite.assign(static_cast<size_t>(sk.size()), -1);
@@ -223,10 +241,12 @@ Tracker::Solution Tracker::solve(const std::vector<TrackerView>& views,
     Vector3d rest = Vector3d::Zero();
   };
   std::vector<Pull> pulls(dataPoints.size());
-  double residual = 0;
+  double residual = 0, cost = 0;
   int used = 0;
   FkResult fk;
+  ++timings_.solves;
   for (int it = 0; it < options_.maxIterations; ++it) {
+    Stopwatch watch;
     forwardKinematics(model, pose, &fk);
     if (it % options_.renderEvery == 0) {
       // Model projection and its silhouette points, every renderEvery iterations (in between
@@ -235,49 +255,66 @@ Tracker::Solution Tracker::solve(const std::vector<TrackerView>& views,
       const TriMesh posed = skin(I.rest, fk.world_T_segment);
       for (size_t k = 0; k < posed.positions.size(); ++k)
         I.renderMesh.positions[k] = posed.positions[k].cast<float>();
-      I.renderMesh.normals.clear();
       for (auto& p : pulls) p.joint = -1;
       for (size_t v = 0; v < views.size(); ++v) {
         const Camera& cam = views[v].camera;
         RenderOutput out;
-        if (!I.renderer.render(I.renderMesh, cam, RenderOptions{}, &out).isOk()) continue;
+        ++timings_.renders;
+        const bool rendered = I.renderer.render(I.renderMesh, cam, I.renderOptions, &out).isOk();
+        watch.lap(&timings_.renderSeconds);
+        if (!rendered) continue;
         if (options_.dataToModel) {
-          // The model's rim pixels, and for every pixel the nearest of them.
-          cv::Mat notRim(out.mask.size(), CV_8U, cv::Scalar(255));
-          for (int y = 1; y < out.mask.rows - 1; ++y) {
-            for (int x = 1; x < out.mask.cols - 1; ++x) {
-              if (!out.mask.at<uint8_t>(y, x)) continue;
-              if (!out.mask.at<uint8_t>(y - 1, x) || !out.mask.at<uint8_t>(y + 1, x) ||
-                  !out.mask.at<uint8_t>(y, x - 1) || !out.mask.at<uint8_t>(y, x + 1)) {
-                notRim.at<uint8_t>(y, x) = 0;
+          // The model's rim pixels (inside the mask's box), bucketed on a grid of searchPx
+          // cells; each data point pulls the nearest of them within searchPx (exact L2: the 3x3
+          // cells about it hold every rim pixel that near).
+          const cv::Rect box =
+              cv::boundingRect(out.mask) & cv::Rect(1, 1, out.mask.cols - 2, out.mask.rows - 2);
+          const int cell = std::max(4, static_cast<int>(std::ceil(options_.searchPx)));
+          const int gw = out.mask.cols / cell + 1, gh = out.mask.rows / cell + 1;
+          std::vector<int> start(static_cast<size_t>(gw * gh + 1), 0);
+          std::vector<cv::Point> rim;
+          for (int y = box.y; y < box.y + box.height; ++y) {
+            const uint8_t* up = out.mask.ptr<uint8_t>(y - 1);
+            const uint8_t* row = out.mask.ptr<uint8_t>(y);
+            const uint8_t* down = out.mask.ptr<uint8_t>(y + 1);
+            for (int x = box.x; x < box.x + box.width; ++x) {
+              if (row[x] && (!up[x] || !down[x] || !row[x - 1] || !row[x + 1])) {
+                rim.emplace_back(x, y);
+                ++start[static_cast<size_t>((y / cell) * gw + x / cell) + 1];
               }
             }
           }
-          cv::Mat dist, nearest;
-          cv::distanceTransform(notRim, dist, nearest, cv::DIST_L2, cv::DIST_MASK_5,
-                                cv::DIST_LABEL_PIXEL);
-          std::vector<cv::Point> rimOf;  // label -> rim pixel
-          for (int y = 0; y < notRim.rows; ++y) {
-            for (int x = 0; x < notRim.cols; ++x) {
-              if (notRim.at<uint8_t>(y, x)) continue;
-              const int l = nearest.at<int>(y, x);
-              if (l >= static_cast<int>(rimOf.size()))
-                rimOf.resize(static_cast<size_t>(l) + 1, cv::Point(-1, -1));
-              rimOf[static_cast<size_t>(l)] = cv::Point(x, y);
-            }
+          for (size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
+          std::vector<cv::Point> bucketed(rim.size());
+          {
+            std::vector<int> fill(start.begin(), start.end() - 1);
+            for (const cv::Point& q : rim)
+              bucketed[static_cast<size_t>(
+                  fill[static_cast<size_t>((q.y / cell) * gw + q.x / cell)]++)] = q;
           }
+          const double reach2 = options_.searchPx * options_.searchPx;
           for (size_t k = 0; k < dataPoints.size(); ++k) {
             const DataPoint& dp = dataPoints[k];
             if (dp.view != static_cast<int>(v)) continue;
             const int x = static_cast<int>(std::lround(dp.pixel.x())),
                       y = static_cast<int>(std::lround(dp.pixel.y()));
-            if (x < 0 || y < 0 || x >= dist.cols || y >= dist.rows ||
-                dist.at<float>(y, x) > options_.searchPx)
-              continue;
-            const int l = nearest.at<int>(y, x);
-            if (l < 0 || l >= static_cast<int>(rimOf.size()) || rimOf[static_cast<size_t>(l)].x < 0)
-              continue;
-            const cv::Point r = rimOf[static_cast<size_t>(l)];
+            if (x < 0 || y < 0 || x >= out.mask.cols || y >= out.mask.rows) continue;
+            double best = reach2;
+            cv::Point r(-1, -1);
+            for (int cy = std::max(0, y / cell - 1); cy <= std::min(gh - 1, y / cell + 1); ++cy) {
+              for (int cx = std::max(0, x / cell - 1); cx <= std::min(gw - 1, x / cell + 1); ++cx) {
+                const size_t c = static_cast<size_t>(cy * gw + cx);
+                for (int i = start[c]; i < start[c + 1]; ++i) {
+                  const cv::Point& q = bucketed[static_cast<size_t>(i)];
+                  const double d2 = double(q.x - x) * (q.x - x) + double(q.y - y) * (q.y - y);
+                  if (d2 < best) {  // ties: the first in scan order
+                    best = d2;
+                    r = q;
+                  }
+                }
+              }
+            }
+            if (r.x < 0) continue;
             const int j = out.labels.at<uint8_t>(r.y, r.x);
             const float z = out.depth.at<float>(r.y, r.x);
             if (j <= 0 || j >= model.skeleton().size() || z <= 0) continue;
@@ -286,6 +323,7 @@ Tracker::Solution Tracker::solve(const std::vector<TrackerView>& views,
             pulls[k].joint = j;
             pulls[k].rest = fk.world_T_segment[static_cast<size_t>(j)].inverse() * X;
           }
+          watch.lap(&timings_.modelRimSeconds);
         }
         for (int j = 1; j < model.skeleton().size(); ++j) {
           Vector3d a3, b3;
@@ -330,8 +368,10 @@ Tracker::Solution Tracker::solve(const std::vector<TrackerView>& views,
             }
           }
         }
+        watch.lap(&timings_.linesSeconds);
       }
     }
+    watch.lap(&timings_.renderSeconds);  // the skinning
 
     // Rows: each model point's residual across its bone in its view, to the person's rim.
     std::vector<Eigen::RowVectorXd> rows;
@@ -374,8 +414,10 @@ Tracker::Solution Tracker::solve(const std::vector<TrackerView>& views,
       absSum += std::abs(r);
       ++result.correspondences[static_cast<size_t>(mp.view)];
     }
+    int unexplained = 0;
     for (size_t k = 0; k < dataPoints.size(); ++k) {
       const Pull& pl = pulls[k];
+      ++unexplained;  // until it pulls
       if (pl.joint < 0) continue;
       const DataPoint& dp = dataPoints[k];
       const Camera& cam = views[static_cast<size_t>(dp.view)].camera;
@@ -384,6 +426,7 @@ Tracker::Solution Tracker::solve(const std::vector<TrackerView>& views,
       if (!pr.inFront) continue;
       const double r = dp.normal.dot(dp.pixel - pr.pixel);
       if (std::abs(r) > options_.searchPx) continue;
+      --unexplained;
       const Vector3d Xc = cam.toCamera(X);
       Eigen::Matrix<double, 2, 3> dpi;
       dpi << cam.K(0, 0) / Xc.z(), 0, -cam.K(0, 0) * Xc.x() / (Xc.z() * Xc.z()), 0,
@@ -398,6 +441,9 @@ Tracker::Solution Tracker::solve(const std::vector<TrackerView>& views,
     }
     used = static_cast<int>(rows.size());
     residual = used ? absSum / used : 0;
+    cost = used + unexplained ? (absSum + options_.searchPx * unexplained) / (used + unexplained)
+                              : options_.searchPx;
+    watch.lap(&timings_.rowsSeconds);
     result.iterations = it + 1;
     if (used < options_.minCorrespondences) break;
     // Solve the weighted rows by SVD, columns scaled to unit norm (metres and radians mix),
@@ -415,19 +461,27 @@ Tracker::Solution Tracker::solve(const std::vector<TrackerView>& views,
       scale(c) = nrm > 1e-12 ? 1.0 / nrm : 0.0;
       A.col(c) *= scale(c);
     }
-    Eigen::BDCSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeThinU | Eigen::ComputeThinV);
-    const Eigen::VectorXd& s = svd.singularValues();
-    const double cut = s.size() ? s(0) * options_.svdTruncation : 0;
-    Eigen::VectorXd ub = svd.matrixU().transpose() * b;
-    for (int k = 0; k < s.size(); ++k) {
-      ub(k) = s(k) > cut ? ub(k) * s(k) / (s(k) * s(k) + options_.damping * s(0) * s(0)) : 0.0;
+    // A = U S V^T: V and S^2 are the eigenvectors and eigenvalues of the small symmetric A^T A
+    // (P x P), so the truncated, damped solution V diag(1 / (s^2 + lambda s0^2)) V^T A^T b is
+    // had without the tall U (P is 27 or 47; the rows are thousands).
+    const Eigen::MatrixXd AtA = A.transpose() * A;
+    const Eigen::VectorXd Atb = A.transpose() * b;
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(AtA);
+    const Eigen::VectorXd s2 = eig.eigenvalues().cwiseMax(0.0);  // ascending
+    const double s0sq = s2.size() ? s2(s2.size() - 1) : 0;
+    const double cut = s0sq * options_.svdTruncation * options_.svdTruncation;
+    Eigen::VectorXd vb = eig.eigenvectors().transpose() * Atb;
+    for (int k = 0; k < s2.size(); ++k) {
+      vb(k) = s2(k) > cut && s2(k) > 0 ? vb(k) / (s2(k) + options_.damping * s0sq) : 0.0;
     }
-    const Eigen::VectorXd phi = (svd.matrixV() * ub).cwiseProduct(scale);
+    const Eigen::VectorXd phi = (eig.eigenvectors() * vb).cwiseProduct(scale);
     pose = model.applyUpdate(pose, phi, true);
+    watch.lap(&timings_.svdSeconds);
     if (phi.norm() < options_.convergence) break;
   }
   result.pose = pose;
   result.residualPx = residual;
+  result.cost = cost;
   result.used = used;
   return result;
 }
@@ -437,6 +491,25 @@ TrackResult Tracker::track(const std::vector<TrackerView>& views) {
   const KinematicModel& model = I.model;
   TrackResult result;
   result.correspondences.assign(views.size(), 0);
+  // Nothing to fit (no views, or a view whose mask is not its camera's image: a caller's
+  // mistake): LOST with the reason, the last good pose held.
+  auto held = [&](std::string reason) {
+    result.status = TrackStatus::kLost;
+    result.reason = std::move(reason);
+    result.pose = I.lastGood;
+    FkResult fk;
+    forwardKinematics(model, result.pose, &fk);
+    for (int j = 0; j < model.skeleton().size(); ++j)
+      result.joints.push_back(fk.jointPosition(model, j));
+    return result;
+  };
+  if (views.empty()) return held("no views given");
+  for (const auto& v : views) {
+    if (v.mask.type() != CV_8U || v.mask.cols != v.camera.width || v.mask.rows != v.camera.height)
+      return held(str("view '", v.camera.name, "': the mask is ", v.mask.cols, "x", v.mask.rows,
+                      " (type ", v.mask.type(), "), not the camera's ", v.camera.width, "x",
+                      v.camera.height, " CV_8U"));
+  }
 
   // The start: the last pose, or its constant-velocity prediction.
   Pose start = I.lastGood;
@@ -453,19 +526,35 @@ TrackResult Tracker::track(const std::vector<TrackerView>& views) {
     start.root = SE3(R, p - R * c0);
     model.clamp(&start);
   }
+  Stopwatch total, watch;
+  ++timings_.frameSets;
   const std::vector<DataPoint> dataPoints =
       options_.dataToModel ? rimSamples(views) : std::vector<DataPoint>{};
+  watch.lap(&timings_.rimSeconds);
   Solution best = solve(views, dataPoints, start);
   // Silhouettes do not tell which leg (or arm) is in front: the left/right swap of a limb
-  // pair looks the same from the side. When the fit is loose, the start with the legs'
-  // (and then the arms') swing exchanged is solved too, and the better fit kept.
+  // pair looks the same from the side; and a limb lost inside the body's silhouette has no
+  // rim to pull it out. When the fit is loose, other starts are solved too: the legs' (then
+  // the arms') swing exchanged, and each arm given the other's angles (a lost arm moves with
+  // the other more often than not); the best fit of the whole (cost) is kept.
   if (options_.swapHypotheses && best.used >= options_.minCorrespondences &&
-      best.residualPx > options_.swapTestPx) {
+      best.cost > options_.swapTestPx) {
+    std::vector<Pose> starts;
     for (const auto& pairs : {I.legPairs, I.armPairs}) {
       Pose swapped = start;
       for (const auto& [l, r] : pairs) std::swap(swapped.angles[l], swapped.angles[r]);
-      Solution other = solve(views, dataPoints, swapped);
-      if (other.used >= options_.minCorrespondences && other.residualPx < best.residualPx)
+      starts.push_back(swapped);
+    }
+    Pose leftLikeRight = start, rightLikeLeft = start;
+    for (const auto& [l, r] : I.armPairs) {
+      leftLikeRight.angles[l] = start.angles[r];
+      rightLikeLeft.angles[r] = start.angles[l];
+    }
+    starts.push_back(leftLikeRight);
+    starts.push_back(rightLikeLeft);
+    for (const Pose& s : starts) {
+      Solution other = solve(views, dataPoints, s);
+      if (other.used >= options_.minCorrespondences && other.cost < best.cost)
         best = std::move(other);
     }
   }
@@ -499,6 +588,7 @@ TrackResult Tracker::track(const std::vector<TrackerView>& views) {
   forwardKinematics(model, result.pose, &fk);
   for (int j = 0; j < model.skeleton().size(); ++j)
     result.joints.push_back(fk.jointPosition(model, j));
+  total.lap(&timings_.totalSeconds);
   return result;
 }
 

@@ -4,6 +4,7 @@
 #include "modelcap/core/strings.hpp"
 #include "modelcap/export/export.hpp"
 #include "modelcap/segmenter/segmenter_node.hpp"
+#include "modelcap/track/track_capture.hpp"
 
 namespace modelcap {
 
@@ -170,20 +171,10 @@ TrackerLogic::Output TrackerLogic::trackSet(const FrameSetSync<msgs::Silhouette>
     r = tracker_->track(views);
     if (!problems.empty()) r.reason = str(r.reason, "; left out: ", join(problems, "; "));
   }
-  msgs::BodyPose m = poseToMessage(model, r.pose, h);
-  m.set_status(r.status == TrackStatus::kTracking    ? msgs::BodyPose::STATUS_TRACKING
-               : r.status == TrackStatus::kUncertain ? msgs::BodyPose::STATUS_UNCERTAIN
-                                                     : msgs::BodyPose::STATUS_LOST);
-  m.set_reason(r.reason);
-  m.set_residual_px(r.residualPx);
-  m.set_iterations(static_cast<uint32_t>(r.iterations));
-  for (size_t k = 0; k < views.size() && k < r.correspondences.size(); ++k) {
-    auto* c = m.add_correspondences();
-    c->set_view(views[k].camera.name);
-    c->set_used(static_cast<uint32_t>(r.correspondences[k]));
-  }
+  std::vector<std::string> names;
+  for (const auto& v : views) names.push_back(v.camera.name);
+  out.pose = trackResultToMessage(model, r, h, names);
   ++tracked_;
-  out.pose = std::move(m);
   return out;
 }
 

@@ -14,6 +14,7 @@
 #include "modelcap/camera/camera.hpp"
 #include "modelcap/features/front_end.hpp"
 #include "modelcap/segment/segmenter.hpp"
+#include "modelcap/studio/studio_subject.hpp"
 
 namespace modelcap {
 
@@ -60,9 +61,11 @@ cv::Mat avatarPreview(const Avatar& avatar, const std::vector<cv::Mat>& captured
 
 // The studio's own subject of a capture folder as an avatar (groundtruth/info.json names the
 // seed and the model): its true skeleton, mesh, skin weights and texture. What a tracker does
-// with the avatar it would have if the builder were perfect (an upper bound). Its mesh is cut
-// along the texture seams, so it is not the closed manifold a built avatar is.
+// with the avatar it would have if the builder were perfect (an upper bound). The renderer's
+// mesh, cut along the atlas seams, is welded back into the closed surface (UVs per corner).
 Result<Avatar> groundTruthAvatar(const std::string& dir);
+// A studio subject as an avatar (what groundTruthAvatar gives for its folder).
+Avatar subjectAvatar(const StudioSubject& subject);
 
 // Writes avatar.binpb, texture.png, avatar.obj + avatar.mtl and preview.png into `outDir`
 // (created when missing). A FAILED avatar writes avatar.binpb only.

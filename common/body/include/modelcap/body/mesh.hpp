@@ -92,6 +92,10 @@ Status writePly(const std::string& path, const TriMesh& mesh);
 // UVs (for renderers taking per-vertex UVs). Positions stay equal, so it is watertight in
 // geometry but no longer closed by index; segment/skin/normals are copied.
 TriMesh splitUvSeams(const TriMesh& mesh);
+// The inverse: vertices at the same position (bit for bit, as splitUvSeams leaves them) become
+// one (its first copy's attributes), each triangle corner keeps its UV in `cornerUvs`. A mesh
+// cut along its atlas seams is closed by index again.
+TriMesh weldUvSeams(const TriMesh& mesh);
 
 // Linear-blend skinning: x = sum_i w_i * world_T_segment[j_i] * x_rest, normals likewise with
 // the rotations. `world_T_segment` is FkResult::world_T_segment (rest world -> posed world) of

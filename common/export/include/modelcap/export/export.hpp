@@ -55,10 +55,12 @@ Result<MotionClip> clipFromPoses(const std::vector<msgs::BodyPose>& poses,
 
 // A recording's /pose messages (in log order) and its /avatar (the last one, if any): the
 // tracker's poses.mcap, or a bag recorded from the graph. Other topics are skipped; a /pose
-// or /avatar of another type, or one that does not parse, is an error naming the file.
+// or /avatar of another type, or one that does not parse, is an error naming the file; an
+// /avatar that parses but is not a usable avatar is left out with the reason (avatarProblem).
 struct PoseRecording {
   std::vector<msgs::BodyPose> poses;
   std::optional<Avatar> avatar;
+  std::string avatarProblem;  // why the last /avatar is not usable (then `avatar` is empty)
 };
 Result<PoseRecording> readPoseRecording(const std::string& mcapPath);
 

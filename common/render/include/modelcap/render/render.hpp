@@ -92,6 +92,9 @@ struct RenderOptions {
   double nearPlane = 0.01;    // metres
   TextureWrap wrap = TextureWrap::kClamp;
   RealismOptions realism;  // default: clean
+  // false: the geometry alone (mask, labels, depth; colour is the background, no realism):
+  // what a tracker compares, at a fraction of the cost.
+  bool shade = true;
 
   Status validate() const;
 };

@@ -8,6 +8,7 @@
 
 #include "modelcap/segment/segmenter.hpp"
 #include "modelcap/track/tracker.hpp"
+#include "pose.pb.h"
 
 namespace modelcap {
 
@@ -34,5 +35,12 @@ struct TrackedCapture {
 Result<TrackedCapture> trackCapture(const std::string& dir, const Avatar& avatar,
                                     const TrackCaptureOptions& options,
                                     const std::function<void(int, int)>& progress = {});
+
+// The /pose message of a result (the pose's angles and joints as poseToMessage gives them, the
+// status, reason, residual, iterations and the correspondences used per view; `views` names
+// the result's views in order).
+msgs::BodyPose trackResultToMessage(const KinematicModel& model, const TrackResult& result,
+                                    const msgs::Header& header,
+                                    const std::vector<std::string>& views);
 
 }  // namespace modelcap

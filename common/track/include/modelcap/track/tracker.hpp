@@ -90,6 +90,19 @@ struct TrackResult {
   std::vector<Eigen::Vector3d> joints;  // joint centres, world metres
 };
 
+// Where a tracker's time goes (wall seconds, summed over every track() call since the last
+// resetTimings()): for benchmarks and `modelcap track`; the output never depends on it.
+struct TrackerTimings {
+  int frameSets = 0, solves = 0, renders = 0;
+  double rimSeconds = 0;       // the person's rim samples (each frame set)
+  double renderSeconds = 0;    // skinning and rendering the model in every view
+  double modelRimSeconds = 0;  // the model's rim and its nearest-rim map (data-to-model)
+  double linesSeconds = 0;     // the lines across the bones and their model rim points
+  double rowsSeconds = 0;      // the correspondences on the person's silhouette and their rows
+  double svdSeconds = 0;       // the SVD solve and the update
+  double totalSeconds = 0;
+};
+
 class Tracker {
  public:
   // Tracks `avatar` (its skeleton, mesh and skin weights) with the options' DOF set. The first
@@ -110,6 +123,9 @@ class Tracker {
   // good pose is kept for the next one).
   TrackResult track(const std::vector<TrackerView>& views);
 
+  const TrackerTimings& timings() const { return timings_; }
+  void resetTimings() { timings_ = {}; }
+
  private:
   struct Impl;
   struct DataPoint {
@@ -119,6 +135,10 @@ class Tracker {
   struct Solution {
     Pose pose;
     double residualPx = 0;
+    // The truncated-L1 fit of the whole: every correspondence's |residual| and searchPx for
+    // every rim sample of the person the model leaves unexplained (a limb the model lost), per
+    // row; what hypotheses are compared by.
+    double cost = 0;
     int used = 0;
     int iterations = 0;
     std::vector<int> correspondences;
@@ -129,6 +149,7 @@ class Tracker {
 
   TrackerOptions options_;
   std::unique_ptr<Impl> impl_;
+  TrackerTimings timings_;
 };
 
 }  // namespace modelcap
