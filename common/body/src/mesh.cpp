@@ -333,24 +333,36 @@ TriMesh splitUvSeams(const TriMesh& mesh) {
   return out;
 }
 
+namespace {
+
+// The blended transform of one vertex's influences; false when it has none.
+bool blendInfluences(const SkinInfluence& s, const std::vector<SE3>& world_T_segment,
+                     Eigen::Matrix3d* R, Eigen::Vector3d* t) {
+  R->setZero();
+  t->setZero();
+  double sum = 0;  // float weights sum to 1 only to ~1e-7: renormalise in double
+  for (int k = 0; k < 4; ++k)
+    if (s.joint[static_cast<size_t>(k)] >= 0) sum += s.weight[static_cast<size_t>(k)];
+  if (sum <= 0) return false;
+  for (int k = 0; k < 4; ++k) {
+    if (s.joint[static_cast<size_t>(k)] < 0) continue;
+    const double w = s.weight[static_cast<size_t>(k)] / sum;
+    const SE3& g = world_T_segment.at(static_cast<size_t>(s.joint[static_cast<size_t>(k)]));
+    *R += w * g.R;
+    *t += w * g.t;
+  }
+  return true;
+}
+
+}  // namespace
+
 TriMesh skin(const TriMesh& rest, const std::vector<SE3>& world_T_segment) {
   TriMesh out = rest;
   const bool hasN = rest.normals.size() == rest.positions.size();
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
   for (size_t i = 0; i < rest.positions.size(); ++i) {
-    const SkinInfluence& s = rest.skin[i];
-    Eigen::Matrix3d R = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d t = Eigen::Vector3d::Zero();
-    double sum = 0;  // float weights sum to 1 only to ~1e-7: renormalise in double
-    for (int k = 0; k < 4; ++k)
-      if (s.joint[static_cast<size_t>(k)] >= 0) sum += s.weight[static_cast<size_t>(k)];
-    if (sum <= 0) continue;
-    for (int k = 0; k < 4; ++k) {
-      if (s.joint[static_cast<size_t>(k)] < 0) continue;
-      const double w = s.weight[static_cast<size_t>(k)] / sum;
-      const SE3& g = world_T_segment.at(static_cast<size_t>(s.joint[static_cast<size_t>(k)]));
-      R += w * g.R;
-      t += w * g.t;
-    }
+    if (!blendInfluences(rest.skin[i], world_T_segment, &R, &t)) continue;
     out.positions[i] = R * rest.positions[i] + t;
     if (hasN) {
       const Eigen::Vector3d n = R * rest.normals[i];
@@ -359,6 +371,18 @@ TriMesh skin(const TriMesh& rest, const std::vector<SE3>& world_T_segment) {
     }
   }
   return out;
+}
+
+void skinPositions(const TriMesh& rest, const std::vector<SE3>& world_T_segment,
+                   std::vector<Eigen::Vector3f>* out) {
+  out->resize(rest.positions.size());
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  for (size_t i = 0; i < rest.positions.size(); ++i) {
+    (*out)[i] = blendInfluences(rest.skin[i], world_T_segment, &R, &t)
+                    ? Eigen::Vector3d(R * rest.positions[i] + t).cast<float>()
+                    : rest.positions[i].cast<float>();
+  }
 }
 
 TriMesh skin(const TriMesh& rest, const KinematicModel& model, const Pose& pose) {

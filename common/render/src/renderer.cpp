@@ -108,6 +108,11 @@ struct Renderer::Impl {
   void addPrim(const Eigen::Vector3d* pc, const Eigen::Vector3d* bary, bool clipped, int tri,
                const Eigen::Matrix3d& K, double ox, double oy, int w, int h, bool cull,
                Stats& stats);
+  // The same with the corners' canvas positions given (px, py: pixels; iz: 1 / camera z).
+  void addProjected(const double* px, const double* py, const double* iz,
+                    const Eigen::Vector3d* bary, bool clipped, int tri, int w, int h, bool cull,
+                    Stats& stats);
+  std::vector<double> vpx, vpy, viz;  // per vertex, for the unclipped triangles
   void rasterize(const Prim& p, int primIndex, int w, int h);
 };
 
@@ -164,15 +169,23 @@ void Renderer::Impl::prepareDistortion(const Camera& cam) {
 void Renderer::Impl::addPrim(const Eigen::Vector3d* pc, const Eigen::Vector3d* bary, bool clipped,
                              int tri, const Eigen::Matrix3d& K, double ox, double oy, int w, int h,
                              bool cull, Stats& stats) {
-  Prim p;
-  double px[3], py[3];
+  double px[3], py[3], iz[3];
   for (int k = 0; k < 3; ++k) {
-    const double iz = 1.0 / pc[k].z();
-    px[k] = (K(0, 0) * pc[k].x() + K(0, 1) * pc[k].y()) * iz + K(0, 2) - ox;
-    py[k] = K(1, 1) * pc[k].y() * iz + K(1, 2) - oy;
+    iz[k] = 1.0 / pc[k].z();
+    px[k] = (K(0, 0) * pc[k].x() + K(0, 1) * pc[k].y()) * iz[k] + K(0, 2) - ox;
+    py[k] = K(1, 1) * pc[k].y() * iz[k] + K(1, 2) - oy;
+  }
+  addProjected(px, py, iz, bary, clipped, tri, w, h, cull, stats);
+}
+
+void Renderer::Impl::addProjected(const double* px, const double* py, const double* iz,
+                                  const Eigen::Vector3d* bary, bool clipped, int tri, int w, int h,
+                                  bool cull, Stats& stats) {
+  Prim p;
+  for (int k = 0; k < 3; ++k) {
     p.X[k] = static_cast<int32_t>(std::floor(px[k] * kSub + 0.5));
     p.Y[k] = static_cast<int32_t>(std::floor(py[k] * kSub + 0.5));
-    p.iz[k] = static_cast<float>(iz);
+    p.iz[k] = static_cast<float>(iz[k]);
   }
   int64_t area = edgeAt(p.X[0], p.Y[0], p.X[1], p.Y[1], p.X[2], p.Y[2]);
   if (area == 0) return;
@@ -204,7 +217,7 @@ void Renderer::Impl::addPrim(const Eigen::Vector3d* pc, const Eigen::Vector3d* b
     const double X0 = px[0], Y0 = py[0], X1 = px[order[1]], Y1 = py[order[1]];
     const double X2 = px[order[2]], Y2 = py[order[2]];
     const double d = (X1 - X0) * (Y2 - Y0) - (X2 - X0) * (Y1 - Y0);
-    const double z0 = 1.0 / pc[0].z(), z1 = 1.0 / pc[order[1]].z(), z2 = 1.0 / pc[order[2]].z();
+    const double z0 = iz[0], z1 = iz[order[1]], z2 = iz[order[2]];
     p.izA = ((z1 - z0) * (Y2 - Y0) - (z2 - z0) * (Y1 - Y0)) / d;
     p.izB = ((z2 - z0) * (X1 - X0) - (z1 - z0) * (X2 - X0)) / d;
     p.izC = z0 - p.izA * X0 - p.izB * Y0;
@@ -301,10 +314,20 @@ Status Renderer::render(const RenderMesh& mesh, const Camera& camera, const Rend
   target.mask.create(h, w, CV_8U);
   target.labels.create(h, w, CV_8U);
   target.depth.create(h, w, CV_32F);
-  m.zbuf.create(h, w, CV_32F);
-  m.ids.create(h, w, CV_32S);
-  m.zbuf.setTo(0.0f);
-  m.ids.setTo(-1);
+  // The buffers are written inside the last render's box alone: clearing that is enough when
+  // the canvas is the same.
+  if (m.zbuf.rows == h && m.zbuf.cols == w && m.ids.rows == h && m.ids.cols == w) {
+    if (m.boxX0 <= m.boxX1 && m.boxY0 <= m.boxY1) {
+      const cv::Rect last(m.boxX0, m.boxY0, m.boxX1 - m.boxX0 + 1, m.boxY1 - m.boxY0 + 1);
+      m.zbuf(last).setTo(0.0f);
+      m.ids(last).setTo(-1);
+    }
+  } else {
+    m.zbuf.create(h, w, CV_32F);
+    m.ids.create(h, w, CV_32S);
+    m.zbuf.setTo(0.0f);
+    m.ids.setTo(-1);
+  }
   m.boxX0 = w;
   m.boxY0 = h;
   m.boxX1 = -1;
@@ -314,6 +337,9 @@ Status Renderer::render(const RenderMesh& mesh, const Camera& camera, const Rend
   const size_t nv = mesh.positions.size();
   m.camPos.resize(nv);
   m.outFlags.resize(nv);
+  m.vpx.resize(nv);
+  m.vpy.resize(nv);
+  m.viz.resize(nv);
   const Eigen::Matrix3d& K = camera.K;
   const double nearZ = options.nearPlane;
   // Guard planes in normalised coordinates: x/z in [gxLo, gxHi], y/z in [gyLo, gyHi].
@@ -329,6 +355,10 @@ Status Renderer::render(const RenderMesh& mesh, const Camera& camera, const Rend
     if (pc.z() <= nearZ) {
       f = kNear;
     } else {
+      const double iz = 1.0 / pc.z();
+      m.viz[i] = iz;
+      m.vpx[i] = (K(0, 0) * pc.x() + K(0, 1) * pc.y()) * iz + K(0, 2) - ox;
+      m.vpy[i] = K(1, 1) * pc.y() * iz + K(1, 2) - oy;
       const double xn = (pc.x() + skewX * pc.y()) / pc.z(), yn = pc.y() / pc.z();
       if (xn < gxLo) f |= kLeft;
       if (xn > gxHi) f |= kRight;
@@ -353,8 +383,13 @@ Status Renderer::render(const RenderMesh& mesh, const Camera& camera, const Rend
                                    m.camPos[static_cast<size_t>(tri[1])],
                                    m.camPos[static_cast<size_t>(tri[2])]};
     if ((f0 | f1 | f2) == 0) {
-      m.addPrim(pc, ident, false, static_cast<int>(ti), K, ox, oy, w, h, options.cullBackFaces,
-                stats_);
+      const size_t a = static_cast<size_t>(tri[0]), b = static_cast<size_t>(tri[1]),
+                   c = static_cast<size_t>(tri[2]);
+      const double px[3] = {m.vpx[a], m.vpx[b], m.vpx[c]};
+      const double py[3] = {m.vpy[a], m.vpy[b], m.vpy[c]};
+      const double iz[3] = {m.viz[a], m.viz[b], m.viz[c]};
+      m.addProjected(px, py, iz, ident, false, static_cast<int>(ti), w, h, options.cullBackFaces,
+                     stats_);
       continue;
     }
     // Sutherland-Hodgman against the planes some vertex violates (all through the camera

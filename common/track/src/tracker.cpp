@@ -68,6 +68,7 @@ Status TrackerOptions::validate() const {
     return invalidArgument("tracker maxIterations must be in 1..100");
   if (renderEvery < 1) return invalidArgument("tracker renderEvery must be >= 1");
   if (!(convergence > 0)) return invalidArgument("tracker convergence must be > 0");
+  if (!(convergencePx >= 0)) return invalidArgument("tracker convergencePx must be >= 0");
   if (!(svdTruncation > 0 && svdTruncation < 1))
     return invalidArgument("tracker svdTruncation must be in (0, 1)");
   if (!(huberPx > 0)) return invalidArgument("tracker huberPx must be > 0");
@@ -112,6 +113,7 @@ struct Tracker::Impl {
   RenderMesh renderMesh;
   RenderOptions renderOptions;
   Renderer renderer;
+  std::vector<RenderOutput> renders;  // per view
   Pose pose, previous, lastGood;
   bool havePrevious = false;
   // Per joint: the bone's end (another joint or a site), or -1 (no bone).
@@ -252,13 +254,12 @@ Tracker::Solution Tracker::solve(const std::vector<TrackerView>& views,
       // Model projection and its silhouette points, every renderEvery iterations (in between
       // they move with the pose).
       points.clear();
-      const TriMesh posed = skin(I.rest, fk.world_T_segment);
-      for (size_t k = 0; k < posed.positions.size(); ++k)
-        I.renderMesh.positions[k] = posed.positions[k].cast<float>();
+      skinPositions(I.rest, fk.world_T_segment, &I.renderMesh.positions);
       for (auto& p : pulls) p.joint = -1;
       for (size_t v = 0; v < views.size(); ++v) {
         const Camera& cam = views[v].camera;
-        RenderOutput out;
+        if (I.renders.size() < views.size()) I.renders.resize(views.size());
+        RenderOutput& out = I.renders[v];  // buffers reused from one render to the next
         ++timings_.renders;
         const bool rendered = I.renderer.render(I.renderMesh, cam, I.renderOptions, &out).isOk();
         watch.lap(&timings_.renderSeconds);
@@ -476,8 +477,17 @@ Tracker::Solution Tracker::solve(const std::vector<TrackerView>& views,
     }
     const Eigen::VectorXd phi = (eig.eigenvectors() * vb).cwiseProduct(scale);
     pose = model.applyUpdate(pose, phi, true);
+    // Converged when the update is tiny, or moves the correspondences by less than
+    // convergencePx (RMS, pixels: what the images can tell).
+    double moved2 = 0;
+    for (int i = 0; i < used; ++i) {
+      const double m = rows[static_cast<size_t>(i)].dot(phi);
+      moved2 += m * m;
+    }
     watch.lap(&timings_.svdSeconds);
-    if (phi.norm() < options_.convergence) break;
+    if (phi.norm() < options_.convergence ||
+        std::sqrt(moved2 / std::max(used, 1)) < options_.convergencePx)
+      break;
   }
   result.pose = pose;
   result.residualPx = residual;

@@ -102,6 +102,9 @@ TriMesh weldUvSeams(const TriMesh& mesh);
 // the skeleton the mesh was built on. Returns the posed mesh (same topology, UVs, labels).
 TriMesh skin(const TriMesh& rest, const std::vector<SE3>& world_T_segment);
 TriMesh skin(const TriMesh& rest, const KinematicModel& model, const Pose& pose);
+// The skinned positions alone, as floats (a renderer's vertices), without copying the mesh.
+void skinPositions(const TriMesh& rest, const std::vector<SE3>& world_T_segment,
+                   std::vector<Eigen::Vector3f>* out);
 
 // Validity of the per-vertex attributes: sizes, finite values, labels in [1, skeleton size),
 // weights >= 0 summing to 1 within 1e-4 with valid joints, UVs in [0,1]. Returns the first problem.

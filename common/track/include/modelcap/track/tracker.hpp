@@ -58,6 +58,7 @@ struct TrackerOptions {
   // iterations (in between the points move with the pose).
   int renderEvery = 3;
   double convergence = 1e-3;     // stop when |d phi| (radians and metres) is below this
+  double convergencePx = 0.1;    // or when it moves the correspondences less (RMS, pixels)
   double svdTruncation = 1e-3;   // singular values below this fraction of the largest dropped
   double huberPx = 2.0;          // robust weights: 1 within, huber/|r| beyond
   double damping = 1e-3;         // a little Levenberg damping on the normal equations' scale
