@@ -91,3 +91,19 @@ done
 demo_abs=$(cd "$build/demo" && pwd)
 echo "open $demo_abs/viewer.html in a browser (orbit with the mouse, play and scrub the walk);"
 echo "$demo_abs/avatar.glb loads in three.js or Blender, avatar.wrl in view3dscene or X_ITE, avatar.bvh in any BVH tool"
+
+# The person's motion (launch/track_nodes.yaml: the avatar pipeline -> tracker) through the
+# arm-raise sample, in lock-step replay, then that motion on the avatar it was tracked with.
+tr_out="$build/demo/track"
+say "tracking: bags/studio_arm_raise.mcap -> ... -> avatar-builder -> tracker (modelcap bag replay)"
+rm -rf "$tr_out"
+mkdir -p "$tr_out"
+"$bin/modelcap" bag replay launch/track_nodes.yaml bags/studio_arm_raise.mcap \
+  --play "${play[@]}" --record /pose /avatar --out "$tr_out/poses.mcap" \
+  >"$work/track.log" 2>&1 || { cat "$work/track.log"; exit 1; }
+grep '^run ' "$work/track.log"
+"$bin/modelcap" avatar extract "$tr_out/poses.mcap" --out "$tr_out/avatar" >/dev/null
+"$bin/modelcap" export "$tr_out/avatar/avatar.binpb" --motion "$tr_out/poses.mcap" --out "$tr_out/tracked.glb"
+"$bin/modelcap" export "$tr_out/avatar/avatar.binpb" --motion "$tr_out/poses.mcap" --out "$tr_out/tracked.html"
+tr_abs=$(cd "$tr_out" && pwd)
+echo "open $tr_abs/tracked.html: the avatar doing the arm raise the tracker measured (100 poses in poses.mcap)"
