@@ -1,5 +1,5 @@
 modelcap_test(NAME test_bag SOURCES test_bag.cpp DEPS modelcap_bag)
-modelcap_test(NAME test_bag_conformance SOURCES test_bag_conformance.cpp DEPS modelcap_bag nlohmann_json::nlohmann_json)
+modelcap_test(NAME test_bag_conformance SOURCES test_bag_conformance.cpp DEPS modelcap_bag modelcap_bagtools nlohmann_json::nlohmann_json)
 modelcap_test(NAME test_bag_interop SOURCES test_bag_interop.cpp DEPS modelcap_bag LABELS interop TIMEOUT 300 RESOURCE_LOCK npm)
 modelcap_test(NAME test_bag_mutation SOURCES test_bag_mutation.cpp DEPS modelcap_bag)
 

@@ -55,8 +55,9 @@ Status expandChunk(const ChunkRef& chunk, uint64_t offset, bool checkCrc, uint64
     }
     records = chunk.records;
   } else {
-    MC_RETURN_IF_ERROR(internal::decompress(chunk.compression, chunk.records, chunk.uncompressedSize,
-                                            out, str("Chunk record at offset ", offset)));
+    MC_RETURN_IF_ERROR(internal::decompress(chunk.compression, chunk.records,
+                                            chunk.uncompressedSize, out,
+                                            str("Chunk record at offset ", offset)));
     records = out.view();
   }
   if (checkCrc && chunk.uncompressedCrc != 0) {
@@ -107,12 +108,16 @@ Result<bool> StreamReader::next(StreamRecord& out) {
       Status bad;
       if (op == 0x05) {
         auto m = parseMessageRef(content, chunkOffset_);
-        if (m) assignMessage(out.record, *m);
-        else bad = m.status();
+        if (m)
+          assignMessage(out.record, *m);
+        else
+          bad = m.status();
       } else {
         auto rec = parseRecord(op, content, chunkOffset_);
-        if (rec) out.record = std::move(rec).value();
-        else bad = rec.status();
+        if (rec)
+          out.record = std::move(rec).value();
+        else
+          bad = rec.status();
       }
       if (!bad.isOk()) {
         inChunk_ = false;
@@ -154,8 +159,8 @@ Result<bool> StreamReader::nextTopLevel(StreamRecord& out) {
   }
   if (remaining < kRecordPrefixSize) {
     done_ = true;
-    return dataLoss(str("truncated record header at offset ", pos_, ": ", remaining,
-                        " bytes left, 9 needed"));
+    return dataLoss(
+        str("truncated record header at offset ", pos_, ": ", remaining, " bytes left, 9 needed"));
   }
   char prefix[kRecordPrefixSize];
   MC_RETURN_IF_ERROR(src_.read(pos_, kRecordPrefixSize, prefix));
@@ -165,7 +170,8 @@ Result<bool> StreamReader::nextTopLevel(StreamRecord& out) {
   if (len > remaining - kRecordPrefixSize) {
     done_ = true;
     return dataLoss(str(at(op, offset), " claims ", len, " bytes but only ",
-                        remaining - kRecordPrefixSize, " remain in the file (truncated or bad length)"));
+                        remaining - kRecordPrefixSize,
+                        " remain in the file (truncated or bad length)"));
   }
   if (op == 0x00) {
     done_ = true;
@@ -211,14 +217,18 @@ Result<bool> StreamReader::nextTopLevel(StreamRecord& out) {
         std::string_view records;
         // Uncompressed records stay where they were read: chunkBuf_ takes content_'s memory.
         if (chunk.compression.empty()) content_.swap(chunkBuf_);
-        Status s = expandChunk(chunk, offset, opt_.checkCrcs, opt_.maxChunkBytes, chunkBuf_, records);
+        Status s =
+            expandChunk(chunk, offset, opt_.checkCrcs, opt_.maxChunkBytes, chunkBuf_, records);
         if (!s.isOk()) {
           canContinue_ = true;
           lastGoodEnd_ = pos_;
           return s;
         }
-        out.record = Chunk{chunk.messageStartTime, chunk.messageEndTime, chunk.uncompressedSize,
-                           chunk.uncompressedCrc, std::string(chunk.compression),
+        out.record = Chunk{chunk.messageStartTime,
+                           chunk.messageEndTime,
+                           chunk.uncompressedSize,
+                           chunk.uncompressedCrc,
+                           std::string(chunk.compression),
                            opt_.keepChunkBytes ? std::string(chunk.records) : std::string()};
         chunkData_ = records;
         chunkPos_ = 0;
@@ -281,8 +291,8 @@ Result<bool> StreamReader::nextTopLevel(StreamRecord& out) {
         if (crc != a.crc) {
           canContinue_ = true;
           lastGoodEnd_ = pos_;
-          return dataLoss(str(at(op, offset), ": CRC mismatch (stored ", a.crc, ", computed ",
-                              crc, ")"));
+          return dataLoss(
+              str(at(op, offset), ": CRC mismatch (stored ", a.crc, ", computed ", crc, ")"));
         }
       }
       break;
@@ -352,30 +362,57 @@ Status McapReader::load() {
   if (std::memcmp(magic, kMagic, kMagicSize) != 0) {
     return dataLoss("bad magic at offset 0: not an MCAP file");
   }
-  if (size < kMagicSize * 2 + kFooterRecordSize + kRecordPrefixSize) return scan();
+  if (size < kMagicSize * 2 + kFooterRecordSize + kRecordPrefixSize) {
+    scanReason_ = "the file is too short for a footer: cut short";
+    return scan();
+  }
   const uint64_t footerOffset = size - kMagicSize - kFooterRecordSize;
   char tail[kFooterRecordSize + kMagicSize];
   MC_RETURN_IF_ERROR(src_->read(footerOffset, sizeof tail, tail));
   if (std::memcmp(tail + kFooterRecordSize, kMagic, kMagicSize) != 0 || tail[0] != 0x02 ||
       getU64(tail + 1) != 20) {
-    return scan();  // no footer where it belongs: cut short or odd; the scan reports where
+    scanReason_ = "no footer at the end: the recording did not finish (or was cut short)";
+    return scan();  // the scan reports where it ends
   }
   Footer footer{getU64(tail + 9), getU64(tail + 17), getU32(tail + 25)};
   // Header.
   char prefix[kRecordPrefixSize];
   MC_RETURN_IF_ERROR(src_->read(kMagicSize, kRecordPrefixSize, prefix));
   const uint64_t hlen = getU64(prefix + 1);
-  if (prefix[0] != 0x01) return dataLoss(str("offset 8: expected a Header record, found ", opcodeName(static_cast<uint8_t>(prefix[0]))));
+  if (prefix[0] != 0x01)
+    return dataLoss(str("offset 8: expected a Header record, found ",
+                        opcodeName(static_cast<uint8_t>(prefix[0]))));
   if (hlen > footerOffset - kMagicSize - kRecordPrefixSize) {
     return dataLoss(str("Header record at offset 8 claims ", hlen, " bytes, beyond the data"));
   }
   auto header = readRecordAt(kMagicSize, hlen + kRecordPrefixSize, 0x01);
   if (!header) return header.status();
   header_ = std::get<Header>(header.value());
-  if (footer.summaryStart == 0) return scan();
+  if (footer.summaryStart == 0) {
+    scanReason_ = "the file is complete but was written without a summary";
+    return scan();
+  }
   MC_RETURN_IF_ERROR(loadSummary(footer, footerOffset));
   if (chunks_.empty() && !(stats_.messageCount == 0 && stats_.chunkCount == 0 && hasStats_)) {
     // Messages may live outside chunks, which only a scan finds.
+    scanReason_ = "the summary indexes no chunks (messages outside chunks)";
+    return scan();
+  }
+  // The summary's Schema, Channel and Statistics records are optional: without every channel
+  // the chunks refer to (and every schema those name), or without the counts, the summary
+  // cannot serve the reads, and the data section is read instead.
+  bool complete = hasStats_;
+  auto known = [&](uint16_t id) {
+    auto c = channels_.find(id);
+    return c != channels_.end() && (c->second.schemaId == 0 || schemas_.count(c->second.schemaId));
+  };
+  for (const auto& c : chunks_)
+    for (const auto& [id, offset] : c.messageIndexOffsets) complete = complete && known(id);
+  for (const auto& [id, n] : stats_.channelMessageCounts) complete = complete && known(id);
+  if (stats_.messageCount > 0 && channels_.empty()) complete = false;
+  if (!complete) {
+    scanReason_ = hasStats_ ? "the summary does not repeat every channel and schema"
+                            : "the summary has no Statistics record";
     return scan();
   }
   indexed_ = true;
@@ -397,8 +434,9 @@ Status McapReader::loadSummary(const Footer& footer, uint64_t footerOffset) {
     uint32_t crc = crc32(buf);
     crc = crc32Update(crc, fprefix, sizeof fprefix);
     if (crc != footer.summaryCrc) {
-      return dataLoss(str("Footer record at offset ", footerOffset, ": summary CRC mismatch (stored ",
-                          footer.summaryCrc, ", computed ", crc, ")"));
+      return dataLoss(str("Footer record at offset ", footerOffset,
+                          ": summary CRC mismatch (stored ", footer.summaryCrc, ", computed ", crc,
+                          ")"));
     }
   }
   size_t p = 0;
@@ -740,6 +778,15 @@ struct MessageCursor::Impl {
   }
 };
 
+namespace {
+// A message whose channel the file never defines: a reader hands out no message without one.
+Status undefinedChannel(uint16_t id, uint64_t logTime) {
+  return dataLoss(str("a message (log time ", logTime, ") on channel ", id,
+                      ", which the file never defines (no Channel record): the file is damaged; "
+                      "'modelcap bag recover' keeps what can be read"));
+}
+}  // namespace
+
 MessageCursor::MessageCursor(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 MessageCursor::~MessageCursor() = default;
 
@@ -779,6 +826,7 @@ Result<bool> MessageCursor::next(BorrowedMessage& out) {
   auto r = impl_->advance(out.message);
   if (!r || !*r) return r;
   impl_->describe(out.message.channelId, out.channel, out.schema);
+  if (!out.channel) return undefinedChannel(out.message.channelId, out.message.logTime);
   return true;
 }
 
@@ -792,6 +840,7 @@ Result<bool> MessageCursor::next(MessageView& out) {
   out.message.publishTime = m.publishTime;
   out.message.data.assign(m.data);  // reuses the string's capacity
   impl_->describe(m.channelId, out.channel, out.schema);
+  if (!out.channel) return undefinedChannel(m.channelId, m.logTime);
   return true;
 }
 

@@ -53,10 +53,11 @@ Status damaged(const std::string& path, const Status& why) {
     if (!*r) break;
     if (std::holds_alternative<bag::Message>(rec.record)) ++messages;
   }
-  return Status(why.code(),
-                str(path, ": ", why.message(), "; readable up to offset ", reader.lastGoodEnd(),
-                    " of ", (*src)->size(), " bytes (", messages, " messages", stop.empty() ? "" : ", then: ", stop,
-                    "); 'modelcap bag recover ", path, " OUT.mcap' keeps what is readable"));
+  return Status(
+      why.code(),
+      str(path, ": ", why.message(), "; readable up to offset ", reader.lastGoodEnd(), " of ",
+          (*src)->size(), " bytes (", messages, " messages", stop.empty() ? "" : ", then: ", stop,
+          "); 'modelcap bag recover ", path, " OUT.mcap' keeps what is readable"));
 }
 
 Result<std::unique_ptr<bag::McapReader>> openReader(const std::string& path) {
@@ -73,8 +74,8 @@ class Decoder {
   Result<std::unique_ptr<pb::Message>> decode(const bag::MessageView& v) {
     if (!v.schema) return notFound(str("channel ", v.channel->topic, " has no schema"));
     if (v.schema->encoding != "protobuf") {
-      return invalidArgument(str("schema ", v.schema->name, " is '", v.schema->encoding,
-                                 "', not protobuf"));
+      return invalidArgument(
+          str("schema ", v.schema->name, " is '", v.schema->encoding, "', not protobuf"));
     }
     if (added_.insert(v.schema->id).second) {
       Status s = types_.addDescriptorSet(v.schema->data);
@@ -133,8 +134,9 @@ Result<std::string> describeBag(const std::string& path) {
   if (info.indexed) {
     out += "summary:     yes (read from the index)\n";
   } else {
-    out += "summary:     none (the recording did not finish): read by streaming the whole file; "
-           "'modelcap bag recover' rebuilds the index\n";
+    out +=
+        str("summary:     not used (", (*reader)->scanReason(),
+            "): read by streaming the whole file; 'modelcap bag recover' writes an indexed copy\n");
   }
   if (!info.library.empty()) out += str("library:     ", info.library, "\n");
   out += str("messages:    ", info.messageCount, "\n");
@@ -185,10 +187,33 @@ Result<uint64_t> catBag(const std::string& path, const std::set<std::string>& to
   uint64_t printed = 0;
   Status failure = Status::ok();
   Status s = (*reader)->forEach(filter, [&](const bag::MessageView& v) {
+    // A schema this tool cannot decode (none, or not Protobuf: another writer's file) is
+    // shown for what it is; a Protobuf message that does not parse is damage, and an error.
+    if (!v.schema || v.schema->encoding != "protobuf") {
+      const std::string why =
+          !v.schema ? "the channel has no schema"
+                    : str("schema encoding '", v.schema->encoding, "' (only protobuf is decoded)");
+      if (json) {
+        std::fprintf(
+            out, "%s\n",
+            jsonLine(
+                v, "null",
+                str(",\"undecoded\":{\"message_encoding\":", jsonString(v.channel->messageEncoding),
+                    ",\"bytes\":", v.message.data.size(), ",\"reason\":", jsonString(why), "}"))
+                .c_str());
+      } else {
+        std::fprintf(out, "# %s [%s] log %s seq %u\n(not decoded: %s; %zu bytes of %s)\n---\n",
+                     v.channel->topic.c_str(), v.schema ? v.schema->name.c_str() : "",
+                     formatTime(v.message.logTime).c_str(), v.message.sequence, why.c_str(),
+                     v.message.data.size(), v.channel->messageEncoding.c_str());
+      }
+      ++printed;
+      return true;
+    }
     auto msg = decoder.decode(v);
     if (!msg) {
-      failure = Status(msg.status().code(),
-                       str("message ", printed + 1, " on ", v.channel->topic, ": ", msg.status().message()));
+      failure = Status(msg.status().code(), str("message ", printed + 1, " on ", v.channel->topic,
+                                                ": ", msg.status().message()));
       return false;
     }
     if (json) {
@@ -226,11 +251,16 @@ int64_t intField(const pb::Message& m, const char* name) {
   if (!f || f->is_repeated()) return 0;
   const pb::Reflection* r = m.GetReflection();
   switch (f->cpp_type()) {
-    case pb::FieldDescriptor::CPPTYPE_UINT32: return r->GetUInt32(m, f);
-    case pb::FieldDescriptor::CPPTYPE_INT32: return r->GetInt32(m, f);
-    case pb::FieldDescriptor::CPPTYPE_UINT64: return static_cast<int64_t>(r->GetUInt64(m, f));
-    case pb::FieldDescriptor::CPPTYPE_INT64: return r->GetInt64(m, f);
-    default: return 0;
+    case pb::FieldDescriptor::CPPTYPE_UINT32:
+      return r->GetUInt32(m, f);
+    case pb::FieldDescriptor::CPPTYPE_INT32:
+      return r->GetInt32(m, f);
+    case pb::FieldDescriptor::CPPTYPE_UINT64:
+      return static_cast<int64_t>(r->GetUInt64(m, f));
+    case pb::FieldDescriptor::CPPTYPE_INT64:
+      return r->GetInt64(m, f);
+    default:
+      return 0;
   }
 }
 }  // namespace
@@ -246,12 +276,18 @@ Status writeImagePng(const pb::Message& image, const std::string& path) {
   const std::string& data = r->GetStringReference(image, d->FindFieldByName("data"), &scratch);
   int channels = 0, depth = CV_8U;
   bool swapRB = false;
-  if (enc == "mono8" || enc == "8UC1") channels = 1;
-  else if (enc == "mono16" || enc == "16UC1") channels = 1, depth = CV_16U;
-  else if (enc == "bgr8" || enc == "8UC3") channels = 3;
-  else if (enc == "rgb8") channels = 3, swapRB = true;
-  else if (enc == "bgra8" || enc == "8UC4") channels = 4;
-  else if (enc == "rgba8") channels = 4, swapRB = true;
+  if (enc == "mono8" || enc == "8UC1")
+    channels = 1;
+  else if (enc == "mono16" || enc == "16UC1")
+    channels = 1, depth = CV_16U;
+  else if (enc == "bgr8" || enc == "8UC3")
+    channels = 3;
+  else if (enc == "rgb8")
+    channels = 3, swapRB = true;
+  else if (enc == "bgra8" || enc == "8UC4")
+    channels = 4;
+  else if (enc == "rgba8")
+    channels = 4, swapRB = true;
   else
     return invalidArgument(str("image encoding '", enc,
                                "' is not supported (mono8, mono16, rgb8, bgr8, rgba8, bgra8)"));
@@ -308,13 +344,15 @@ Result<ExportResult> exportTopic(const std::string& path, const std::string& top
   Status s = (*reader)->forEach(filter, [&](const bag::MessageView& v) {
     auto msg = decoder.decode(v);
     if (!msg) {
-      failure = Status(msg.status().code(), str("message ", res.messages + 1, ": ", msg.status().message()));
+      failure = Status(msg.status().code(),
+                       str("message ", res.messages + 1, ": ", msg.status().message()));
       return false;
     }
     std::string extra;
     if (looksLikeImage((*msg)->GetDescriptor())) {
       char name[64];
-      std::snprintf(name, sizeof name, "_%06llu.png", static_cast<unsigned long long>(res.messages));
+      std::snprintf(name, sizeof name, "_%06llu.png",
+                    static_cast<unsigned long long>(res.messages));
       std::string file = base + name;
       Status w = writeImagePng(**msg, (fs::path(outDir) / file).string());
       if (!w.isOk()) {
@@ -323,7 +361,8 @@ Result<ExportResult> exportTopic(const std::string& path, const std::string& top
       }
       ++res.images;
       extra = str(",\"image\":", jsonString(file));
-      (*msg)->GetReflection()->ClearField(msg->get(), (*msg)->GetDescriptor()->FindFieldByName("data"));
+      (*msg)->GetReflection()->ClearField(msg->get(),
+                                          (*msg)->GetDescriptor()->FindFieldByName("data"));
     }
     jsonl << jsonLine(v, toJson(**msg), extra) << "\n";
     ++res.messages;
@@ -349,8 +388,10 @@ Result<std::string> recoverBag(const std::string& in, const std::string& out,
   std::string s;
   s += str("input:    ", in, " (", r->inputBytes, " bytes, ", r->goodBytes, " readable",
            r->complete ? ", complete" : "", ")\n");
-  if (!r->complete) s += str("stopped:  ", r->stopReason.empty() ? "end of data" : r->stopReason, "\n");
-  s += str("kept:     ", r->chunksKept, " chunks, ", r->looseMessages, " messages outside chunks\n");
+  if (!r->complete)
+    s += str("stopped:  ", r->stopReason.empty() ? "end of data" : r->stopReason, "\n");
+  s +=
+      str("kept:     ", r->chunksKept, " chunks, ", r->looseMessages, " messages outside chunks\n");
   s += str("dropped:  ", r->chunksDropped, " damaged chunks, ", r->messagesDropped,
            " messages on undefined channels, ", r->inputBytes - r->goodBytes,
            " bytes after the last readable record\n");

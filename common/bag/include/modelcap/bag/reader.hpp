@@ -23,8 +23,8 @@
 namespace modelcap::bag {
 
 struct StreamOptions {
-  bool checkCrcs = true;      // chunk, data-section, summary and attachment CRCs (when non-zero)
-  bool expandChunks = true;   // yield the records inside each chunk after the Chunk itself
+  bool checkCrcs = true;        // chunk, data-section, summary and attachment CRCs (when non-zero)
+  bool expandChunks = true;     // yield the records inside each chunk after the Chunk itself
   bool keepChunkBytes = false;  // keep Chunk::records (compressed) in yielded Chunk records
   uint64_t maxChunkBytes = 4ull << 30;  // refuse chunks that claim more (uncompressed)
 };
@@ -65,7 +65,7 @@ class StreamReader {
   bool afterDataEnd_ = false;
   uint32_t runningCrc_ = 0;  // data section until Data End, then the summary
   bool crcBroken_ = false;   // some bytes were skipped: the data CRC cannot be checked
-  ByteBuffer content_;  // the current top-level record's content
+  ByteBuffer content_;       // the current top-level record's content
   // Open chunk being expanded: its uncompressed records (in chunkBuf_).
   ByteBuffer chunkBuf_;
   std::string_view chunkData_;
@@ -119,10 +119,10 @@ struct BagInfo {
   uint64_t attachmentCount = 0;
   uint64_t metadataCount = 0;
   std::map<std::string, uint64_t> chunksByCompression;  // "none"/"zstd"/"lz4" -> chunks
-  uint64_t compressedBytes = 0;    // sum of chunk payloads as stored
-  uint64_t uncompressedBytes = 0;  // and uncompressed
-  bool indexed = false;            // read from the summary (else from a full scan)
-  std::vector<TopicInfo> topics;   // sorted by topic
+  uint64_t compressedBytes = 0;                         // sum of chunk payloads as stored
+  uint64_t uncompressedBytes = 0;                       // and uncompressed
+  bool indexed = false;           // read from the summary (else from a full scan)
+  std::vector<TopicInfo> topics;  // sorted by topic
 };
 
 class MessageCursor;
@@ -137,6 +137,8 @@ class McapReader {
   const Header& header() const { return header_; }
   // True when a summary with chunk indexes was found; false when the file was scanned.
   bool indexed() const { return indexed_; }
+  // Why the file was scanned instead (empty when indexed).
+  const std::string& scanReason() const { return scanReason_; }
   const std::map<uint16_t, Schema>& schemas() const { return schemas_; }
   const std::map<uint16_t, Channel>& channels() const { return channels_; }
   // From the summary, or computed by the scan.
@@ -175,6 +177,7 @@ class McapReader {
   std::unique_ptr<ByteSource> src_;
   Header header_;
   bool indexed_ = false;
+  std::string scanReason_;
   bool hasStats_ = false;
   std::map<uint16_t, Schema> schemas_;
   std::map<uint16_t, Channel> channels_;

@@ -133,6 +133,8 @@ Result<std::string> describeBag(const std::string& path);
 // Prints messages in log-time order, decoded with their schema: Protobuf text (a "# topic"
 // line before each) or, with json, one object per line:
 // {"topic":..,"log_time_ns":..,"publish_time_ns":..,"sequence":..,"type":..,"message":{..}}.
+// A message without a Protobuf schema (another writer's JSON, ROS or schemaless channel) is
+// printed undecoded: "message":null and "undecoded":{"message_encoding","bytes","reason"}.
 // `topics` empty = all. Returns the number printed.
 Result<uint64_t> catBag(const std::string& path, const std::set<std::string>& topics, bool json,
                         std::FILE* out);
