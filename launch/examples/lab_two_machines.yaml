@@ -17,7 +17,7 @@ machines:
 nodes:
   - executable: modelcap-camera
     name: camera
-    parameters: {source: device, views: [front, left, back, right], fps: 25}
+    parameters: {source: device, views: [front=0, left=1, back=2, right=3], fps: 25}
     respawn: {delay: 1.0, backoff: 2.0, max_restarts: 10}
   - executable: modelcap-segmenter
     name: segmenter

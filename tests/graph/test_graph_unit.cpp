@@ -50,6 +50,27 @@ TEST(Params, DeclareOverridesAndErrors) {
   EXPECT_NE(p.helpText().find("default 10"), std::string::npos);
 }
 
+TEST(Params, StringListsTakeBothSpellings) {
+  using L = std::vector<std::string>;
+  ParamSet p;
+  ASSERT_TRUE(p.addOverride("views=[front, left]").isOk());  // as a launch file's YAML list
+  ASSERT_TRUE(p.addOverride("more=back,right").isOk());      // as --param
+  ASSERT_TRUE(p.addOverride("none=[]").isOk());
+  ASSERT_TRUE(p.addOverride("bad=[a,,b]").isOk());
+  ASSERT_TRUE(p.addOverride("nested=[a,[b]]").isOk());
+  EXPECT_EQ(p.declare("views", L{"x"}, "v"), (L{"front", "left"}));
+  EXPECT_EQ(p.declare("more", L{}, "v"), (L{"back", "right"}));
+  EXPECT_EQ(p.declare("none", L{"x"}, "v"), L{});
+  EXPECT_EQ(p.declare("bad", L{"d"}, "v"), L{"d"});  // the default stays, the error is said
+  EXPECT_EQ(p.declare("nested", L{"d"}, "v"), L{"d"});
+  EXPECT_EQ(p.declare("unset", L{"a", "b"}, "v"), (L{"a", "b"}));
+  const Status s = p.check();
+  EXPECT_NE(s.message().find("'[a,,b]' has an empty item"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("lists do not nest"), std::string::npos) << s.message();
+  EXPECT_NE(p.helpText().find("string[]"), std::string::npos);
+  EXPECT_NE(p.helpText().find("[a, b]"), std::string::npos) << p.helpText();
+}
+
 TEST(Params, UnknownAndIllTyped) {
   ParamSet p;
   ASSERT_TRUE(p.addOverride("count=seven").isOk());
@@ -128,7 +149,7 @@ TEST(Registry, MatchesAndEvents) {
   out = reg.handle("peerA", adv, 2);
   ASSERT_EQ(out.size(), 2u);
   EXPECT_EQ(out[0].reply.matches().subscribers_size(), 1);  // the publisher learns of /b
-  EXPECT_EQ(out[1].peer, "peerB");                         // /b learns of the publisher
+  EXPECT_EQ(out[1].peer, "peerB");                          // /b learns of the publisher
   EXPECT_TRUE(out[1].reply.has_publisher_up());
   // Node /a stops heartbeating: after its timeout it goes and /b hears.
   msgs::MasterRequest hb;
@@ -166,7 +187,9 @@ msgs::Image sampleImage() {
   return m;
 }
 
-const uint8_t* bytesOf(const std::string& s) { return reinterpret_cast<const uint8_t*>(s.data()); }
+const uint8_t* bytesOf(const std::string& s) {
+  return reinterpret_cast<const uint8_t*>(s.data());
+}
 
 TEST(BytesFields, ABorrowingParseLeavesTheFieldInTheDataAndReadsTheRest) {
   const msgs::Image m = sampleImage();
@@ -174,7 +197,8 @@ TEST(BytesFields, ABorrowingParseLeavesTheFieldInTheDataAndReadsTheRest) {
   msgs::Image got;
   got.set_encoding("stale");  // cleared by the parse
   std::vector<BytesField> borrowed;
-  ASSERT_TRUE(parseBorrowing(bytesOf(wire), wire.size(), {msgs::Image::kDataFieldNumber}, got, borrowed));
+  ASSERT_TRUE(
+      parseBorrowing(bytesOf(wire), wire.size(), {msgs::Image::kDataFieldNumber}, got, borrowed));
   ASSERT_EQ(borrowed.size(), 1u);
   EXPECT_EQ(borrowed[0].number, msgs::Image::kDataFieldNumber);
   EXPECT_EQ(borrowed[0].bytes, m.data());
@@ -202,7 +226,8 @@ TEST(BytesFields, FieldsOnEitherSideAndRepeatsAreParsedAsProtobufWould) {
   ASSERT_TRUE(parsed.ParseFromString(wire));
   msgs::Image got;
   std::vector<BytesField> borrowed;
-  ASSERT_TRUE(parseBorrowing(bytesOf(wire), wire.size(), {msgs::Image::kDataFieldNumber}, got, borrowed));
+  ASSERT_TRUE(
+      parseBorrowing(bytesOf(wire), wire.size(), {msgs::Image::kDataFieldNumber}, got, borrowed));
   EXPECT_EQ(borrowed[0].bytes, parsed.data());
   parsed.clear_data();
   EXPECT_EQ(got.SerializeAsString(), parsed.SerializeAsString());
@@ -216,7 +241,8 @@ TEST(BytesFields, AnAbsentFieldIsEmptyAndBadDataIsRefused) {
   const std::string wire = m.SerializeAsString();
   msgs::Image got;
   std::vector<BytesField> borrowed;
-  ASSERT_TRUE(parseBorrowing(bytesOf(wire), wire.size(), {msgs::Image::kDataFieldNumber}, got, borrowed));
+  ASSERT_TRUE(
+      parseBorrowing(bytesOf(wire), wire.size(), {msgs::Image::kDataFieldNumber}, got, borrowed));
   ASSERT_EQ(borrowed.size(), 1u);
   EXPECT_TRUE(borrowed[0].bytes.empty());
   EXPECT_EQ(got.width(), 640u);
@@ -230,20 +256,25 @@ TEST(BytesFields, AnAbsentFieldIsEmptyAndBadDataIsRefused) {
   const std::string huge = std::string("\x32\x85\x80\x80\x80\x10") + "abcde";
   msgs::Image refused;
   EXPECT_FALSE(refused.ParseFromString(huge));
-  EXPECT_FALSE(parseBorrowing(bytesOf(huge), huge.size(), {msgs::Image::kDataFieldNumber}, got, borrowed));
+  EXPECT_FALSE(
+      parseBorrowing(bytesOf(huge), huge.size(), {msgs::Image::kDataFieldNumber}, got, borrowed));
   // A bad field before the borrowed one (field number 0) fails the merge of its segment.
   const std::string fieldZero = std::string("\x00\x01", 2) + full;
-  EXPECT_FALSE(parseBorrowing(bytesOf(fieldZero), fieldZero.size(), {msgs::Image::kDataFieldNumber}, got, borrowed));
+  EXPECT_FALSE(parseBorrowing(bytesOf(fieldZero), fieldZero.size(), {msgs::Image::kDataFieldNumber},
+                              got, borrowed));
   // An end-group tag at the top level.
   const std::string endGroup = std::string("\x0c") + full;
-  EXPECT_FALSE(parseBorrowing(bytesOf(endGroup), endGroup.size(), {msgs::Image::kDataFieldNumber}, got, borrowed));
+  EXPECT_FALSE(parseBorrowing(bytesOf(endGroup), endGroup.size(), {msgs::Image::kDataFieldNumber},
+                              got, borrowed));
   std::string zeroTag = full;
   zeroTag.push_back('\0');
-  EXPECT_FALSE(parseBorrowing(bytesOf(zeroTag), zeroTag.size(), {msgs::Image::kDataFieldNumber}, got, borrowed));
+  EXPECT_FALSE(parseBorrowing(bytesOf(zeroTag), zeroTag.size(), {msgs::Image::kDataFieldNumber},
+                              got, borrowed));
   // The same field number with another wire type is not the bytes field: skipped as a parse
   // would refuse or skip it, never borrowed.
   const std::string varintSix = std::string("\x30\x05");  // field 6, varint 5
-  EXPECT_EQ(parseBorrowing(bytesOf(varintSix), varintSix.size(), {msgs::Image::kDataFieldNumber}, got, borrowed),
+  EXPECT_EQ(parseBorrowing(bytesOf(varintSix), varintSix.size(), {msgs::Image::kDataFieldNumber},
+                           got, borrowed),
             msgs::Image().ParseFromString(varintSix));
   EXPECT_TRUE(borrowed[0].bytes.empty());
 }
@@ -253,7 +284,8 @@ TEST(BytesFields, WritingFieldsBesideAMessageGivesWhatAParseReadsAsOne) {
   const std::string data = m.data();
   m.clear_data();
   std::string wire(serializedSizeWith(m, {{msgs::Image::kDataFieldNumber, data}}), '\0');
-  auto* end = serializeWith(m, {{msgs::Image::kDataFieldNumber, data}}, reinterpret_cast<uint8_t*>(wire.data()));
+  auto* end = serializeWith(m, {{msgs::Image::kDataFieldNumber, data}},
+                            reinterpret_cast<uint8_t*>(wire.data()));
   EXPECT_EQ(end, reinterpret_cast<uint8_t*>(wire.data()) + wire.size());
   msgs::Image back;
   ASSERT_TRUE(back.ParseFromString(wire));
@@ -277,7 +309,8 @@ TEST(BytesFields, OnlySingularBytesFieldsCanBeHeldOutside) {
   EXPECT_NE(noField.message().find("no field number 42"), std::string::npos) << noField.message();
   Status text = checkBytesFields(image, {msgs::Image::kEncodingFieldNumber});
   EXPECT_NE(text.message().find("encoding"), std::string::npos) << text.message();
-  EXPECT_NE(text.message().find("only a singular bytes field"), std::string::npos) << text.message();
+  EXPECT_NE(text.message().find("only a singular bytes field"), std::string::npos)
+      << text.message();
   EXPECT_FALSE(checkBytesFields(image, {6, 6}).isOk());
 }
 
@@ -293,8 +326,10 @@ TEST(FramePool, LargeFramesReuseTheirBuffersAfterZeroMqReleasesThem) {
     zmq::message_t m = pool->make(big);
     ASSERT_EQ(m.size(), big);
     std::memset(m.data(), 'a' + i, big);
-    if (i == 0) first = m.data();
-    else EXPECT_EQ(m.data(), first) << "a released buffer is reused";
+    if (i == 0)
+      first = m.data();
+    else
+      EXPECT_EQ(m.data(), first) << "a released buffer is reused";
     ASSERT_TRUE(a.send(m, zmq::send_flags::none));
     zmq::message_t r;
     ASSERT_TRUE(b.recv(r));  // inproc hands over the same buffer: no copy

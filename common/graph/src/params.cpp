@@ -10,11 +10,18 @@ namespace modelcap {
 
 const char* paramTypeName(const ParamValue& v) {
   switch (v.index()) {
-    case 0: return "bool";
-    case 1: return "int";
-    case 2: return "double";
-    case 3: return "string";
-    case 4: return "double[]";
+    case 0:
+      return "bool";
+    case 1:
+      return "int";
+    case 2:
+      return "double";
+    case 3:
+      return "string";
+    case 4:
+      return "double[]";
+    case 5:
+      return "string[]";
   }
   return "?";
 }
@@ -27,6 +34,10 @@ std::string formatParam(const ParamValue& v) {
         if constexpr (std::is_same_v<T, bool>) {
           os << (x ? "true" : "false");
         } else if constexpr (std::is_same_v<T, std::vector<double>>) {
+          os << "[";
+          for (size_t i = 0; i < x.size(); ++i) os << (i ? ", " : "") << x[i];
+          os << "]";
+        } else if constexpr (std::is_same_v<T, std::vector<std::string>>) {
           os << "[";
           for (size_t i = 0; i < x.size(); ++i) os << (i ? ", " : "") << x[i];
           os << "]";
@@ -58,12 +69,27 @@ Result<ParamValue> parseParamAs(const ParamValue& like, const std::string& raw) 
       if (!d) return invalidArgument(str("'", text, "' is not a number"));
       return ParamValue{*d};
     }
-    case 3: return ParamValue{raw};
-    case 4: {
+    case 3:
+      return ParamValue{raw};
+    case 4:
+    case 5: {
       std::string body = text;
       if (!body.empty() && body.front() == '[') {
         if (body.back() != ']') return invalidArgument(str("'", text, "' lacks a closing ']'"));
         body = body.substr(1, body.size() - 2);
+      }
+      if (like.index() == 5) {
+        std::vector<std::string> items;
+        if (trim(body).empty()) return ParamValue{items};
+        for (const auto& part : split(body, ',')) {
+          const std::string item = trim(part);
+          if (item.empty())
+            return invalidArgument(str("'", text, "' has an empty item (give a,b or [a, b])"));
+          if (item.find_first_of("[]") != std::string::npos)
+            return invalidArgument(str("'", item, "' in '", text, "': lists do not nest"));
+          items.push_back(item);
+        }
+        return ParamValue{items};
       }
       std::vector<double> out;
       if (trim(body).empty()) return ParamValue{out};
@@ -98,8 +124,8 @@ ParamValue ParamSet::declareValue(const std::string& name, ParamValue def,
       spec.value = *parsed;
       spec.overridden = true;
     } else {
-      errors_.push_back(str("parameter '", name, "' (", paramTypeName(def),
-                            "): ", parsed.status().message()));
+      errors_.push_back(
+          str("parameter '", name, "' (", paramTypeName(def), "): ", parsed.status().message()));
     }
   }
   specs_.push_back(spec);
@@ -118,8 +144,7 @@ int ParamSet::declare(const std::string& n, int d, const std::string& desc) {
 double ParamSet::declare(const std::string& n, double d, const std::string& desc) {
   return std::get<double>(declareValue(n, d, desc));
 }
-std::string ParamSet::declare(const std::string& n, const std::string& d,
-                              const std::string& desc) {
+std::string ParamSet::declare(const std::string& n, const std::string& d, const std::string& desc) {
   return std::get<std::string>(declareValue(n, d, desc));
 }
 std::string ParamSet::declare(const std::string& n, const char* d, const std::string& desc) {
@@ -128,6 +153,11 @@ std::string ParamSet::declare(const std::string& n, const char* d, const std::st
 std::vector<double> ParamSet::declare(const std::string& n, const std::vector<double>& d,
                                       const std::string& desc) {
   return std::get<std::vector<double>>(declareValue(n, d, desc));
+}
+
+std::vector<std::string> ParamSet::declare(const std::string& n, const std::vector<std::string>& d,
+                                           const std::string& desc) {
+  return std::get<std::vector<std::string>>(declareValue(n, d, desc));
 }
 
 const ParamSpec* ParamSet::find(const std::string& name) const {

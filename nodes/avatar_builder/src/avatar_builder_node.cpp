@@ -29,8 +29,9 @@ Status AvatarBuilderNodeOptions::validate() const {
 Result<AvatarBuilderNodeOptions> declareAvatarBuilderParams(ParamSet& p) {
   AvatarBuilderNodeOptions o;
   AvatarBuilderOptions& b = o.builder;
-  const std::string views =
-      p.declare("views", std::string("front,left,back,right"), "comma-separated view names");
+  const std::vector<std::string> views =
+      p.declare("views", std::vector<std::string>{"front", "left", "back", "right"},
+                "view names: front,left or [front, left]");
   o.useImages =
       p.declare("use_images", o.useImages,
                 "wait for camera/<view>/image and texture the avatar from it (false: grey)");
@@ -50,11 +51,7 @@ Result<AvatarBuilderNodeOptions> declareAvatarBuilderParams(ParamSet& p) {
                 "edge smoothness of the displacement field against the views' estimates");
   b.maxRoleAngleDeg = p.declare("max_role_angle", b.maxRoleAngleDeg,
                                 "degrees a view may be off front/back/left/right to be built from");
-  o.views.clear();
-  for (const auto& v : split(views, ',')) {
-    const std::string t = trim(v);
-    if (!t.empty()) o.views.push_back(t);
-  }
+  o.views = views;
   return o;
 }
 

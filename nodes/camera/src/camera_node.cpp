@@ -271,8 +271,10 @@ CameraNodeConfig declareCameraParams(ParamSet& p) {
   c.path = p.declare("path", c.path,
                      "folder: capture folder; video: folder with calibration.yaml + <view>.mp4; "
                      "device: calibration.yaml");
-  c.views = p.declare("views", c.views,
-                      "comma-separated views (empty = all); device: view=index|path,...");
+  c.views = join(p.declare("views", splitList(c.views),
+                           "views (empty = all): front,left or [front, left]; device: "
+                           "view=index|path,..."),
+                 ",");
   c.rateHz = p.declare("rate_hz", c.rateHz, "frame sets per second (0 = as fast as possible)");
   c.fps = p.declare("fps", c.fps,
                     "stamp rate: stamp = frame / fps (studio, folder; video: the file's)");

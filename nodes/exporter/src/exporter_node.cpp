@@ -25,7 +25,9 @@ Result<ExporterNodeOptions> declareExporterParams(ParamSet& p) {
   ExporterNodeOptions o;
   o.outDir = p.declare("out_dir", std::string(), "folder the files are written to (created)");
   const std::string formats =
-      p.declare("formats", std::string("glb,wrl,bvh,obj"), "comma-separated: glb, wrl, bvh, obj");
+      join(p.declare("formats", std::vector<std::string>{"glb", "wrl", "bvh", "obj"},
+                     "of glb, wrl, bvh, obj: glb,wrl or [glb, wrl]"),
+           ",");
   o.motion = p.declare("motion", std::string(),
                        "the avatar's files' motion: walk, run, jump, arm-raise or a .bvh file");
   o.frames = p.declare("frames", o.frames, "frames of a procedural motion");

@@ -28,7 +28,7 @@ static_assert(uint32_t{kFeatureStride} == uint32_t{msgs::BodyFeatures::FLAG_STRI
 static_assert(uint32_t{kFeatureInPieces} == uint32_t{msgs::BodyFeatures::FLAG_IN_PIECES});
 static_assert(static_cast<int>(BodyPart::kRightLeg) == msgs::BodyFeatures::PART_RIGHT_LEG);
 
-constexpr size_t kDoneMemory = 64;         // detected sets remembered to spot late silhouettes
+constexpr size_t kDoneMemory = 64;  // detected sets remembered to spot late silhouettes
 
 std::string setName(uint64_t seq, int64_t stampNs) {
   return str("frame set seq ", seq, " (stamp ", stampNs, " ns)");
@@ -125,11 +125,14 @@ Result<std::map<std::string, ViewRole>> parseViewRoles(const std::string& text) 
 Result<FeatureDetectorNodeOptions> declareFeatureDetectorParams(ParamSet& p) {
   FeatureDetectorNodeOptions o;
   FeatureOptions& f = o.features;
-  const std::string views =
-      p.declare("views", std::string("front,left,back,right"), "comma-separated view names");
+  const std::vector<std::string> views =
+      p.declare("views", std::vector<std::string>{"front", "left", "back", "right"},
+                "view names: front,left or [front, left]");
   const std::string roles =
-      p.declare("roles", std::string(),
-                "VIEW:ROLE,... (front|back|left|right); unset views: from the calibration");
+      join(p.declare("roles", std::vector<std::string>{},
+                     "VIEW:ROLE,... or [VIEW:ROLE, ...] (front|back|left|right); unset views: "
+                     "from the calibration"),
+           ",");
   f.footBand = p.declare("foot_band", f.footBand, "bottom band of the feet, fraction of height");
   f.headBand = p.declare("head_band", f.headBand, "head top search band, fraction of height");
   f.minArmGap = p.declare("min_arm_gap", f.minArmGap, "shallowest armpit gap, fraction of height");
@@ -156,11 +159,7 @@ Result<FeatureDetectorNodeOptions> declareFeatureDetectorParams(ParamSet& p) {
                               "side views: pixels the near arm's edges may move onto the image's "
                               "outline (0: off)");
 
-  o.views.clear();
-  for (const auto& v : split(views, ',')) {
-    const std::string t = trim(v);
-    if (!t.empty()) o.views.push_back(t);
-  }
+  o.views = views;
   auto r = parseViewRoles(roles);
   if (!r) return invalidArgument(str("feature-detector: ", r.status().message()));
   o.roles = std::move(*r);
@@ -269,7 +268,8 @@ Result<ViewFeatures> fromBodyFeaturesMessage(const msgs::BodyFeatures& msg) {
     f.reported.push_back(*l);
   }
   f.limits = {msg.head_top_y(), msg.neck_y(), msg.armpit_y(), msg.crotch_y(), msg.sole_y()};
-  for (double v : {f.limits.headTopY, f.limits.neckY, f.limits.armpitY, f.limits.crotchY, f.limits.soleY}) {
+  for (double v :
+       {f.limits.headTopY, f.limits.neckY, f.limits.armpitY, f.limits.crotchY, f.limits.soleY}) {
     if (!std::isfinite(v)) return invalidArgument("features: a part limit is not a finite row");
   }
   for (const auto& m : msg.features()) {
@@ -505,9 +505,10 @@ FeatureDetectorLogic::PendingSet& FeatureDetectorLogic::startSet(const SetKey& k
     PendingSet old = std::move(pending_.front());
     pending_.pop_front();
     finishSet(old,
-              incompleteNote(old, str("when ", options_.pendingSets,
-                                      " newer sets had started, so it was detected with what "
-                                      "came; check the segmenter and camera of those views"),
+              incompleteNote(old,
+                             str("when ", options_.pendingSets,
+                                 " newer sets had started, so it was detected with what "
+                                 "came; check the segmenter and camera of those views"),
                              /*advise=*/true),
               out);
   }
@@ -595,8 +596,7 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::flush() {
 }
 
 std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::detectSet(
-    const SetKey& key, const std::map<size_t, msgs::Silhouette>& byView,
-    const std::string& note) {
+    const SetKey& key, const std::map<size_t, msgs::Silhouette>& byView, const std::string& note) {
   // Per view: the result (filled directly when the silhouette is unusable) or an input for
   // the detector.
   struct Item {
@@ -664,11 +664,11 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::detectSet(
       continue;
     }
     if (sil.mask_png().empty() || sil.chain_code().empty()) {
-      item.done = failedView(
-          view, *role, FeatureStatus::kBadInput,
-          str("bad input: the silhouette says a person was found but carries no ",
-              sil.mask_png().empty() ? "mask (mask_png)" : "border chain (chain_code)",
-              "; is the publisher a modelcap segmenter?"));
+      item.done =
+          failedView(view, *role, FeatureStatus::kBadInput,
+                     str("bad input: the silhouette says a person was found but carries no ",
+                         sil.mask_png().empty() ? "mask (mask_png)" : "border chain (chain_code)",
+                         "; is the publisher a modelcap segmenter?"));
       items.push_back(std::move(item));
       continue;
     }
@@ -721,30 +721,35 @@ std::vector<FeatureDetectorLogic::Output> FeatureDetectorLogic::detectSet(
       if (bgr) {
         in.image = std::move(*bgr);  // the detector checks that it fits the mask
       } else if (image) {
-        item.notes = addSentence(item.notes, str("The image of ", view, " cannot be read (",
-                                                 bgr.status().message(),
-                                                 "), so its near arm is placed from the front "
-                                                 "view alone."));
+        item.notes = addSentence(
+            item.notes, str("The image of ", view, " cannot be read (", bgr.status().message(),
+                            "), so its near arm is placed from the front "
+                            "view alone."));
       } else if (evictedImage_[index] >= static_cast<int64_t>(key.seq)) {
         item.notes = addSentence(
             item.notes,
-            str("The image of ", view, " for this set was dropped from the buffer (the "
-                "silhouettes are more than ", imageBufferSize(),
+            str("The image of ", view,
+                " for this set was dropped from the buffer (the "
+                "silhouettes are more than ",
+                imageBufferSize(),
                 " sets behind the images), so its near arm is placed from the front view "
                 "alone; raise pending_sets or speed up the segmenter."));
       } else {
         item.notes = addSentence(
-            item.notes, str("No image of ", view, " came for this set, so its near arm is "
+            item.notes, str("No image of ", view,
+                            " came for this set, so its near arm is "
                             "placed from the front view alone (set use_images=false when no "
                             "images come)."));
       }
     } else if (options_.useImages && isSideRole(*role) && !imageSubscribed_[index]) {
       item.notes = addSentence(
-          item.notes,
-          str("View ", view, " is named like a front or back view but its calibration makes it "
-              "a ", toString(*role), " view, so its images were not subscribed and its near "
-              "arm is placed from the front view alone; rename the view or set roles=", view,
-              ":", toString(*role), "."));
+          item.notes, str("View ", view,
+                          " is named like a front or back view but its calibration makes it "
+                          "a ",
+                          toString(*role),
+                          " view, so its images were not subscribed and its near "
+                          "arm is placed from the front view alone; rename the view or set roles=",
+                          view, ":", toString(*role), "."));
     }
     item.chainLength = static_cast<int>(in.chain.size());
     item.input = static_cast<int>(inputs.size());
@@ -860,12 +865,13 @@ int runFeatureDetectorNode(Node& node, const FeatureDetectorNodeOptions& options
     if (!keep(std::move(img))) return 1;
   }
   node.info(str("detecting features in views ", join(options.views, ","), " (sets of ",
-                options.views.size(), options.useImages ? " silhouettes and images" : " silhouettes",
-                ", up to ", options.pendingSets, " pending)"));
+                options.views.size(),
+                options.useImages ? " silhouettes and images" : " silhouettes", ", up to ",
+                options.pendingSets, " pending)"));
   const int rc = node.spin();
   node.info(str("received ", silhouettes, " silhouettes and ", images, " images, published ",
-                published, " features (",
-                failed, " not ok), ", logic->pendingSets(), " incomplete sets left"));
+                published, " features (", failed, " not ok), ", logic->pendingSets(),
+                " incomplete sets left"));
   return rc;
 }
 

@@ -85,8 +85,9 @@ Status SegmenterNodeOptions::validate() const {
 Result<SegmenterNodeOptions> declareSegmenterParams(ParamSet& p) {
   SegmenterNodeOptions o;
   SegmenterOptions& s = o.segmenter;
-  const std::string views =
-      p.declare("views", std::string("front,left,back,right"), "comma-separated view names");
+  const std::vector<std::string> views =
+      p.declare("views", std::vector<std::string>{"front", "left", "back", "right"},
+                "view names: front,left or [front, left]");
   const std::string method =
       p.declare("method", std::string("chroma_key"), "chroma_key | plate_difference");
   const std::string keyMode = p.declare(
@@ -145,11 +146,7 @@ Result<SegmenterNodeOptions> declareSegmenterParams(ParamSet& p) {
   o.pngCompression = p.declare("png_compression", o.pngCompression, "mask PNG level 0..9");
   o.bestEffort = p.declare("best_effort", false, "best-effort QoS (live cameras)");
 
-  o.views.clear();
-  for (const auto& v : split(views, ',')) {
-    const std::string t = trim(v);
-    if (!t.empty()) o.views.push_back(t);
-  }
+  o.views = views;
   if (method == "chroma_key") {
     s.method = SegmentMethod::kChromaKey;
   } else if (method == "plate_difference") {
@@ -175,7 +172,9 @@ Result<SegmenterNodeOptions> declareSegmenterParams(ParamSet& p) {
   return o;
 }
 
-Result<cv::Mat> decodeImage(const msgs::Image& image) { return decodeImage(image, image.data()); }
+Result<cv::Mat> decodeImage(const msgs::Image& image) {
+  return decodeImage(image, image.data());
+}
 
 Result<cv::Mat> decodeImage(const msgs::Image& image, std::string_view data) {
   const std::string& enc = image.encoding();

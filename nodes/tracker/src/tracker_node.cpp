@@ -25,8 +25,9 @@ Status TrackerNodeOptions::validate() const {
 Result<TrackerNodeOptions> declareTrackerParams(ParamSet& p) {
   TrackerNodeOptions o;
   TrackerOptions& t = o.tracker;
-  const std::string views =
-      p.declare("views", std::string("front,left,back,right"), "comma-separated view names");
+  const std::vector<std::string> views =
+      p.declare("views", std::vector<std::string>{"front", "left", "back", "right"},
+                "view names: front,left or [front, left]");
   const std::string dofs =
       p.declare("dofs", std::string("paper21"), "paper21 (the paper's 21 DOF) or full (41)");
   o.pendingSets = p.declare("pending_sets", o.pendingSets,
@@ -46,10 +47,7 @@ Result<TrackerNodeOptions> declareTrackerParams(ParamSet& p) {
   } else {
     return invalidArgument(str("tracker: dofs '", dofs, "': give paper21 or full"));
   }
-  o.views.clear();
-  for (const auto& v : split(views, ',')) {
-    if (!trim(v).empty()) o.views.push_back(trim(v));
-  }
+  o.views = views;
   return o;
 }
 

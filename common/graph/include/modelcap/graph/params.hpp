@@ -13,7 +13,10 @@
 
 namespace modelcap {
 
-using ParamValue = std::variant<bool, int64_t, double, std::string, std::vector<double>>;
+// A list parameter's value is written "[a, b]" or "a,b" (a launch file's YAML list arrives as
+// the first); string-list items are trimmed, and may not be empty.
+using ParamValue =
+    std::variant<bool, int64_t, double, std::string, std::vector<double>, std::vector<std::string>>;
 
 const char* paramTypeName(const ParamValue& v);
 std::string formatParam(const ParamValue& v);
@@ -42,6 +45,8 @@ class ParamSet {
   std::string declare(const std::string& name, const char* def, const std::string& description);
   std::vector<double> declare(const std::string& name, const std::vector<double>& def,
                               const std::string& description);
+  std::vector<std::string> declare(const std::string& name, const std::vector<std::string>& def,
+                                   const std::string& description);
 
   // After all declarations: fails on overrides of undeclared names and ill-typed values.
   Status check() const;
