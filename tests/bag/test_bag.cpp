@@ -32,10 +32,11 @@ TEST(BagCrc, MatchesKnownValueAndPortable) {
   for (auto& c : buf) c = static_cast<char>(rng());
   // Lengths around every path's thresholds (table, 16/64-byte PCLMUL, 256-byte VPCLMULQDQ
   // folds), at aligned and odd start addresses.
-  for (size_t len : {0, 1, 15, 16, 63, 64, 127, 128, 129, 255, 256, 511, 512, 513, 767, 768, 1000,
-                     1023, 1024, 1041, 4097, 65536 + 48, 99999}) {
+  for (size_t len : {0,   1,   15,  16,  63,   64,   127,  128,  129,  255,        256,  511,
+                     512, 513, 767, 768, 1000, 1023, 1024, 1041, 4097, 65536 + 48, 99999}) {
     EXPECT_EQ(crc32Update(0, buf.data(), len), internal::crc32Portable(0, buf.data(), len)) << len;
-    EXPECT_EQ(crc32Update(7, buf.data() + 3, len), internal::crc32Portable(7, buf.data() + 3, len)) << len;
+    EXPECT_EQ(crc32Update(7, buf.data() + 3, len), internal::crc32Portable(7, buf.data() + 3, len))
+        << len;
     for (size_t split : {size_t{0}, len / 3, len}) {
       uint32_t a = crc32Update(0, buf.data(), split);
       uint32_t b = crc32Update(0, buf.data() + split, len - split);
@@ -162,11 +163,14 @@ TEST(Bag, FiltersByTopicAndTime) {
     if (s.channel != 1 && s.logTime >= 1100 && s.logTime < 1300) expected.push_back(s.sequence);
   }
   std::vector<uint32_t> got;
-  ASSERT_TRUE(r.value()->forEach(f, [&](const MessageView& m) {
-    EXPECT_NE(m.channel->topic, "/camera/front/image");
-    got.push_back(m.message.sequence);
-    return true;
-  }).isOk());
+  ASSERT_TRUE(r.value()
+                  ->forEach(f,
+                            [&](const MessageView& m) {
+                              EXPECT_NE(m.channel->topic, "/camera/front/image");
+                              got.push_back(m.message.sequence);
+                              return true;
+                            })
+                  .isOk());
   EXPECT_EQ(got, expected);
   EXPECT_FALSE(expected.empty());
   ReadFilter none;
@@ -190,7 +194,9 @@ TEST(Bag, EqualTimestampsKeepFileOrderAcrossChunks) {
   ASSERT_TRUE(w->close().isOk());
   auto r = McapReader::open(std::make_unique<MemorySource>(mem->bytes())).value();
   std::vector<uint32_t> seq;
-  ASSERT_TRUE(r->forEach({}, [&](const MessageView& m) { return seq.push_back(m.message.sequence), true; }).isOk());
+  ASSERT_TRUE(r->forEach({}, [&](const MessageView& m) {
+                 return seq.push_back(m.message.sequence), true;
+               }).isOk());
   std::vector<uint32_t> expected;
   for (uint32_t i = 30; i < 60; ++i) expected.push_back(i);
   for (uint32_t i = 0; i < 30; ++i) expected.push_back(i);
@@ -205,10 +211,12 @@ TEST(Bag, BigMessagesGetTheirOwnChunkAndFileWorks) {
   {
     auto w = McapWriter::open(path, o);
     ASSERT_TRUE(w.isOk()) << w.status().toString();
-    uint16_t c = w.value()->addProtobufTopic("/camera/front/image", "modelcap.msgs.Image", "fds").value();
+    uint16_t c =
+        w.value()->addProtobufTopic("/camera/front/image", "modelcap.msgs.Image", "fds").value();
     std::string frame(5000, '\0');
     for (size_t i = 0; i < frame.size(); ++i) frame[i] = static_cast<char>(i * 7);
-    for (uint32_t i = 0; i < 5; ++i) ASSERT_TRUE(w.value()->write(c, i, 100 + i, 100 + i, frame).isOk());
+    for (uint32_t i = 0; i < 5; ++i)
+      ASSERT_TRUE(w.value()->write(c, i, 100 + i, 100 + i, frame).isOk());
     ASSERT_TRUE(w.value()->write(c, 9, 99, 99, "small").isOk());
     ASSERT_TRUE(w.value()->close().isOk());
   }
@@ -217,10 +225,13 @@ TEST(Bag, BigMessagesGetTheirOwnChunkAndFileWorks) {
   EXPECT_EQ(r.value()->statistics().messageCount, 6u);
   EXPECT_EQ(r.value()->chunkIndexes().size(), 6u);
   std::vector<uint64_t> times;
-  ASSERT_TRUE(r.value()->forEach({}, [&](const MessageView& m) {
-    EXPECT_EQ(m.schema->encoding, "protobuf");
-    return times.push_back(m.message.logTime), true;
-  }).isOk());
+  ASSERT_TRUE(r.value()
+                  ->forEach({},
+                            [&](const MessageView& m) {
+                              EXPECT_EQ(m.schema->encoding, "protobuf");
+                              return times.push_back(m.message.logTime), true;
+                            })
+                  .isOk());
   EXPECT_EQ(times, (std::vector<uint64_t>{99, 100, 101, 102, 103, 104}));
   auto bytes = readFile(path).value();
   EXPECT_TRUE(streamAll(bytes).isOk());
@@ -233,7 +244,8 @@ TEST(Bag, SplitsBySizeWithRollingNames) {
   o.splitBytes = 3000;
   auto w = McapWriter::open(path, o).value();
   uint16_t c = w->addChannel("/x", 0, "raw").value();
-  for (uint32_t i = 0; i < 200; ++i) ASSERT_TRUE(w->write(c, i, i, i, std::string(50, 'a' + i % 26)).isOk());
+  for (uint32_t i = 0; i < 200; ++i)
+    ASSERT_TRUE(w->write(c, i, i, i, std::string(50, 'a' + i % 26)).isOk());
   ASSERT_TRUE(w->close().isOk());
   ASSERT_GE(w->files().size(), 3u);
   EXPECT_EQ(w->files()[0], tempPath("split_0.mcap"));
@@ -244,10 +256,13 @@ TEST(Bag, SplitsBySizeWithRollingNames) {
     ASSERT_TRUE(r.isOk()) << f << ": " << r.status().toString();
     ASSERT_EQ(r.value()->channels().size(), 1u);
     total += r.value()->statistics().messageCount;
-    ASSERT_TRUE(r.value()->forEach({}, [&](const MessageView& m) {
-      EXPECT_EQ(m.message.sequence, nextSeq++);
-      return true;
-    }).isOk());
+    ASSERT_TRUE(r.value()
+                    ->forEach({},
+                              [&](const MessageView& m) {
+                                EXPECT_EQ(m.message.sequence, nextSeq++);
+                                return true;
+                              })
+                    .isOk());
   }
   EXPECT_EQ(total, 200u);
 }
@@ -333,11 +348,13 @@ TEST(Bag, RecoverFileCutInTheMiddleOfAChunk) {
   const ChunkIndex& victim = chunks[3];
   const std::string in = tempPath("cut.mcap");
   const std::string out = tempPath("cut-recovered.mcap");
-  ASSERT_TRUE(writeFileAtomic(in, bytes.substr(0, victim.chunkStartOffset + victim.chunkLength / 2)).isOk());
+  ASSERT_TRUE(writeFileAtomic(in, bytes.substr(0, victim.chunkStartOffset + victim.chunkLength / 2))
+                  .isOk());
   auto rr = recover(in, out);
   ASSERT_TRUE(rr.isOk()) << rr.status().toString();
   EXPECT_EQ(rr.value().chunksKept, 3u);
-  EXPECT_NE(rr.value().stopReason.find("Chunk record at offset " + std::to_string(victim.chunkStartOffset)),
+  EXPECT_NE(rr.value().stopReason.find("Chunk record at offset " +
+                                       std::to_string(victim.chunkStartOffset)),
             std::string::npos)
       << rr.value().stopReason;
   auto r = McapReader::open(out);
@@ -370,5 +387,73 @@ TEST(Bag, RecoverSkipsADamagedChunkAndKeepsTheRest) {
   ASSERT_TRUE(rr.isOk());
   EXPECT_EQ(rr.value().chunksDropped, 1u);
   EXPECT_EQ(rr.value().chunksKept, full->chunkIndexes().size() - 1);
-  EXPECT_TRUE(rr.value().complete);
+  EXPECT_FALSE(rr.value().complete);  // something failed its check: not "complete"
+  std::string notes;
+  for (const auto& n : rr.value().notes) notes += n + "\n";
+  EXPECT_NE(notes.find("a chunk dropped"), std::string::npos) << notes;
+}
+
+TEST(Bag, RecoverNeverKeepsASchemaThatFailedItsCheck) {
+  // One bit flipped in the data section's copy of a schema: the data section fails its CRC;
+  // the summary's copy (checked by the footer's CRC) is intact and is the one kept.
+  std::string bytes = makeBag(Compression::kZstd, 800, 120);
+  const size_t at = bytes.find("pose-descriptor");
+  ASSERT_NE(at, std::string::npos);
+  ASSERT_NE(bytes.find("pose-descriptor", at + 1), std::string::npos);  // the summary's copy
+  bytes[at] ^= 0x20;
+  MemorySource src(bytes);
+  std::string outBytes;
+  auto rr = recover(src, std::make_unique<MemorySink>(&outBytes));
+  ASSERT_TRUE(rr.isOk()) << rr.status().toString();
+  EXPECT_FALSE(rr->complete);
+  EXPECT_EQ(rr->fromSummary, 1u);
+  std::string notes;
+  for (const auto& n : rr->notes) notes += n + "\n";
+  EXPECT_NE(notes.find("data section fails its CRC"), std::string::npos) << notes;
+  EXPECT_NE(notes.find("schema 2 'modelcap.msgs.Pose'"), std::string::npos) << notes;
+  EXPECT_EQ(outBytes.find("Pose-descriptor"), std::string::npos);  // the flipped bytes: gone
+  auto out = McapReader::open(std::make_unique<MemorySource>(outBytes));
+  ASSERT_TRUE(out.isOk()) << out.status().toString();
+  bool found = false;
+  for (const auto& [id, sc] : (*out)->schemas())
+    if (sc.name == "modelcap.msgs.Pose") found = sc.data == "pose-descriptor";
+  EXPECT_TRUE(found);
+  EXPECT_EQ((*out)->info().messageCount, 120u);
+}
+
+TEST(Bag, RecoverDropsWhatADamagedDataSectionHoldsOutsideChunksWithoutACopy) {
+  // No summary to fall back on: the loose records of a data section that failed its CRC are
+  // dropped and counted, not rewritten with fresh CRCs.
+  // Written by hand: magic, Header, Schema, Channel, 5 Messages outside chunks, Data End with
+  // the data section's CRC, no summary, Footer, magic.
+  std::string bytes(kMagic, kMagicSize);
+  appendRecord(bytes, Header{"", "test"});
+  Schema sc;
+  sc.id = 1;
+  sc.name = "modelcap.msgs.Pose";
+  sc.encoding = "protobuf";
+  sc.data = "pose-descriptor";
+  appendRecord(bytes, sc);
+  Channel ch;
+  ch.id = 1;
+  ch.schemaId = 1;
+  ch.topic = "/pose";
+  ch.messageEncoding = "protobuf";
+  appendRecord(bytes, ch);
+  for (uint32_t i = 0; i < 5; ++i) appendRecord(bytes, Message{1, i, 100 + i, 100 + i, "xyz"});
+  appendRecord(bytes, DataEnd{crc32(bytes)});
+  appendRecord(bytes, Footer{});
+  bytes.append(kMagic, kMagicSize);
+  ASSERT_TRUE(McapReader::open(std::make_unique<MemorySource>(bytes)).isOk());
+  const size_t at = bytes.find("xyz");
+  ASSERT_NE(at, std::string::npos);
+  bytes[at] ^= 0x01;
+  MemorySource src(bytes);
+  std::string outBytes;
+  auto rr = recover(src, std::make_unique<MemorySink>(&outBytes));
+  ASSERT_TRUE(rr.isOk()) << rr.status().toString();
+  EXPECT_FALSE(rr->complete);
+  EXPECT_GE(rr->untrustedDropped, 5u);
+  EXPECT_EQ(rr->written.messages, 0u);
+  EXPECT_EQ(outBytes.find("yyz"), std::string::npos);
 }

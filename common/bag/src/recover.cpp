@@ -34,8 +34,51 @@ Result<RecoverResult> recover(const ByteSource& in, std::unique_ptr<ByteSink> ou
     writer = std::move(w).value();
     return Status::ok();
   };
-  std::map<uint16_t, uint16_t> schemaIds;   // input id -> output id
+  // First pass: did the data section pass its CRC, and the summary's copies of the schemas
+  // and channels (when the summary passes the footer's CRC).
+  bool dataSectionDamaged = false, summaryIntact = false;
+  std::map<uint16_t, Schema> summarySchemas;
+  std::map<uint16_t, Channel> summaryChannels;
+  {
+    StreamOptions so;
+    so.expandChunks = false;
+    StreamReader scan(in, so);
+    StreamRecord rec;
+    bool afterEnd = false;
+    for (;;) {
+      auto r = scan.next(rec);
+      if (!r) {
+        if (r.status().message().find("data section CRC mismatch") != std::string::npos) {
+          dataSectionDamaged = true;
+          afterEnd = true;
+        }
+        if (scan.canContinue()) continue;
+        break;
+      }
+      if (!*r) {
+        summaryIntact = afterEnd;
+        break;
+      }
+      if (std::holds_alternative<DataEnd>(rec.record)) afterEnd = true;
+      if (!afterEnd) continue;
+      if (auto* sc = std::get_if<Schema>(&rec.record)) summarySchemas[sc->id] = *sc;
+      if (auto* ch = std::get_if<Channel>(&rec.record)) summaryChannels[ch->id] = *ch;
+    }
+    if (!summaryIntact) {
+      summarySchemas.clear();
+      summaryChannels.clear();
+    }
+    if (dataSectionDamaged) {
+      result.notes.push_back(
+          "the data section fails its CRC (Data End): records outside chunks cannot be "
+          "trusted");
+    }
+  }
+  auto untrusted = [&](const StreamRecord& r) { return dataSectionDamaged && !r.inChunk; };
+
+  std::map<uint16_t, uint16_t> schemaIds;  // input id -> output id
   std::map<uint16_t, uint16_t> channelIds;
+  uint64_t untrustedMessages = 0;
   bool dataEnded = false;
   for (;;) {
     auto r = reader.next(sr);
@@ -46,14 +89,18 @@ Result<RecoverResult> recover(const ByteSource& in, std::unique_ptr<ByteSink> ou
       if (reader.canContinue()) {
         if (r.status().message().find("Chunk record") != std::string::npos && !sr.inChunk) {
           ++result.chunksDropped;
+          result.notes.push_back(str("a chunk dropped: ", r.status().message()));
         }
+        // The Data End whose CRC failed: what follows is the summary.
+        if (r.status().message().find("data section CRC mismatch") != std::string::npos)
+          dataEnded = true;
         continue;
       }
       result.stopReason = r.status().message();
       break;
     }
     if (!*r) {
-      result.complete = true;
+      result.complete = !dataSectionDamaged && result.chunksDropped == 0;
       break;
     }
     if (dataEnded) continue;
@@ -68,7 +115,25 @@ Result<RecoverResult> recover(const ByteSource& in, std::unique_ptr<ByteSink> ou
             if (!s.isOk()) return;
             if constexpr (std::is_same_v<T, Schema>) {
               if (rec.id == 0 || schemaIds.count(rec.id)) return;
-              auto id = writer->addSchema(rec.name, rec.encoding, rec.data);
+              const Schema* use = &rec;
+              if (auto it = summarySchemas.find(rec.id); it != summarySchemas.end()) {
+                const Schema& good = it->second;
+                if (good.name != rec.name || good.encoding != rec.encoding ||
+                    good.data != rec.data) {
+                  result.notes.push_back(str("schema ", rec.id, " '", good.name,
+                                             "': the data section's copy differs from the "
+                                             "summary's intact one, which was kept"));
+                  ++result.fromSummary;
+                }
+                use = &good;
+              } else if (untrusted(sr)) {
+                result.notes.push_back(str("schema ", rec.id, " '", rec.name,
+                                           "' dropped: outside chunks in a damaged data "
+                                           "section, no copy in the summary"));
+                ++result.untrustedDropped;
+                return;
+              }
+              auto id = writer->addSchema(use->name, use->encoding, use->data);
               if (!id) {
                 s = id.status();
                 return;
@@ -76,15 +141,38 @@ Result<RecoverResult> recover(const ByteSource& in, std::unique_ptr<ByteSink> ou
               schemaIds[rec.id] = *id;
             } else if constexpr (std::is_same_v<T, Channel>) {
               if (channelIds.count(rec.id)) return;
+              const Channel* use = &rec;
+              if (auto it = summaryChannels.find(rec.id); it != summaryChannels.end()) {
+                const Channel& good = it->second;
+                if (good.topic != rec.topic || good.schemaId != rec.schemaId ||
+                    good.messageEncoding != rec.messageEncoding || good.metadata != rec.metadata) {
+                  result.notes.push_back(str("channel ", rec.id, " '", good.topic,
+                                             "': the data section's copy differs from the "
+                                             "summary's intact one, which was kept"));
+                  ++result.fromSummary;
+                }
+                use = &good;
+              } else if (untrusted(sr)) {
+                result.notes.push_back(str("channel ", rec.id, " '", rec.topic,
+                                           "' dropped: outside chunks in a damaged data "
+                                           "section, no copy in the summary"));
+                ++result.untrustedDropped;
+                return;
+              }
               uint16_t schema = 0;
-              if (rec.schemaId != 0) {
-                auto it = schemaIds.find(rec.schemaId);
+              if (use->schemaId != 0) {
+                auto it = schemaIds.find(use->schemaId);
                 if (it == schemaIds.end()) return;  // schema never seen: channel unusable
                 schema = it->second;
               }
-              auto id = writer->addChannel(rec.topic, schema, rec.messageEncoding, rec.metadata);
+              auto id = writer->addChannel(use->topic, schema, use->messageEncoding, use->metadata);
               if (id) channelIds[rec.id] = *id;
             } else if constexpr (std::is_same_v<T, Message>) {
+              if (untrusted(sr)) {
+                ++result.untrustedDropped;
+                ++untrustedMessages;
+                return;
+              }
               auto it = channelIds.find(rec.channelId);
               if (it == channelIds.end()) {
                 ++result.messagesDropped;
@@ -95,8 +183,21 @@ Result<RecoverResult> recover(const ByteSource& in, std::unique_ptr<ByteSink> ou
             } else if constexpr (std::is_same_v<T, Chunk>) {
               ++result.chunksKept;
             } else if constexpr (std::is_same_v<T, Attachment>) {
+              if (untrusted(sr) && rec.crc == 0) {  // its own CRC, when it has one, passed
+                ++result.untrustedDropped;
+                result.notes.push_back(str("attachment '", rec.name,
+                                           "' dropped: no CRC of its "
+                                           "own in a damaged data section"));
+                return;
+              }
               s = writer->addAttachment(rec);
             } else if constexpr (std::is_same_v<T, Metadata>) {
+              if (untrusted(sr)) {
+                ++result.untrustedDropped;
+                result.notes.push_back(
+                    str("metadata '", rec.name, "' dropped: in a damaged data section"));
+                return;
+              }
               s = writer->addMetadata(rec);
             } else if constexpr (std::is_same_v<T, DataEnd>) {
               dataEnded = true;
@@ -106,6 +207,9 @@ Result<RecoverResult> recover(const ByteSource& in, std::unique_ptr<ByteSink> ou
         sr.record);
     if (!s.isOk()) return s;
   }
+  if (untrustedMessages)
+    result.notes.push_back(
+        str(untrustedMessages, " messages outside chunks dropped: in a damaged data section"));
   result.goodBytes = reader.lastGoodEnd();
   MC_RETURN_IF_ERROR(ensureWriter(Header{}));
   MC_RETURN_IF_ERROR(writer->close());

@@ -387,7 +387,7 @@ Result<std::string> recoverBag(const std::string& in, const std::string& out,
   if (!r) return r.status();
   std::string s;
   s += str("input:    ", in, " (", r->inputBytes, " bytes, ", r->goodBytes, " readable",
-           r->complete ? ", complete" : "", ")\n");
+           r->complete ? ", complete, every check passed" : "", ")\n");
   if (!r->complete)
     s += str("stopped:  ", r->stopReason.empty() ? "end of data" : r->stopReason, "\n");
   s +=
@@ -395,6 +395,11 @@ Result<std::string> recoverBag(const std::string& in, const std::string& out,
   s += str("dropped:  ", r->chunksDropped, " damaged chunks, ", r->messagesDropped,
            " messages on undefined channels, ", r->inputBytes - r->goodBytes,
            " bytes after the last readable record\n");
+  if (r->untrustedDropped || r->fromSummary)
+    s += str("checked:  ", r->fromSummary,
+             " schemas/channels taken from the summary's intact copy, ", r->untrustedDropped,
+             " untrusted records dropped\n");
+  for (const auto& n : r->notes) s += str("note:     ", n, "\n");
   s += str("output:   ", out, ": ", r->written.messages, " messages, ", r->written.channels,
            " channels, ", r->written.chunks, " chunks, ", r->written.bytes, " bytes\n");
   return s;
