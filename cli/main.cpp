@@ -52,7 +52,10 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version exit 0; every usage error exits 1 (not CLI11's own codes), with
+    // its message and the hint to --help.
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 1;
   }
   if (!run) return fail("nothing to do; see 'modelcap --help'");
   return run();

@@ -145,7 +145,8 @@ TEST(BagCli, RecordInfoCatPlayInterop) {
   auto dir = tempDir("record");
   auto bagPath = dir / "chatter.mcap";
   std::string summary = recordChatter(m, bagPath, false);
-  EXPECT_NE(summary.find("/chatter [modelcap.msgs.Header]: 500 messages"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("/chatter [modelcap.msgs.Header]: 500 messages"), std::string::npos)
+      << summary;
   EXPECT_NE(summary.find("file: " + bagPath.string()), std::string::npos) << summary;
 
   auto [infoCode, info] = run({"bag", "info", bagPath.string()});
@@ -162,8 +163,8 @@ TEST(BagCli, RecordInfoCatPlayInterop) {
 
   auto listener = node("modelcap-test-listener", "listener", m.address, {"expect=500"});
   ASSERT_TRUE(listener->waitForPrefix("ready", kStartMs)) << listener->output();
-  auto play = modelcap(m.address, {"bag", "play", bagPath.string(), "--rate", "20",
-                                   "--wait-subscribers", "10"});
+  auto play = modelcap(
+      m.address, {"bag", "play", bagPath.string(), "--rate", "20", "--wait-subscribers", "10"});
   auto played = play->waitExit(60000);
   std::string playOut = play->rest();
   EXPECT_EQ(played, 0) << playOut;
@@ -230,6 +231,26 @@ TEST(BagCli, CorruptFilesFailWithOffset) {
   auto [rcode, rout] = run({"bag", "record", "-o", (dir / "x.mcap").string()});
   EXPECT_NE(rcode, 0);
   EXPECT_NE(rout.find("--all"), std::string::npos) << rout;
+  // Not MCAP at all: said what it looks like, and no recovery is offered.
+  {
+    std::ofstream f(dir / "picture.mcap", std::ios::binary);
+    f << std::string("\x89PNG\r\n\x1a\n", 8) << std::string(40, '\0');
+  }
+  auto [gcode, gout] = run({"bag", "info", (dir / "picture.mcap").string()});
+  EXPECT_EQ(gcode, 1);
+  EXPECT_NE(gout.find("not an MCAP file (a PNG image)"), std::string::npos) << gout;
+  EXPECT_EQ(gout.find("recover"), std::string::npos) << gout;
+}
+
+TEST(Cli, UsageErrorsExitOne) {
+  // CLI11's own codes (105 for a missing file, 109 for an unknown option) are not ours.
+  auto [code, out] = run({"launch", "/nonexistent/launch.yaml"});
+  EXPECT_EQ(code, 1) << out;
+  EXPECT_NE(out.find("/nonexistent/launch.yaml"), std::string::npos) << out;
+  auto [ucode, uout] = run({"bag", "info", "--no-such-option"});
+  EXPECT_EQ(ucode, 1) << uout;
+  auto [hcode, hout] = run({"--help"});
+  EXPECT_EQ(hcode, 0) << hout;
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include <google/protobuf/descriptor.h>
 #include <sys/stat.h>
 
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -38,6 +39,22 @@ std::string seconds(uint64_t ns) {
 Status damaged(const std::string& path, const Status& why) {
   auto src = bag::FileSource::open(path);
   if (!src) return why;
+  // Not MCAP at all: recovery cannot help; say what the file looks like instead.
+  char head[8] = {};
+  const uint64_t n = std::min<uint64_t>((*src)->size(), sizeof head);
+  if ((*src)->read(0, n, head).isOk() &&
+      (n < bag::kMagicSize || std::memcmp(head, bag::kMagic, 5) != 0)) {
+    const std::string_view h(head, n);
+    const char* kind =
+        h.rfind("\x89PNG", 0) == 0        ? "a PNG image"
+        : h.rfind("\xff\xd8\xff", 0) == 0 ? "a JPEG image"
+        : h.rfind("#ROSBAG", 0) == 0      ? "a ROS 1 bag (convert it with 'mcap convert')"
+        : h.rfind("SQLite", 0) == 0       ? "a ROS 2 SQLite bag (convert it with 'mcap convert')"
+        : h.rfind("version https://git-lfs", 0) == 0 ? "a Git LFS pointer (run 'git lfs pull')"
+                                                     : nullptr;
+    return Status(why.code(), str(path, ": not an MCAP file", kind ? str(" (", kind, ")") : "",
+                                  ": give a .mcap recording"));
+  }
   bag::StreamOptions so;
   so.expandChunks = true;
   bag::StreamReader reader(**src, so);

@@ -407,7 +407,10 @@ Status Loader::readArgs(FileCtx& f, const YAML::Node& n,
     }
     YAML::Mark at = n ? n.Mark() : YAML::Mark();
     if (!n) at.line = at.column = 0;
-    return err(f, at, str("unknown argument '", k, ":=", v, "' given on the command line"), hint);
+    return err(f, at,
+               str("the command line gives argument '", k, "' (", k, ":=", v,
+                   "), which the file does not declare in 'args'"),
+               hint);
   }
   if (n) {
     if (!n.IsSequence())
