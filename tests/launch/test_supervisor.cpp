@@ -175,6 +175,9 @@ TEST(Supervisor, RespawnsWithBackoffUpToMaxRestarts) {
   o.onEvent = log.callback();
   EXPECT_EQ(runLaunch(plan, o), 1);  // it never succeeded and nothing is left to run
   EXPECT_EQ(nodeLines(out.text()), (Strings(4, "[crasher] start")));
+  EXPECT_NE(out.text().find("crasher stays down: it was restarted 3 times (max_restarts 3)"),
+            std::string::npos)
+      << out.text();
   EXPECT_EQ(log.summary(),
             (Strings{"started crasher", "exited crasher 3", "respawn crasher", "started crasher",
                      "exited crasher 3", "respawn crasher", "started crasher", "exited crasher 3",

@@ -323,6 +323,10 @@ void Supervisor::onExit(Child& c, int status) {
     return;
   }
   c.done = true;
+  if (c.respawn.enabled) {
+    log(str(c.name, " stays down: it was restarted ", c.restarts, " times (max_restarts ",
+            c.respawn.maxRestarts, ")"));
+  }
   if (c.required && !requiredEnded_) {
     requiredEnded_ = true;
     requiredExit_ = code;
