@@ -2,6 +2,8 @@
 // one multi-process run (master + modelcap-camera + two `modelcap topic echo`).
 #include <gtest/gtest.h>
 
+#include <set>
+
 #include <atomic>
 #include <filesystem>
 #include <future>
@@ -122,6 +124,34 @@ void runAndReceive(const std::string& master, const CameraNodeConfig& config,
   pubThread.join();
   Status s = result.get_future().get();
   EXPECT_TRUE(s.isOk()) << s.message();
+}
+
+TEST(CameraNode, StudioSourcePublishesTheViewsAskedFor) {
+  CameraNodeConfig c;
+  c.source = "studio";
+  c.subjectModel = "ellipsoids";
+  c.size = "160x120";
+  c.views = "back,front";  // the rig's order is kept: front, back
+  auto src = openFrameSource(c);
+  ASSERT_TRUE(src.isOk()) << src.status().message();
+  ASSERT_EQ((*src)->cameras().size(), 2u);
+  EXPECT_EQ((*src)->cameras()[0].name, "front");
+  EXPECT_EQ((*src)->cameras()[1].name, "back");
+  FrameSet set;
+  auto got = readFrameSet(**src, c, 0, 0, &set);
+  ASSERT_TRUE(got.isOk() && *got) << got.status().message();
+  std::vector<TopicMessage> msgs;
+  ASSERT_TRUE(frameMessages(**src, c, set, &msgs).isOk());
+  std::set<std::string> topics;
+  for (const auto& m : msgs) topics.insert(m.topic);
+  EXPECT_TRUE(topics.count("camera/front/image") && topics.count("camera/back/image"));
+  EXPECT_TRUE(topics.count("groundtruth/back/mask"));
+  EXPECT_FALSE(topics.count("camera/left/image") || topics.count("groundtruth/left/mask"));
+  c.views = "front,top";
+  auto bad = openFrameSource(c);
+  ASSERT_FALSE(bad.isOk());
+  EXPECT_NE(bad.status().message().find("no view 'top'"), std::string::npos)
+      << bad.status().message();
 }
 
 }  // namespace

@@ -33,14 +33,38 @@ int64_t stampFor(int64_t index, double fps) {
 // --- studio ---------------------------------------------------------------------------------
 class StudioSource : public FrameSource {
  public:
-  explicit StudioSource(std::unique_ptr<Studio> s) : studio_(std::move(s)) {}
-  const std::vector<Camera>& cameras() const override { return studio_->cameras(); }
+  // `views`: the rig's views to publish, in the rig's order (empty: all); an unknown name is
+  // an error naming the rig's views.
+  static Result<std::unique_ptr<FrameSource>> create(std::unique_ptr<Studio> s,
+                                                     const std::vector<std::string>& views) {
+    std::unique_ptr<StudioSource> out(new StudioSource(std::move(s)));
+    const auto& all = out->studio_->cameras();
+    std::vector<std::string> names;
+    for (const auto& c : all) names.push_back(c.name);
+    for (const auto& w : views)
+      if (std::find(names.begin(), names.end(), w) == names.end())
+        return notFound(
+            str("views: the rig has no view '", w, "' (it has ", join(names, ", "), ")"));
+    for (size_t i = 0; i < all.size(); ++i) {
+      if (!views.empty() && std::find(views.begin(), views.end(), all[i].name) == views.end())
+        continue;
+      out->keep_.push_back(i);
+      out->cams_.push_back(all[i]);
+    }
+    return std::unique_ptr<FrameSource>(std::move(out));
+  }
+  const std::vector<Camera>& cameras() const override { return cams_; }
   int frames() const override { return studio_->frames(); }
   double fps() const override { return studio_->fps(); }
   bool live() const override { return false; }
   const Studio* studio() const override { return studio_.get(); }
   Status read(int frame, bool, FrameSet* out) override {
     MC_RETURN_IF_ERROR(studio_->frame(frame, &gt_, true));
+    if (keep_.size() != gt_.views.size()) {  // the selected views alone, in order
+      std::vector<StudioView> views;
+      for (size_t i : keep_) views.push_back(std::move(gt_.views[i]));
+      gt_.views = std::move(views);
+    }
     out->images.resize(gt_.views.size());
     for (size_t v = 0; v < gt_.views.size(); ++v) out->images[v] = gt_.views[v].render.colour;
     out->encoded.clear();
@@ -49,7 +73,10 @@ class StudioSource : public FrameSource {
   }
 
  private:
+  explicit StudioSource(std::unique_ptr<Studio> s) : studio_(std::move(s)) {}
   std::unique_ptr<Studio> studio_;
+  std::vector<size_t> keep_;  // rig indices of the published views
+  std::vector<Camera> cams_;
   StudioFrame gt_;
 };
 
@@ -314,7 +341,7 @@ Result<std::unique_ptr<FrameSource>> openFrameSource(const CameraNodeConfig& c) 
     o.realism = c.realism;
     auto st = Studio::create(o);
     if (!st) return st.status();
-    return std::unique_ptr<FrameSource>(new StudioSource(std::move(*st)));
+    return StudioSource::create(std::move(*st), splitList(c.views));
   }
   if (c.source == "folder") {
     CaptureOpenOptions o;
