@@ -430,7 +430,7 @@ const BadCase kBadCases[] = {
      {{"main.yaml", "nodes:\n  - executable: launch_test_chld\n"}},
      {},
      "main.yaml:2:17",
-     "executable 'launch_test_chld' of node 'launch_test_chld' not found",
+     "executable 'launch_test_chld' of node 'launch_test_chld' not found: looked in ",
      "did you mean 'launch_test_child'?"},
     {"UnknownCommandLineArg",
      {{"main.yaml", "args:\n  - name: studio\n    default: a\n"}},

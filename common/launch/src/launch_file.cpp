@@ -891,18 +891,24 @@ Status Loader::finish() {
     } else if (opts_.requireExecutables &&
                (opts_.machine.empty() || node.machine == opts_.machine)) {
       std::vector<std::string> known;
-      std::vector<std::string> dirs = opts_.binDirs;
+      std::vector<std::string> dirs = executableDirs(opts_);
       for (const auto& d : dirs) {
         std::error_code ec;
         for (const auto& e : fs::directory_iterator(d, ec)) known.push_back(e.path().filename());
       }
-      std::string searched = join(dirs, ", ");
-      return err(pe.file, pe.mark,
-                 str("executable '", node.executable, "' of node '", node.name, "' not found",
-                     searched.empty() ? "" : " in " + searched, opts_.searchPath ? " or PATH" : ""),
-                 didYouMean(node.executable, known,
-                            "build it, fix the name, or give a path; --print validates a file "
-                            "without executables"));
+      std::vector<std::string> places = dirs;
+      if (opts_.searchPath) {
+        const char* path = std::getenv("PATH");
+        places.push_back(str("the folders of PATH (", path ? path : "unset", ")"));
+      }
+      const std::string where =
+          places.empty() ? " (no folder to look in)" : str(": looked in ", join(places, ", "));
+      return err(
+          pe.file, pe.mark,
+          str("executable '", node.executable, "' of node '", node.name, "' not found", where),
+          didYouMean(node.executable, known,
+                     "build it, fix the name, or give a path; --print validates a file "
+                     "without executables"));
     }
     node.argv.clear();
     node.argv.push_back(node.executablePath.empty() ? node.executable : node.executablePath);
@@ -978,6 +984,17 @@ bool isExecutableFile(const fs::path& p) {
 }
 }  // namespace
 
+std::vector<std::string> executableDirs(const LoadOptions& options) {
+  std::vector<std::string> dirs;
+  if (options.searchSelfDir) {
+    std::error_code ec;
+    fs::path self = fs::read_symlink("/proc/self/exe", ec);
+    if (!ec) dirs.push_back(self.parent_path().string());
+  }
+  dirs.insert(dirs.end(), options.binDirs.begin(), options.binDirs.end());
+  return dirs;
+}
+
 std::optional<std::string> findExecutable(const std::string& name, const std::string& baseDir,
                                           const LoadOptions& options) {
   if (name.find('/') != std::string::npos) {
@@ -986,13 +1003,7 @@ std::optional<std::string> findExecutable(const std::string& name, const std::st
     if (isExecutableFile(p)) return fs::absolute(p).lexically_normal().string();
     return std::nullopt;
   }
-  std::vector<std::string> dirs;
-  if (options.searchSelfDir) {
-    std::error_code ec;
-    fs::path self = fs::read_symlink("/proc/self/exe", ec);
-    if (!ec) dirs.push_back(self.parent_path().string());
-  }
-  dirs.insert(dirs.end(), options.binDirs.begin(), options.binDirs.end());
+  std::vector<std::string> dirs = executableDirs(options);
   if (options.searchPath) {
     if (const char* path = std::getenv("PATH"))
       for (const auto& d : split(path, ':'))

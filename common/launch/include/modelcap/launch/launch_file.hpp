@@ -127,6 +127,9 @@ std::string formatPlan(const LaunchPlan& plan, const std::string& machine = "");
 // self dir, binDirs, then PATH. Returns the absolute path or nullopt.
 std::optional<std::string> findExecutable(const std::string& name, const std::string& baseDir,
                                           const LoadOptions& options);
+// The folders searched before PATH: the running executable's own (when searchSelfDir), then
+// binDirs.
+std::vector<std::string> executableDirs(const LoadOptions& options);
 
 // Quotes a word for a POSIX shell when it needs it ("a b" -> 'a b').
 std::string shellQuote(const std::string& word);
