@@ -297,6 +297,21 @@ void addBagCommand(CLI::App& app, Globals& g, Runner& run) {
     };
   });
 
+  auto vf = std::make_shared<std::string>();
+  auto* vc = bagc->add_subcommand(
+      "verify",
+      "Check every record, CRC and message of a bag (decoded with its schema) and its summary "
+      "against its data; exits 1 on any problem");
+  vc->add_option("FILE", *vf, "MCAP file")->required();
+  vc->callback([&run, vf] {
+    run = [vf] {
+      auto r = bagtools::verifyBag(*vf);
+      if (!r) return fail(r.status().message());
+      std::fputs(r->text.c_str(), stdout);
+      return r->problems.empty() ? 0 : 1;
+    };
+  });
+
   struct Recover {
     std::string in, out;
   };

@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "modelcap/bag/reader.hpp"
+#include "modelcap/core/files.hpp"
 #include "modelcap/core/strings.hpp"
 #include "modelcap/graph/master.hpp"
 #include "process.hpp"
@@ -240,6 +241,35 @@ TEST(BagCli, CorruptFilesFailWithOffset) {
   EXPECT_EQ(gcode, 1);
   EXPECT_NE(gout.find("not an MCAP file (a PNG image)"), std::string::npos) << gout;
   EXPECT_EQ(gout.find("recover"), std::string::npos) << gout;
+}
+
+TEST(BagCli, VerifyChecksEveryRecordAndMessage) {
+  const std::string good = (fs::path(MODELCAP_SOURCE_DIR) / "bags/studio_still.mcap").string();
+  auto [code, out] = run({"bag", "verify", good});
+  EXPECT_EQ(code, 0) << out;
+  EXPECT_NE(out.find("decoded with their Protobuf schema"), std::string::npos) << out;
+  EXPECT_NE(out.find("verdict:     sound"), std::string::npos) << out;
+  // One bit flipped in a message payload inside a chunk: the chunk's CRC fails; 'bag info'
+  // (the summary alone) would not see it.
+  auto dir = tempDir("verify");
+  std::string bytes = readFile(good).value();
+  bytes[bytes.size() / 2] ^= 0x01;
+  {
+    std::ofstream f(dir / "flipped.mcap", std::ios::binary);
+    f << bytes;
+  }
+  auto [fcode, fout] = run({"bag", "verify", (dir / "flipped.mcap").string()});
+  EXPECT_EQ(fcode, 1) << fout;
+  EXPECT_NE(fout.find("CRC mismatch"), std::string::npos) << fout;
+  EXPECT_NE(fout.find("problem(s)"), std::string::npos) << fout;
+  // Cut short: said.
+  {
+    std::ofstream f(dir / "cut.mcap", std::ios::binary);
+    f << bytes.substr(0, bytes.size() / 3);
+  }
+  auto [ccode, cout] = run({"bag", "verify", (dir / "cut.mcap").string()});
+  EXPECT_EQ(ccode, 1) << cout;
+  EXPECT_NE(cout.find("cut short"), std::string::npos) << cout;
 }
 
 TEST(Cli, UsageErrorsExitOne) {

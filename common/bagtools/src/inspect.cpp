@@ -5,8 +5,11 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <optional>
+#include <set>
 
 #include "modelcap/bagtools/bagtools.hpp"
 #include "modelcap/core/strings.hpp"
@@ -420,6 +423,134 @@ Result<std::string> recoverBag(const std::string& in, const std::string& out,
   s += str("output:   ", out, ": ", r->written.messages, " messages, ", r->written.channels,
            " channels, ", r->written.chunks, " chunks, ", r->written.bytes, " bytes\n");
   return s;
+}
+
+Result<VerifyReport> verifyBag(const std::string& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return notFound(str("no such file: ", path));
+  auto src = bag::FileSource::open(path);
+  if (!src) return src.status();
+  VerifyReport rep;
+  {
+    char head[8] = {};
+    const uint64_t n = std::min<uint64_t>((*src)->size(), sizeof head);
+    if (!(*src)->read(0, n, head).isOk() || n < bag::kMagicSize ||
+        std::memcmp(head, bag::kMagic, bag::kMagicSize) != 0)
+      return damaged(path, dataLoss("bad magic at offset 0: not an MCAP file"));
+  }
+  bag::StreamReader reader(**src);
+  bag::StreamRecord sr;
+  std::map<uint16_t, bag::Schema> schemas;
+  std::map<uint16_t, bag::Channel> channels;
+  std::map<uint16_t, uint64_t> perChannel;
+  std::optional<bag::Statistics> stats;
+  std::vector<bag::ChunkIndex> chunkIndexes;
+  bool afterDataEnd = false, ended = false;
+  DynamicTypes types;
+  std::set<uint16_t> added;
+  std::map<uint16_t, uint64_t> decodeFailures;  // per channel
+  for (;;) {
+    auto r = reader.next(sr);
+    if (!r) {
+      rep.problems.push_back(r.status().message());
+      if (r.status().message().find("data section CRC mismatch") != std::string::npos)
+        afterDataEnd = true;  // that Data End is not yielded: what follows is the summary
+      if (reader.canContinue()) continue;
+      break;
+    }
+    if (!*r) {
+      ended = true;
+      break;
+    }
+    ++rep.records;
+    std::visit(
+        [&](auto& rec) {
+          using T = std::decay_t<decltype(rec)>;
+          if constexpr (std::is_same_v<T, bag::Schema>) {
+            if (!afterDataEnd) schemas[rec.id] = rec;
+          } else if constexpr (std::is_same_v<T, bag::Channel>) {
+            if (!afterDataEnd) channels[rec.id] = rec;
+          } else if constexpr (std::is_same_v<T, bag::Chunk>) {
+            ++rep.chunks;
+          } else if constexpr (std::is_same_v<T, bag::DataEnd>) {
+            afterDataEnd = true;
+          } else if constexpr (std::is_same_v<T, bag::Statistics>) {
+            stats = rec;
+          } else if constexpr (std::is_same_v<T, bag::ChunkIndex>) {
+            chunkIndexes.push_back(rec);
+          } else if constexpr (std::is_same_v<T, bag::Message>) {
+            ++rep.messages;
+            ++perChannel[rec.channelId];
+            auto ch = channels.find(rec.channelId);
+            if (ch == channels.end()) {
+              rep.problems.push_back(str("offset ", sr.offset, ": a message on channel ",
+                                         rec.channelId, ", defined by no Channel before it"));
+              return;
+            }
+            auto sc = schemas.find(ch->second.schemaId);
+            if (sc == schemas.end() || sc->second.encoding != "protobuf") {
+              ++rep.undecodable;
+              return;
+            }
+            if (added.insert(sc->first).second) {
+              Status st = types.addDescriptorSet(sc->second.data);
+              if (!st.isOk())
+                rep.problems.push_back(str("schema ", sc->first, " '", sc->second.name,
+                                           "': its descriptor set does not load: ", st.message()));
+            }
+            auto m = types.decode(sc->second.name, rec.data.data(), rec.data.size());
+            if (m) {
+              ++rep.decoded;
+            } else if (decodeFailures[rec.channelId]++ == 0) {  // the first per channel
+              rep.problems.push_back(str("offset ", sr.offset, ": a message on ", ch->second.topic,
+                                         " (seq ", rec.sequence, ") does not decode as ",
+                                         sc->second.name, ": ", m.status().message()));
+            }
+          }
+        },
+        sr.record);
+    if (rep.problems.size() > 1000) {
+      rep.problems.push_back("more than 1000 problems: stopped");
+      break;
+    }
+  }
+  for (const auto& [id, n] : decodeFailures)
+    if (n > 1)
+      rep.problems.push_back(str(n - 1, " more messages on channel ", id, " do not decode"));
+  // The summary against the data.
+  if (stats) {
+    if (stats->messageCount != rep.messages)
+      rep.problems.push_back(str("the summary's Statistics count ", stats->messageCount,
+                                 " messages; the data holds ", rep.messages));
+    for (const auto& [id, n] : stats->channelMessageCounts)
+      if (perChannel[id] != n)
+        rep.problems.push_back(str("the summary counts ", n, " messages on channel ", id,
+                                   "; the data holds ", perChannel[id]));
+  }
+  if (!chunkIndexes.empty() && chunkIndexes.size() != rep.chunks)
+    rep.problems.push_back(
+        str("the summary indexes ", chunkIndexes.size(), " chunks; the data holds ", rep.chunks));
+  rep.text =
+      str("path:        ", path, "\n", "records:     ", rep.records, " (", rep.chunks, " chunks)\n",
+          "messages:    ", rep.messages, ": ", rep.decoded, " decoded with their Protobuf schema, ",
+          rep.undecodable, " with another encoding (not decoded)\n",
+          "CRCs:        every chunk, data section, "
+          "summary and attachment CRC the file carries\n",
+          "summary:     ",
+          !afterDataEnd ? "none (no Data End)"
+          : stats       ? "checked against the data"
+                        : "no Statistics",
+          "\n", "end:         ", ended ? "footer and closing magic" : "cut short", "\n");
+  if (!ended && std::find_if(rep.problems.begin(), rep.problems.end(), [](const std::string& p) {
+                  return p.find("truncated") != std::string::npos;
+                }) == rep.problems.end())
+    rep.problems.push_back("the file ends without its footer");
+  for (const auto& p : rep.problems) rep.text += str("problem:     ", p, "\n");
+  rep.text += rep.problems.empty()
+                  ? "verdict:     sound\n"
+                  : str("verdict:     ", rep.problems.size(),
+                        " problem(s); 'modelcap bag recover' keeps what is sound\n");
+  return rep;
 }
 
 }  // namespace modelcap::bagtools

@@ -51,10 +51,10 @@ class FlushingSink : public bag::ByteSink {
 };
 
 struct RecordOptions {
-  std::string path;                                  // output file ("x.mcap")
+  std::string path;  // output file ("x.mcap")
   bag::Compression compression = bag::Compression::kZstd;
-  uint64_t chunkSize = 1ull << 20;                   // uncompressed bytes per chunk
-  uint64_t splitBytes = 0;                           // > 0: x_0.mcap, x_1.mcap, ... of this size
+  uint64_t chunkSize = 1ull << 20;  // uncompressed bytes per chunk
+  uint64_t splitBytes = 0;          // > 0: x_0.mcap, x_1.mcap, ... of this size
 };
 
 // One message as the graph delivered it.
@@ -157,6 +157,17 @@ struct ExportResult {
 Result<ExportResult> exportTopic(const std::string& path, const std::string& topic,
                                  const std::string& outDir);
 
+// `bag verify`: reads every record front to back, checks every CRC (chunks, data section,
+// summary, attachments), and decodes every message with its channel's schema (Protobuf; other
+// encodings are counted, not decoded), then checks the summary (when there is one) against
+// what the data holds: message counts per channel, chunk indexes. `problems` empty = sound.
+struct VerifyReport {
+  uint64_t records = 0, chunks = 0, messages = 0, decoded = 0, undecodable = 0;
+  std::vector<std::string> problems;  // each with its offset
+  std::string text;                   // what was checked, for people
+};
+Result<VerifyReport> verifyBag(const std::string& path);
+
 // Rewrites a damaged file and describes what was kept and dropped.
 Result<std::string> recoverBag(const std::string& in, const std::string& out,
                                bag::Compression compression = bag::Compression::kZstd);
@@ -248,13 +259,13 @@ struct PlayProgress {
 
 struct PlayOptions {
   std::string path;
-  std::set<std::string> topics;                   // recorded names; empty = all
-  double startS = 0;                              // offset from the bag's first message
-  double durationS = 0;                           // 0 = to the end
-  bool loop = false;                              // until the node stops
-  bool clock = false;                             // publish modelcap.msgs.Clock on /clock
-  std::map<std::string, std::string> remaps;      // recorded topic -> published topic
-  int waitSubscribersMs = 2000;                   // bounded wait for a subscriber per topic
+  std::set<std::string> topics;                       // recorded names; empty = all
+  double startS = 0;                                  // offset from the bag's first message
+  double durationS = 0;                               // 0 = to the end
+  bool loop = false;                                  // until the node stops
+  bool clock = false;                                 // publish modelcap.msgs.Clock on /clock
+  std::map<std::string, std::string> remaps;          // recorded topic -> published topic
+  int waitSubscribersMs = 2000;                       // bounded wait for a subscriber per topic
   std::function<void(const PlayProgress&)> progress;  // called after each message
 };
 
