@@ -34,6 +34,7 @@ struct RecordArgs {
   uint64_t chunkSize = 1ull << 20;
   uint64_t splitSize = 0;
   double flushInterval = 1.0;
+  double fsyncInterval = 0;
 };
 
 int bagRecord(const Globals& g, const RecordArgs& a) {
@@ -56,6 +57,7 @@ int bagRecord(const Globals& g, const RecordArgs& a) {
   ro.compression = *comp;
   ro.chunkSize = a.chunkSize;
   ro.splitBytes = a.splitSize;
+  ro.fsyncIntervalSec = a.fsyncInterval;
   auto rec = bagtools::BagRecorder::open(ro);
   if (!rec) return fail(str("cannot record to ", a.output, ": ", rec.status().message()));
 
@@ -232,6 +234,10 @@ void addBagCommand(CLI::App& app, Globals& g, Runner& run) {
       ->capture_default_str();
   r->add_option("--split-size", rec->splitSize,
                 "Start a new file (x_0.mcap, x_1.mcap, ...) after this many bytes (0: one file)");
+  r->add_option("--fsync-interval", rec->fsyncInterval,
+                "Seconds after which the written chunks are synced to storage (fdatasync), and "
+                "at the end; bounds what a power cut loses (0: the page cache decides)")
+      ->check(CLI::NonNegativeNumber);
   r->add_option("--flush-interval", rec->flushInterval,
                 "Seconds after which a partly filled chunk is written out anyway (0: only full "
                 "chunks); bounds what a killed recorder loses")

@@ -23,6 +23,7 @@ std::string tempPath(const std::string& name) {
   std::filesystem::create_directories(dir);
   return (dir / name).string();
 }
+
 }  // namespace
 
 TEST(BagCrc, MatchesKnownValueAndPortable) {
@@ -456,4 +457,42 @@ TEST(Bag, RecoverDropsWhatADamagedDataSectionHoldsOutsideChunksWithoutACopy) {
   EXPECT_GE(rr->untrustedDropped, 5u);
   EXPECT_EQ(rr->written.messages, 0u);
   EXPECT_EQ(outBytes.find("yyz"), std::string::npos);
+}
+
+// A sink that counts the syncs asked of it.
+namespace {
+class SyncCountingSink : public MemorySink {
+ public:
+  explicit SyncCountingSink(int* syncs) : syncs_(syncs) {}
+  Status sync() override {
+    ++*syncs_;
+    return flush();
+  }
+
+ private:
+  int* syncs_;
+};
+}  // namespace
+
+TEST(Bag, FsyncIntervalSyncsAfterChunksAndAtClose) {
+  for (double interval : {0.0, 1e-9}) {
+    int syncs = 0;
+    WriterOptions o;
+    o.chunkSize = 200;
+    o.fsyncIntervalSec = interval;
+    auto w = McapWriter::open(std::make_unique<SyncCountingSink>(&syncs), o);
+    ASSERT_TRUE(w.isOk()) << w.status().toString();
+    const uint16_t c = (*w)->addChannel("/x", 0, "json").value();
+    for (uint32_t i = 0; i < 20; ++i)
+      ASSERT_TRUE((*w)->write(c, i, i, i, std::string(50, 'a')).isOk());
+    ASSERT_TRUE((*w)->close().isOk());
+    if (interval == 0) {
+      EXPECT_EQ(syncs, 0);  // the page cache decides
+    } else {
+      EXPECT_GE(syncs, static_cast<int>((*w)->summary().chunks) + 1);  // every chunk, and close
+    }
+  }
+  WriterOptions bad;
+  bad.fsyncIntervalSec = -1;
+  EXPECT_FALSE(bad.validate().isOk());
 }

@@ -27,8 +27,8 @@ constexpr bool kMapLarge = true;
 // A private anonymous mapping of `size` (a multiple of kHuge) bytes at a kHuge boundary,
 // advised for huge pages, or nullptr.
 char* mapHuge(size_t size) {
-  void* raw = ::mmap(nullptr, size + kHuge, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS,
-                     -1, 0);
+  void* raw =
+      ::mmap(nullptr, size + kHuge, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
   if (raw == MAP_FAILED) return nullptr;
   const auto base = reinterpret_cast<uintptr_t>(raw);
   const uintptr_t aligned = (base + kHuge - 1) & ~uintptr_t{kHuge - 1};

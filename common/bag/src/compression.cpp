@@ -36,7 +36,8 @@ Status compress(std::string_view codec, int level, std::string_view in, ByteBuff
   if (codec == "zstd") {
     out.resizeForOverwrite(ZSTD_compressBound(in.size()));
     size_t n = ZSTD_compressCCtx(zstdCtx().c, out.data(), out.size(), in.data(), in.size(), level);
-    if (ZSTD_isError(n)) return internalError(str("zstd compression failed: ", ZSTD_getErrorName(n)));
+    if (ZSTD_isError(n))
+      return internalError(str("zstd compression failed: ", ZSTD_getErrorName(n)));
     out.resize(n);
     return Status::ok();
   }
@@ -47,7 +48,8 @@ Status compress(std::string_view codec, int level, std::string_view in, ByteBuff
     prefs.compressionLevel = level;
     out.resizeForOverwrite(LZ4F_compressFrameBound(in.size(), &prefs));
     size_t n = LZ4F_compressFrame(out.data(), out.size(), in.data(), in.size(), &prefs);
-    if (LZ4F_isError(n)) return internalError(str("lz4 compression failed: ", LZ4F_getErrorName(n)));
+    if (LZ4F_isError(n))
+      return internalError(str("lz4 compression failed: ", LZ4F_getErrorName(n)));
     out.resize(n);
     return Status::ok();
   }
@@ -67,8 +69,8 @@ Status decompress(std::string_view codec, std::string_view in, uint64_t uncompre
     unsigned long long declared = ZSTD_getFrameContentSize(in.data(), in.size());
     if (declared != ZSTD_CONTENTSIZE_UNKNOWN && declared != ZSTD_CONTENTSIZE_ERROR &&
         declared != uncompressedSize) {
-      return dataLoss(str(where, ": zstd frame holds ", declared, " bytes, chunk says ",
-                          uncompressedSize));
+      return dataLoss(
+          str(where, ": zstd frame holds ", declared, " bytes, chunk says ", uncompressedSize));
     }
     ZSTD_inBuffer ib{in.data(), in.size(), 0};
     size_t produced = 0;
@@ -91,8 +93,8 @@ Status decompress(std::string_view codec, std::string_view in, uint64_t uncompre
           ZSTD_outBuffer pb{&probe, 1, 0};
           size_t r2 = ZSTD_decompressStream(d, &pb, &ib);
           if (ZSTD_isError(r2) || pb.pos != 0 || r2 != 0) {
-            return dataLoss(str(where, ": zstd data is larger than the declared ",
-                                uncompressedSize, " bytes or damaged"));
+            return dataLoss(str(where, ": zstd data is larger than the declared ", uncompressedSize,
+                                " bytes or damaged"));
           }
           break;
         }
@@ -102,8 +104,8 @@ Status decompress(std::string_view codec, std::string_view in, uint64_t uncompre
       }
     }
     if (produced != uncompressedSize) {
-      return dataLoss(str(where, ": decompressed to ", produced, " bytes, chunk says ",
-                          uncompressedSize));
+      return dataLoss(
+          str(where, ": decompressed to ", produced, " bytes, chunk says ", uncompressedSize));
     }
     out.resize(produced);
     return Status::ok();
@@ -131,15 +133,16 @@ Status decompress(std::string_view codec, std::string_view in, uint64_t uncompre
         return dataLoss(str(where, ": lz4 decompression failed: ", LZ4F_getErrorName(r)));
       }
       if (probing && dstSize > 0) {
-        return dataLoss(str(where, ": lz4 data is larger than the declared ", uncompressedSize,
-                            " bytes"));
+        return dataLoss(
+            str(where, ": lz4 data is larger than the declared ", uncompressedSize, " bytes"));
       }
       if (!probing) produced += dstSize;
       consumed += srcSize;
       stalled = (srcSize == 0 && dstSize == 0) ? stalled + 1 : 0;
       if (stalled > 2) return dataLoss(str(where, ": lz4 data makes no progress (damaged)"));
       if (r == 0) {
-        if (consumed != in.size()) return dataLoss(str(where, ": trailing bytes after the lz4 frame"));
+        if (consumed != in.size())
+          return dataLoss(str(where, ": trailing bytes after the lz4 frame"));
         break;
       }
       if (produced == out.size() && produced < uncompressedSize) {
@@ -149,8 +152,8 @@ Status decompress(std::string_view codec, std::string_view in, uint64_t uncompre
       }
     }
     if (produced != uncompressedSize) {
-      return dataLoss(str(where, ": decompressed to ", produced, " bytes, chunk says ",
-                          uncompressedSize));
+      return dataLoss(
+          str(where, ": decompressed to ", produced, " bytes, chunk says ", uncompressedSize));
     }
     out.resize(produced);
     return Status::ok();

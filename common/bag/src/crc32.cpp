@@ -85,8 +85,7 @@ __attribute__((target("pclmul,sse4.1"))) uint32_t finishClmul(__m128i x0, __m128
   return rawPortable(r, p, n);
 }
 
-__attribute__((target("pclmul,sse4.1"))) uint32_t rawClmul(uint32_t c, const uint8_t* p,
-                                                           size_t n) {
+__attribute__((target("pclmul,sse4.1"))) uint32_t rawClmul(uint32_t c, const uint8_t* p, size_t n) {
   if (n < 128) return rawPortable(c, p, n);
   __m128i x0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
   __m128i x1 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16));

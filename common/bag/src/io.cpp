@@ -60,6 +60,13 @@ Status FileSink::flush() {
   return s;
 }
 
+Status FileSink::sync() {
+  MC_RETURN_IF_ERROR(flush());
+  if (fd_ >= 0 && ::fdatasync(fd_) != 0)
+    return internalError(str(path_, ": fdatasync: ", std::strerror(errno)));
+  return Status::ok();
+}
+
 Status FileSink::close() {
   if (fd_ < 0) return Status::ok();
   Status s = flush();
@@ -81,7 +88,9 @@ Result<std::unique_ptr<FileSource>> FileSource::open(const std::string& path) {
   return std::unique_ptr<FileSource>(new FileSource(fd, static_cast<uint64_t>(st.st_size), path));
 }
 
-FileSource::~FileSource() { ::close(fd_); }
+FileSource::~FileSource() {
+  ::close(fd_);
+}
 
 Status FileSource::read(uint64_t offset, size_t size, void* dst) const {
   if (offset > size_ || size > size_ - offset) {
@@ -93,7 +102,8 @@ Status FileSource::read(uint64_t offset, size_t size, void* dst) const {
     ssize_t r = ::pread(fd_, p, size, static_cast<off_t>(offset));
     if (r < 0) {
       if (errno == EINTR) continue;
-      return dataLoss(str("read of '", path_, "' at offset ", offset, " failed: ", std::strerror(errno)));
+      return dataLoss(
+          str("read of '", path_, "' at offset ", offset, " failed: ", std::strerror(errno)));
     }
     if (r == 0) return dataLoss(str("'", path_, "' shrank while reading at offset ", offset));
     p += r;

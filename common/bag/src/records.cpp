@@ -7,12 +7,11 @@
 namespace modelcap::bag {
 
 std::string opcodeName(uint8_t opcode) {
-  static const char* const kNames[] = {"Invalid(0x00)", "Header",      "Footer",
-                                       "Schema",        "Channel",     "Message",
-                                       "Chunk",         "MessageIndex", "ChunkIndex",
-                                       "Attachment",    "AttachmentIndex", "Statistics",
-                                       "Metadata",      "MetadataIndex", "SummaryOffset",
-                                       "DataEnd"};
+  static const char* const kNames[] = {
+      "Invalid(0x00)", "Header",        "Footer",          "Schema",
+      "Channel",       "Message",       "Chunk",           "MessageIndex",
+      "ChunkIndex",    "Attachment",    "AttachmentIndex", "Statistics",
+      "Metadata",      "MetadataIndex", "SummaryOffset",   "DataEnd"};
   if (opcode <= 0x0F) return kNames[opcode];
   char buf[32];
   std::snprintf(buf, sizeof buf, "Unknown(0x%02x)", opcode);
@@ -250,7 +249,8 @@ class Cursor {
     return v;
   }
   void fail(const std::string& what) {
-    if (!failed()) error_ = dataLoss(str(opcodeName(opcode_), " record at offset ", offset_, ": ", what));
+    if (!failed())
+      error_ = dataLoss(str(opcodeName(opcode_), " record at offset ", offset_, ": ", what));
   }
   StringMap stringMap(const char* f) {
     StringMap m;
@@ -296,7 +296,9 @@ class Cursor {
 
 }  // namespace
 
-uint8_t opcodeOf(const Record& record) { return std::visit(OpcodeOf{}, record); }
+uint8_t opcodeOf(const Record& record) {
+  return std::visit(OpcodeOf{}, record);
+}
 
 void appendRecordPrefix(std::string& out, uint8_t opcode, uint64_t contentLength) {
   out.push_back(static_cast<char>(opcode));
@@ -396,8 +398,8 @@ Result<Record> parseRecord(uint8_t opcode, std::string_view content, uint64_t fi
     }
     case 0x06: {
       const ChunkRef k = readChunk(c);
-      rec = Chunk{k.messageStartTime, k.messageEndTime, k.uncompressedSize, k.uncompressedCrc,
-                  std::string(k.compression), std::string(k.records)};
+      rec = Chunk{k.messageStartTime, k.messageEndTime,           k.uncompressedSize,
+                  k.uncompressedCrc,  std::string(k.compression), std::string(k.records)};
       break;
     }
     case 0x07: {

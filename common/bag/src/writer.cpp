@@ -30,6 +30,8 @@ Result<Compression> parseCompression(std::string_view name) {
 
 Status WriterOptions::validate() const {
   if (chunkSize == 0) return invalidArgument("chunkSize must be > 0");
+  if (!(fsyncIntervalSec >= 0))
+    return invalidArgument(str("fsync interval ", fsyncIntervalSec, " s must be >= 0"));
   if (compression == Compression::kZstd && (compressionLevel < -7 || compressionLevel > 22)) {
     return invalidArgument(str("zstd level ", compressionLevel, " is outside -7..22"));
   }
@@ -55,8 +57,8 @@ std::string splitPath(const std::string& base, int index) {
 
 constexpr size_t kMessageHeader = kRecordPrefixSize + 2 + 4 + 8 + 8;
 
-void appendMessageHeader(std::string& out, uint16_t channelId, uint32_t sequence,
-                         uint64_t logTime, uint64_t publishTime, uint64_t dataSize) {
+void appendMessageHeader(std::string& out, uint16_t channelId, uint32_t sequence, uint64_t logTime,
+                         uint64_t publishTime, uint64_t dataSize) {
   appendRecordPrefix(out, 0x05, 22 + dataSize);
   putU16(out, channelId);
   putU32(out, sequence);
@@ -66,7 +68,8 @@ void appendMessageHeader(std::string& out, uint16_t channelId, uint32_t sequence
 
 }  // namespace
 
-Result<std::unique_ptr<McapWriter>> McapWriter::open(const std::string& path, WriterOptions options) {
+Result<std::unique_ptr<McapWriter>> McapWriter::open(const std::string& path,
+                                                     WriterOptions options) {
   MC_RETURN_IF_ERROR(options.validate());
   std::unique_ptr<ByteSink> sink;
   if (options.splitBytes > 0 && !options.openSplit) {
@@ -82,8 +85,10 @@ Result<std::unique_ptr<McapWriter>> McapWriter::open(const std::string& path, Wr
   }
   auto w = open(std::move(sink), std::move(options));
   if (!w) return w.status();
-  if (w.value()->options_.splitBytes == 0) w.value()->files_ = {path};
-  else w.value()->files_ = {splitPath(path, 0)};
+  if (w.value()->options_.splitBytes == 0)
+    w.value()->files_ = {path};
+  else
+    w.value()->files_ = {splitPath(path, 0)};
   w.value()->basePath_ = path;
   return w;
 }
@@ -173,7 +178,8 @@ Result<uint16_t> McapWriter::addChannel(std::string_view topic, uint16_t schemaI
   if (schemaId > schemas_.size()) return invalidArgument(str("unknown schema id ", schemaId));
   for (const auto& c : channels_) {
     if (c.topic == topic) {
-      if (c.schemaId == schemaId && c.messageEncoding == messageEncoding && c.metadata == metadata) {
+      if (c.schemaId == schemaId && c.messageEncoding == messageEncoding &&
+          c.metadata == metadata) {
         return c.id;
       }
       return invalidArgument(str("topic '", topic, "' already has a different channel"));
@@ -229,7 +235,8 @@ Status McapWriter::write(uint16_t channelId, uint32_t sequence, uint64_t logTime
     auto s = options_.openSplit(fileIndex_);
     if (!s) return failed_ = s.status();
     sink_ = std::move(s).value();
-    files_.push_back(basePath_.empty() ? str("sink#", fileIndex_) : splitPath(basePath_, fileIndex_));
+    files_.push_back(basePath_.empty() ? str("sink#", fileIndex_)
+                                       : splitPath(basePath_, fileIndex_));
     MC_RETURN_IF_ERROR(startFile());
   }
   if (options_.compression == Compression::kNone && bytes.size() >= options_.chunkSize) {
@@ -343,7 +350,15 @@ Status McapWriter::closeChunk() {
   chunkHasMessages_ = false;
   ++stats_.chunkCount;
   ++current_.chunks;
-  if (chunkRecords_.capacity() > 4 * options_.chunkSize + (16u << 20)) chunkRecords_.shrink_to_fit();
+  if (chunkRecords_.capacity() > 4 * options_.chunkSize + (16u << 20))
+    chunkRecords_.shrink_to_fit();
+  if (options_.fsyncIntervalSec > 0) {
+    const auto now = std::chrono::steady_clock::now();
+    if (std::chrono::duration<double>(now - lastSync_).count() >= options_.fsyncIntervalSec) {
+      lastSync_ = now;
+      if (Status s = sink_->sync(); !s.isOk()) return failed_ = s;
+    }
+  }
   return Status::ok();
 }
 
@@ -355,11 +370,12 @@ Status McapWriter::addAttachment(const Attachment& attachment) {
   appendRecord(rec, a);
   if (options_.crcs) {
     // The CRC covers every field before it: the content minus its own 4 bytes.
-    uint32_t crc = crc32(std::string_view(rec).substr(kRecordPrefixSize, rec.size() - kRecordPrefixSize - 4));
+    uint32_t crc =
+        crc32(std::string_view(rec).substr(kRecordPrefixSize, rec.size() - kRecordPrefixSize - 4));
     for (int i = 0; i < 4; ++i) rec[rec.size() - 4 + i] = static_cast<char>(crc >> (8 * i));
   }
-  AttachmentIndex ai{position_, rec.size(), a.logTime, a.createTime, a.data.size(), a.name,
-                     a.mediaType};
+  AttachmentIndex ai{position_,     rec.size(), a.logTime,  a.createTime,
+                     a.data.size(), a.name,     a.mediaType};
   MC_RETURN_IF_ERROR(emit(rec));
   attachmentIndexes_.push_back(std::move(ai));
   ++stats_.attachmentCount;
@@ -401,12 +417,22 @@ Status McapWriter::finishFile() {
       offsets.push_back({opcode, summaryStart + begin, summary.size() - begin});
     }
   };
-  group(0x03, [&] { for (const auto& s : schemas_) appendRecord(summary, s); });
-  group(0x04, [&] { for (const auto& c : channels_) appendRecord(summary, c); });
+  group(0x03, [&] {
+    for (const auto& s : schemas_) appendRecord(summary, s);
+  });
+  group(0x04, [&] {
+    for (const auto& c : channels_) appendRecord(summary, c);
+  });
   group(0x0B, [&] { appendRecord(summary, stats_); });
-  group(0x08, [&] { for (const auto& c : chunkIndexes_) appendRecord(summary, c); });
-  group(0x0A, [&] { for (const auto& a : attachmentIndexes_) appendRecord(summary, a); });
-  group(0x0D, [&] { for (const auto& m : metadataIndexes_) appendRecord(summary, m); });
+  group(0x08, [&] {
+    for (const auto& c : chunkIndexes_) appendRecord(summary, c);
+  });
+  group(0x0A, [&] {
+    for (const auto& a : attachmentIndexes_) appendRecord(summary, a);
+  });
+  group(0x0D, [&] {
+    for (const auto& m : metadataIndexes_) appendRecord(summary, m);
+  });
   const uint64_t summaryOffsetStart = summaryStart + summary.size();
   for (const auto& o : offsets) appendRecord(summary, o);
   appendRecordPrefix(summary, 0x02, 20);
@@ -418,6 +444,9 @@ Status McapWriter::finishFile() {
   current_.schemas = schemas_.size();
   current_.channels = channels_.size();
   current_.bytes = position_;
+  if (options_.fsyncIntervalSec > 0) {
+    if (Status s = sink_->sync(); !s.isOk()) return failed_ = s;
+  }
   Status s = sink_->close();
   if (!s.isOk()) failed_ = s;
   return s;

@@ -42,7 +42,8 @@ std::string splitPath(const std::string& base, int index) {
 std::optional<int64_t> headerStampNs(const pb::Message& message) {
   const pb::Descriptor* d = message.GetDescriptor();
   const pb::FieldDescriptor* header = d->FindFieldByName("header");
-  if (!header || header->is_repeated() || header->cpp_type() != pb::FieldDescriptor::CPPTYPE_MESSAGE)
+  if (!header || header->is_repeated() ||
+      header->cpp_type() != pb::FieldDescriptor::CPPTYPE_MESSAGE)
     return std::nullopt;
   const pb::FieldDescriptor* stamp = header->message_type()->FindFieldByName("stamp_ns");
   if (!stamp || stamp->is_repeated() || stamp->cpp_type() != pb::FieldDescriptor::CPPTYPE_INT64)
@@ -58,6 +59,7 @@ Result<std::unique_ptr<BagRecorder>> BagRecorder::open(const RecordOptions& opti
   bag::WriterOptions wo;
   wo.compression = options.compression;
   wo.chunkSize = options.chunkSize;
+  wo.fsyncIntervalSec = options.fsyncIntervalSec;
   wo.splitBytes = options.splitBytes;
   wo.library = "modelcap bag record";
   Status valid = wo.validate();

@@ -17,6 +17,8 @@ class ByteSink {
   virtual ~ByteSink() = default;
   virtual Status write(const void* data, size_t size) = 0;
   virtual Status flush() = 0;
+  // Flushes and asks the storage to keep what was written (a file: fdatasync).
+  virtual Status sync() { return flush(); }
   virtual Status close() = 0;
 };
 
@@ -28,6 +30,7 @@ class FileSink : public ByteSink {
   ~FileSink() override;
   Status write(const void* data, size_t size) override;
   Status flush() override;
+  Status sync() override;
   Status close() override;
 
  private:
@@ -74,7 +77,8 @@ class FileSource : public ByteSource {
   Status read(uint64_t offset, size_t size, void* dst) const override;
 
  private:
-  FileSource(int fd, uint64_t size, std::string path) : fd_(fd), size_(size), path_(std::move(path)) {}
+  FileSource(int fd, uint64_t size, std::string path)
+      : fd_(fd), size_(size), path_(std::move(path)) {}
   int fd_;
   uint64_t size_;
   std::string path_;

@@ -54,9 +54,9 @@ struct Footer {
   uint32_t summaryCrc = 0;          // CRC of summary start .. footer's summaryOffsetStart, 0 = none
 };
 struct Schema {
-  uint16_t id = 0;        // never 0
-  std::string name;       // e.g. the full Protobuf type name "modelcap.msgs.Image"
-  std::string encoding;   // "protobuf" (data = serialized FileDescriptorSet), "" = none
+  uint16_t id = 0;       // never 0
+  std::string name;      // e.g. the full Protobuf type name "modelcap.msgs.Image"
+  std::string encoding;  // "protobuf" (data = serialized FileDescriptorSet), "" = none
   std::string data;
 };
 struct Channel {
@@ -88,8 +88,8 @@ struct MessageIndex {
 struct ChunkIndex {
   uint64_t messageStartTime = 0;
   uint64_t messageEndTime = 0;
-  uint64_t chunkStartOffset = 0;  // file offset of the Chunk record
-  uint64_t chunkLength = 0;       // whole record, prefix included
+  uint64_t chunkStartOffset = 0;                     // file offset of the Chunk record
+  uint64_t chunkLength = 0;                          // whole record, prefix included
   std::map<uint16_t, uint64_t> messageIndexOffsets;  // channel -> file offset of its index
   uint64_t messageIndexLength = 0;
   std::string compression;

@@ -9,6 +9,7 @@
 // earlier chunk complete and readable by StreamReader and recoverable by recover().
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -31,14 +32,18 @@ const char* compressionName(Compression c);
 Result<Compression> parseCompression(std::string_view name);
 
 struct WriterOptions {
-  std::string profile;                  // MCAP Header profile; "" for the Protobuf profile
+  std::string profile;  // MCAP Header profile; "" for the Protobuf profile
   std::string library = "modelcap-bag 0.1";
   Compression compression = Compression::kZstd;
-  int compressionLevel = 1;             // zstd level (1 = fast) or lz4 level (0 = fast)
+  int compressionLevel = 1;  // zstd level (1 = fast) or lz4 level (0 = fast)
   // A chunk is closed once its uncompressed records reach this many bytes (default 4 MiB,
   // ~ 1/6 s of one 1080p camera). A message larger than this gets a chunk of its own.
   uint64_t chunkSize = 4ull << 20;
   bool crcs = true;  // chunk CRCs, data-section CRC and summary CRC (0 = none when false)
+  // > 0: after a chunk is written, the file is synced to storage (fdatasync) when this many
+  // seconds have passed since the last sync, and at close: a power cut loses at most about
+  // this much. 0: never (the page cache decides when the bytes reach the disk).
+  double fsyncIntervalSec = 0;
   // Split: when > 0, a new file is started at the first chunk boundary after a file holds
   // this many bytes. Each file is a complete MCAP file with every schema and channel.
   uint64_t splitBytes = 0;
@@ -76,7 +81,8 @@ class McapWriter {
   // Registers a schema; returns its id (1, 2, ...). Adding the same (name, encoding, data)
   // again returns the existing id. Protobuf profile: encoding "protobuf", name = full type
   // name, data = serialized google.protobuf.FileDescriptorSet.
-  Result<uint16_t> addSchema(std::string_view name, std::string_view encoding, std::string_view data);
+  Result<uint16_t> addSchema(std::string_view name, std::string_view encoding,
+                             std::string_view data);
   // Registers a channel (one per topic); schemaId 0 = schemaless. Returns its id (1, 2, ...).
   Result<uint16_t> addChannel(std::string_view topic, uint16_t schemaId,
                               std::string_view messageEncoding, const StringMap& metadata = {});
@@ -117,6 +123,7 @@ class McapWriter {
   WriterOptions options_;
   std::string basePath_;
   std::unique_ptr<ByteSink> sink_;
+  std::chrono::steady_clock::time_point lastSync_ = std::chrono::steady_clock::now();
   int fileIndex_ = 0;
   bool closed_ = false;
   Status failed_;  // sticky: after a sink error every call returns it

@@ -55,6 +55,7 @@ struct RecordOptions {
   bag::Compression compression = bag::Compression::kZstd;
   uint64_t chunkSize = 1ull << 20;  // uncompressed bytes per chunk
   uint64_t splitBytes = 0;          // > 0: x_0.mcap, x_1.mcap, ... of this size
+  double fsyncIntervalSec = 0;      // > 0: the file synced to storage this often (WriterOptions)
 };
 
 // One message as the graph delivered it.
