@@ -281,7 +281,10 @@ TEST(BagTools, DamagedFilesFailWithAnOffset) {
   writeAll(dir / "junk.mcap", std::string(100, 'x'));
   info = describeBag((dir / "junk.mcap").string());
   ASSERT_FALSE(info.isOk());
-  EXPECT_NE(info.status().message().find("offset"), std::string::npos) << info.status().message();
+  EXPECT_NE(info.status().message().find("not an MCAP file"), std::string::npos)
+      << info.status().message();
+  EXPECT_EQ(info.status().message().find("recover"), std::string::npos)  // it cannot help
+      << info.status().message();
   // Empty.
   writeAll(dir / "empty.mcap", "");
   EXPECT_FALSE(describeBag((dir / "empty.mcap").string()).isOk());

@@ -234,7 +234,7 @@ TEST(TrackerLogic, ASilhouetteThatDoesNotDecodeIsLeftOut) {
 TEST(TrackerParams, BadValuesAreRefused) {
   EXPECT_TRUE(testing::paramsRefused(declareTrackerParams, {"pending_sets=0"}, "pending_sets"));
   EXPECT_TRUE(testing::paramsRefused(declareTrackerParams, {"views=front,front"}, "given twice"));
-  EXPECT_TRUE(testing::paramsRefused(declareTrackerParams, {"views=,"}, "empty item"));
+  EXPECT_TRUE(testing::paramsRefused(declareTrackerParams, {"views=,"}, "no views"));
   EXPECT_TRUE(testing::paramsRefused(declareTrackerParams, {"views=[]"}, "no views"));
   EXPECT_TRUE(testing::paramsRefused(declareTrackerParams, {"dofs=42"}, "give paper21 or full"));
   EXPECT_TRUE(testing::paramsRefused(declareTrackerParams, {"max_iterations=0"}, "maxIterations"));

@@ -401,19 +401,34 @@ Status McapReader::load() {
   // The summary's Schema, Channel and Statistics records are optional: without every channel
   // the chunks refer to (and every schema those name), or without the counts, the summary
   // cannot serve the reads, and the data section is read instead.
-  bool complete = hasStats_;
+  bool channelsKnown = true;
   auto known = [&](uint16_t id) {
     auto c = channels_.find(id);
     return c != channels_.end() && (c->second.schemaId == 0 || schemas_.count(c->second.schemaId));
   };
   for (const auto& c : chunks_)
-    for (const auto& [id, offset] : c.messageIndexOffsets) complete = complete && known(id);
-  for (const auto& [id, n] : stats_.channelMessageCounts) complete = complete && known(id);
-  if (stats_.messageCount > 0 && channels_.empty()) complete = false;
-  if (!complete) {
-    scanReason_ = hasStats_ ? "the summary does not repeat every channel and schema"
-                            : "the summary has no Statistics record";
-    return scan();
+    for (const auto& [id, offset] : c.messageIndexOffsets)
+      channelsKnown = channelsKnown && known(id);
+  for (const auto& [id, n] : stats_.channelMessageCounts)
+    channelsKnown = channelsKnown && known(id);
+  if (stats_.messageCount > 0 && channels_.empty()) channelsKnown = false;
+  if (!channelsKnown || !hasStats_) {
+    scanReason_ = !channelsKnown ? "the summary does not repeat every channel and schema"
+                                 : "the summary has no Statistics record";
+    Status s = scan();
+    if (s.isOk() || !channelsKnown) return s;
+    // The data section is damaged somewhere, but the summary can serve the reads (only its
+    // counts are missing): read through it, as without the scan, the damage found where it is.
+    schemas_.clear();
+    channels_.clear();
+    chunks_.clear();
+    attachments_.clear();
+    metadata_.clear();
+    loose_.clear();
+    stats_ = Statistics{};
+    hasStats_ = false;
+    scanReason_.clear();
+    MC_RETURN_IF_ERROR(loadSummary(footer, footerOffset));
   }
   indexed_ = true;
   return Status::ok();

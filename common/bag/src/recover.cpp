@@ -48,10 +48,15 @@ Result<RecoverResult> recover(const ByteSource& in, std::unique_ptr<ByteSink> ou
     for (;;) {
       auto r = scan.next(rec);
       if (!r) {
-        if (r.status().message().find("data section CRC mismatch") != std::string::npos) {
+        const std::string& m = r.status().message();
+        const bool dataEndFailed = m.find("data section CRC mismatch") != std::string::npos;
+        // Anything skipped outside a chunk (a chunk has its own CRC) leaves the data section's
+        // own check failed or unmade: its loose records cannot be trusted.
+        // (A file that is cut short is not damaged before the cut: only skipped records count.)
+        if (dataEndFailed ||
+            (scan.canContinue() && !afterEnd && m.find("Chunk record") == std::string::npos))
           dataSectionDamaged = true;
-          afterEnd = true;
-        }
+        if (dataEndFailed) afterEnd = true;
         if (scan.canContinue()) continue;
         break;
       }
@@ -78,8 +83,33 @@ Result<RecoverResult> recover(const ByteSource& in, std::unique_ptr<ByteSink> ou
 
   std::map<uint16_t, uint16_t> schemaIds;  // input id -> output id
   std::map<uint16_t, uint16_t> channelIds;
+  // A channel (and its schema) the data section lost but the summary holds intact: taken from
+  // the summary, so its messages (checked by their chunk's CRC) are kept.
+  auto adoptFromSummary = [&](uint16_t channelId) {
+    auto ch = summaryChannels.find(channelId);
+    if (ch == summaryChannels.end() || !writer) return;
+    uint16_t schema = 0;
+    if (ch->second.schemaId != 0) {
+      auto known = schemaIds.find(ch->second.schemaId);
+      if (known == schemaIds.end()) {
+        auto sc = summarySchemas.find(ch->second.schemaId);
+        if (sc == summarySchemas.end()) return;
+        auto id = writer->addSchema(sc->second.name, sc->second.encoding, sc->second.data);
+        if (!id) return;
+        known = schemaIds.emplace(sc->first, *id).first;
+      }
+      schema = known->second;
+    }
+    auto id = writer->addChannel(ch->second.topic, schema, ch->second.messageEncoding,
+                                 ch->second.metadata);
+    if (!id) return;
+    channelIds[channelId] = *id;
+    ++result.fromSummary;
+    result.notes.push_back(str("channel ", channelId, " '", ch->second.topic,
+                               "': no readable copy in the data section; the summary's was used"));
+  };
   uint64_t untrustedMessages = 0;
-  bool dataEnded = false;
+  bool dataEnded = false, skippedDamage = false;
   for (;;) {
     auto r = reader.next(sr);
     if (!r) {
@@ -87,6 +117,7 @@ Result<RecoverResult> recover(const ByteSource& in, std::unique_ptr<ByteSink> ou
         return r.status();  // not MCAP at all
       }
       if (reader.canContinue()) {
+        skippedDamage = true;
         if (r.status().message().find("Chunk record") != std::string::npos && !sr.inChunk) {
           ++result.chunksDropped;
           result.notes.push_back(str("a chunk dropped: ", r.status().message()));
@@ -100,7 +131,7 @@ Result<RecoverResult> recover(const ByteSource& in, std::unique_ptr<ByteSink> ou
       break;
     }
     if (!*r) {
-      result.complete = !dataSectionDamaged && result.chunksDropped == 0;
+      result.complete = !dataSectionDamaged && !skippedDamage && result.chunksDropped == 0;
       break;
     }
     if (dataEnded) continue;
@@ -162,7 +193,13 @@ Result<RecoverResult> recover(const ByteSource& in, std::unique_ptr<ByteSink> ou
               uint16_t schema = 0;
               if (use->schemaId != 0) {
                 auto it = schemaIds.find(use->schemaId);
-                if (it == schemaIds.end()) return;  // schema never seen: channel unusable
+                if (it == schemaIds.end()) {  // schema never seen (or dropped): unusable
+                  result.notes.push_back(str("channel ", rec.id, " '", use->topic,
+                                             "' dropped: its schema ", use->schemaId,
+                                             " is not available"));
+                  ++result.untrustedDropped;
+                  return;
+                }
                 schema = it->second;
               }
               auto id = writer->addChannel(use->topic, schema, use->messageEncoding, use->metadata);
@@ -173,6 +210,7 @@ Result<RecoverResult> recover(const ByteSource& in, std::unique_ptr<ByteSink> ou
                 ++untrustedMessages;
                 return;
               }
+              if (!channelIds.count(rec.channelId)) adoptFromSummary(rec.channelId);
               auto it = channelIds.find(rec.channelId);
               if (it == channelIds.end()) {
                 ++result.messagesDropped;

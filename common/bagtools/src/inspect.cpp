@@ -409,7 +409,10 @@ Result<std::string> recoverBag(const std::string& in, const std::string& out,
   s += str("input:    ", in, " (", r->inputBytes, " bytes, ", r->goodBytes, " readable",
            r->complete ? ", complete, every check passed" : "", ")\n");
   if (!r->complete)
-    s += str("stopped:  ", r->stopReason.empty() ? "end of data" : r->stopReason, "\n");
+    s += str("stopped:  ",
+             r->stopReason.empty() ? "at the end, with damage on the way (see the notes)"
+                                   : r->stopReason,
+             "\n");
   s +=
       str("kept:     ", r->chunksKept, " chunks, ", r->looseMessages, " messages outside chunks\n");
   s += str("dropped:  ", r->chunksDropped, " damaged chunks, ", r->messagesDropped,
@@ -449,10 +452,14 @@ Result<VerifyReport> verifyBag(const std::string& path) {
   DynamicTypes types;
   std::set<uint16_t> added;
   std::map<uint16_t, uint64_t> decodeFailures;  // per channel
+  bool footerSeen = false;                      // a footer that failed a check is still there
   for (;;) {
     auto r = reader.next(sr);
     if (!r) {
       rep.problems.push_back(r.status().message());
+      if (r.status().message().find("Footer record") != std::string::npos ||
+          r.status().message().find("closing magic") != std::string::npos)
+        footerSeen = true;
       if (r.status().message().find("data section CRC mismatch") != std::string::npos)
         afterDataEnd = true;  // that Data End is not yielded: what follows is the summary
       if (reader.canContinue()) continue;
@@ -540,10 +547,15 @@ Result<VerifyReport> verifyBag(const std::string& path) {
           !afterDataEnd ? "none (no Data End)"
           : stats       ? "checked against the data"
                         : "no Statistics",
-          "\n", "end:         ", ended ? "footer and closing magic" : "cut short", "\n");
-  if (!ended && std::find_if(rep.problems.begin(), rep.problems.end(), [](const std::string& p) {
-                  return p.find("truncated") != std::string::npos;
-                }) == rep.problems.end())
+          "\n", "end:         ",
+          ended        ? "footer and closing magic"
+          : footerSeen ? "a footer that failed its checks"
+                       : "cut short",
+          "\n");
+  if (!ended && !footerSeen &&
+      std::find_if(rep.problems.begin(), rep.problems.end(), [](const std::string& p) {
+        return p.find("truncated") != std::string::npos;
+      }) == rep.problems.end())
     rep.problems.push_back("the file ends without its footer");
   for (const auto& p : rep.problems) rep.text += str("problem:     ", p, "\n");
   rep.text += rep.problems.empty()

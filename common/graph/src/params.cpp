@@ -83,8 +83,7 @@ Result<ParamValue> parseParamAs(const ParamValue& like, const std::string& raw) 
         if (trim(body).empty()) return ParamValue{items};
         for (const auto& part : split(body, ',')) {
           const std::string item = trim(part);
-          if (item.empty())
-            return invalidArgument(str("'", text, "' has an empty item (give a,b or [a, b])"));
+          if (item.empty()) continue;  // "a,b," as before lists were typed
           if (item.find_first_of("[]") != std::string::npos)
             return invalidArgument(str("'", item, "' in '", text, "': lists do not nest"));
           items.push_back(item);

@@ -638,6 +638,10 @@ Status Loader::readNode(const FileCtx& f, const YAML::Node& n, const Scope& scop
                        "parameters are scalars or flat lists");
           auto s = subst(f, item, item.Scalar());
           if (!s) return s.status();
+          if (s->find(',') != std::string::npos)
+            return err(f, item.Mark(),
+                       str("parameter '", key, "': the list item '", *s, "' holds a comma"),
+                       "a node reads lists as comma-separated: give each value as its own item");
           items.push_back(*s);
         }
         text = "[" + join(items, ",") + "]";

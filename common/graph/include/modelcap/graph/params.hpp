@@ -14,7 +14,7 @@
 namespace modelcap {
 
 // A list parameter's value is written "[a, b]" or "a,b" (a launch file's YAML list arrives as
-// the first); string-list items are trimmed, and may not be empty.
+// the first); string-list items are trimmed, empty ones skipped.
 using ParamValue =
     std::variant<bool, int64_t, double, std::string, std::vector<double>, std::vector<std::string>>;
 
