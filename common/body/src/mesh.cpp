@@ -296,7 +296,7 @@ TriMesh weldUvSeams(const TriMesh& mesh) {
     const Eigen::Vector3i& tri = mesh.triangles[t];
     out.triangles.emplace_back(to[static_cast<size_t>(tri[0])], to[static_cast<size_t>(tri[1])],
                                to[static_cast<size_t>(tri[2])]);
-    if (!mesh.cornerUvs.empty()) {
+    if (mesh.cornerUvs.size() == mesh.triangles.size()) {
       out.cornerUvs.push_back(mesh.cornerUvs[t]);
     } else if (hasUv) {
       out.cornerUvs.push_back({mesh.uvs[static_cast<size_t>(tri[0])],
