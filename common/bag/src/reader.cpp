@@ -419,13 +419,7 @@ Status McapReader::load() {
     if (s.isOk() || !channelsKnown) return s;
     // The data section is damaged somewhere, but the summary can serve the reads (only its
     // counts are missing): read through it, as without the scan, the damage found where it is.
-    schemas_.clear();
-    channels_.clear();
-    chunks_.clear();
-    attachments_.clear();
-    metadata_.clear();
-    loose_.clear();
-    stats_ = Statistics{};
+    clearIndex();
     hasStats_ = false;
     scanReason_.clear();
     MC_RETURN_IF_ERROR(loadSummary(footer, footerOffset));
@@ -506,7 +500,7 @@ Status McapReader::loadSummary(const Footer& footer, uint64_t footerOffset) {
   return Status::ok();
 }
 
-Status McapReader::scan() {
+void McapReader::clearIndex() {
   schemas_.clear();
   channels_.clear();
   chunks_.clear();
@@ -514,6 +508,10 @@ Status McapReader::scan() {
   metadata_.clear();
   loose_.clear();
   stats_ = Statistics{};
+}
+
+Status McapReader::scan() {
+  clearIndex();
   hasStats_ = true;
   StreamReader reader(*src_);
   StreamRecord sr;

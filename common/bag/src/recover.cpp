@@ -7,6 +7,15 @@
 
 namespace modelcap::bag {
 
+namespace {
+const std::string& nameOf(const Schema& s) {
+  return s.name;
+}
+const std::string& nameOf(const Channel& c) {
+  return c.topic;
+}
+}  // namespace
+
 Result<RecoverResult> recover(const std::string& inPath, const std::string& outPath,
                               const RecoverOptions& options) {
   if (inPath == outPath) return invalidArgument("recover: input and output must differ");
@@ -80,6 +89,29 @@ Result<RecoverResult> recover(const ByteSource& in, std::unique_ptr<ByteSink> ou
     }
   }
   auto untrusted = [&](const StreamRecord& r) { return dataSectionDamaged && !r.inChunk; };
+  // The copy of a schema or channel to write: the summary's intact one when it has one (noted
+  // when the data section's differs), else the data section's own, or none (dropped, noted)
+  // when that cannot be trusted.
+  auto trustedCopy = [&](const auto& rec, const auto& summary, const StreamRecord& where,
+                         const char* kind) -> const std::decay_t<decltype(rec)>* {
+    if (auto it = summary.find(rec.id); it != summary.end()) {
+      if (!(it->second == rec)) {
+        result.notes.push_back(str(kind, " ", rec.id, " '", nameOf(it->second),
+                                   "': the data section's copy differs from the summary's "
+                                   "intact one, which was kept"));
+        ++result.fromSummary;
+      }
+      return &it->second;
+    }
+    if (untrusted(where)) {
+      result.notes.push_back(str(kind, " ", rec.id, " '", nameOf(rec),
+                                 "' dropped: outside chunks in a damaged data section, no copy "
+                                 "in the summary"));
+      ++result.untrustedDropped;
+      return nullptr;
+    }
+    return &rec;
+  };
 
   std::map<uint16_t, uint16_t> schemaIds;  // input id -> output id
   std::map<uint16_t, uint16_t> channelIds;
@@ -146,24 +178,8 @@ Result<RecoverResult> recover(const ByteSource& in, std::unique_ptr<ByteSink> ou
             if (!s.isOk()) return;
             if constexpr (std::is_same_v<T, Schema>) {
               if (rec.id == 0 || schemaIds.count(rec.id)) return;
-              const Schema* use = &rec;
-              if (auto it = summarySchemas.find(rec.id); it != summarySchemas.end()) {
-                const Schema& good = it->second;
-                if (good.name != rec.name || good.encoding != rec.encoding ||
-                    good.data != rec.data) {
-                  result.notes.push_back(str("schema ", rec.id, " '", good.name,
-                                             "': the data section's copy differs from the "
-                                             "summary's intact one, which was kept"));
-                  ++result.fromSummary;
-                }
-                use = &good;
-              } else if (untrusted(sr)) {
-                result.notes.push_back(str("schema ", rec.id, " '", rec.name,
-                                           "' dropped: outside chunks in a damaged data "
-                                           "section, no copy in the summary"));
-                ++result.untrustedDropped;
-                return;
-              }
+              const Schema* use = trustedCopy(rec, summarySchemas, sr, "schema");
+              if (!use) return;
               auto id = writer->addSchema(use->name, use->encoding, use->data);
               if (!id) {
                 s = id.status();
@@ -172,24 +188,8 @@ Result<RecoverResult> recover(const ByteSource& in, std::unique_ptr<ByteSink> ou
               schemaIds[rec.id] = *id;
             } else if constexpr (std::is_same_v<T, Channel>) {
               if (channelIds.count(rec.id)) return;
-              const Channel* use = &rec;
-              if (auto it = summaryChannels.find(rec.id); it != summaryChannels.end()) {
-                const Channel& good = it->second;
-                if (good.topic != rec.topic || good.schemaId != rec.schemaId ||
-                    good.messageEncoding != rec.messageEncoding || good.metadata != rec.metadata) {
-                  result.notes.push_back(str("channel ", rec.id, " '", good.topic,
-                                             "': the data section's copy differs from the "
-                                             "summary's intact one, which was kept"));
-                  ++result.fromSummary;
-                }
-                use = &good;
-              } else if (untrusted(sr)) {
-                result.notes.push_back(str("channel ", rec.id, " '", rec.topic,
-                                           "' dropped: outside chunks in a damaged data "
-                                           "section, no copy in the summary"));
-                ++result.untrustedDropped;
-                return;
-              }
+              const Channel* use = trustedCopy(rec, summaryChannels, sr, "channel");
+              if (!use) return;
               uint16_t schema = 0;
               if (use->schemaId != 0) {
                 auto it = schemaIds.find(use->schemaId);

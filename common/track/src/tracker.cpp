@@ -501,16 +501,20 @@ TrackResult Tracker::track(const std::vector<TrackerView>& views) {
   const KinematicModel& model = I.model;
   TrackResult result;
   result.correspondences.assign(views.size(), 0);
+  // The result's status, reason and pose, with the pose's joint centres.
+  auto finish = [&](TrackStatus status, std::string reason, const Pose& pose) {
+    result.status = status;
+    result.reason = std::move(reason);
+    result.pose = pose;
+    FkResult fk;
+    forwardKinematics(model, pose, &fk);
+    for (int j = 0; j < model.skeleton().size(); ++j)
+      result.joints.push_back(fk.jointPosition(model, j));
+  };
   // Nothing to fit (no views, or a view whose mask is not its camera's image: a caller's
   // mistake): LOST with the reason, the last good pose held.
   auto held = [&](std::string reason) {
-    result.status = TrackStatus::kLost;
-    result.reason = std::move(reason);
-    result.pose = I.lastGood;
-    FkResult fk;
-    forwardKinematics(model, result.pose, &fk);
-    for (int j = 0; j < model.skeleton().size(); ++j)
-      result.joints.push_back(fk.jointPosition(model, j));
+    finish(TrackStatus::kLost, std::move(reason), I.lastGood);
     return result;
   };
   if (views.empty()) return held("no views given");
@@ -573,31 +577,25 @@ TrackResult Tracker::track(const std::vector<TrackerView>& views) {
   const int used = best.used;
   result.iterations = best.iterations;
   result.correspondences = best.correspondences;
-  FkResult fk;
   result.residualPx = residual;
   if (used < options_.minCorrespondences) {
-    result.status = TrackStatus::kLost;
-    result.reason = str("only ", used, " silhouette correspondences (", options_.minCorrespondences,
-                        " needed): is the person in view?");
-    result.pose = I.lastGood;
+    finish(TrackStatus::kLost,
+           str("only ", used, " silhouette correspondences (", options_.minCorrespondences,
+               " needed): is the person in view?"),
+           I.lastGood);
   } else if (residual > options_.lostResidualPx) {
-    result.status = TrackStatus::kLost;
-    result.reason = str("the fit broke down (mean residual ", std::lround(residual * 10) / 10.0,
-                        " px): the motion was too fast or the silhouettes are wrong");
-    result.pose = I.lastGood;
+    finish(TrackStatus::kLost,
+           str("the fit broke down (mean residual ", std::lround(residual * 10) / 10.0,
+               " px): the motion was too fast or the silhouettes are wrong"),
+           I.lastGood);
   } else {
-    result.status =
-        residual > 0.5 * options_.lostResidualPx ? TrackStatus::kUncertain : TrackStatus::kTracking;
-    result.reason =
-        result.status == TrackStatus::kTracking ? "ok" : "the fit is loose (a fast motion?)";
-    result.pose = pose;
+    const bool loose = residual > 0.5 * options_.lostResidualPx;
+    finish(loose ? TrackStatus::kUncertain : TrackStatus::kTracking,
+           loose ? "the fit is loose (a fast motion?)" : "ok", pose);
     I.previous = I.lastGood;
     I.lastGood = pose;
     I.havePrevious = true;
   }
-  forwardKinematics(model, result.pose, &fk);
-  for (int j = 0; j < model.skeleton().size(); ++j)
-    result.joints.push_back(fk.jointPosition(model, j));
   total.lap(&timings_.totalSeconds);
   return result;
 }

@@ -168,6 +168,8 @@ class McapReader {
   Status load();
   Status loadSummary(const Footer& footer, uint64_t footerOffset);
   Status scan();
+  // Forgets what the summary or a scan found (schemas, channels, indexes, statistics).
+  void clearIndex();
   // Reads the record [offset, offset + length) into `buf`, checks its opcode and length
   // and returns its content (a view into `buf`).
   Result<std::string_view> readRecordInto(uint64_t offset, uint64_t length, uint8_t expectOpcode,

@@ -58,6 +58,7 @@ struct Schema {
   std::string name;      // e.g. the full Protobuf type name "modelcap.msgs.Image"
   std::string encoding;  // "protobuf" (data = serialized FileDescriptorSet), "" = none
   std::string data;
+  bool operator==(const Schema&) const = default;
 };
 struct Channel {
   uint16_t id = 0;
@@ -65,6 +66,7 @@ struct Channel {
   std::string topic;
   std::string messageEncoding;  // "protobuf" for the Protobuf profile
   StringMap metadata;
+  bool operator==(const Channel&) const = default;
 };
 struct Message {
   uint16_t channelId = 0;
