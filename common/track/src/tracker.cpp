@@ -208,7 +208,7 @@ std::vector<Tracker::DataPoint> Tracker::rimSamples(const std::vector<TrackerVie
     m.convertTo(smooth, CV_32F, 1.0 / 255.0);
     cv::GaussianBlur(smooth, smooth, cv::Size(5, 5), 1.2);
     std::vector<std::vector<cv::Point>> contours;
-    cv::findContours(m.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+    cv::findContours(m, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);  // m is not changed
     for (const auto& c : contours) {
       for (size_t k = 0; k < c.size(); k += static_cast<size_t>(options_.dataStride)) {
         const cv::Point q = c[k];
