@@ -265,6 +265,21 @@ int topicRate(const Globals& g, const std::string& rawTopic, bool bandwidth, int
   return 0;
 }
 
+// --rate: 0 (as fast as possible) or a finite rate a clock can keep, said in those words.
+CLI::Validator publishRate() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        char* end = nullptr;
+        const double r = std::strtod(text.c_str(), &end);
+        const bool number = end != text.c_str() && *end == '\0' && std::isfinite(r);
+        if (number && (r == 0 || (r >= 1e-3 && r <= 1e6))) return "";
+        return str("'", text,
+                   "' is not a rate: give 0 (as fast as possible) or a number of "
+                   "messages per second between 0.001 and 1000000");
+      },
+      "RATE");
+}
+
 int topicPub(const Globals& g, const std::string& rawTopic, const std::string& type,
              const std::string& text, int count, double rate, bool latch) {
   auto s = graph(g);
@@ -279,6 +294,19 @@ int topicPub(const Globals& g, const std::string& rawTopic, const std::string& t
   std::unique_ptr<google::protobuf::Message> msg((*proto)->New());
   Status parsed = fromText(text, msg.get());
   if (!parsed.isOk()) return fail(parsed.message());
+  {
+    // Text format takes escapes such as "\xff" that make a string field invalid UTF-8, which
+    // every typed subscriber would refuse: check that the message parses back as it is sent.
+    std::string bytes;
+    msg->SerializeToString(&bytes);
+    std::unique_ptr<google::protobuf::Message> back(msg->New());
+    if (!back->ParseFromString(bytes)) {
+      return fail(str("this ", type,
+                      " would not parse on the subscribers' side (a string "
+                      "field holds bytes that are not UTF-8; use a bytes field or escape "
+                      "only valid UTF-8)"));
+    }
+  }
   if (const auto* t = findTopic(*s, topic)) {
     std::string existing = topicType(*t);
     if (existing != "(unknown)" && existing != type) {
@@ -435,7 +463,7 @@ void addGraphCommands(CLI::App& app, Globals& g, Runner& run) {
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   tpub->add_option("-r,--rate", pub->rate, "Messages per second (0: as fast as possible)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(publishRate())
       ->capture_default_str();
   tpub->add_flag("--latch", pub->latch, "Latch the message for late subscribers and keep running");
   tpub->callback([&, pub] {

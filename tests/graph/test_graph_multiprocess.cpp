@@ -2,7 +2,16 @@
 // killed by the test. Every wait is on a condition with a deadline; ports are ephemeral.
 #include <gtest/gtest.h>
 
+#include <arpa/inet.h>
+#include <dirent.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+
+#include <random>
 #include <regex>
+#include <zmq.hpp>
+
+#include "graph.pb.h"
 
 #include "modelcap/core/strings.hpp"
 #include "modelcap/graph/master.hpp"
@@ -75,6 +84,88 @@ bool waitUntil(const std::function<bool()>& cond, int timeoutMs) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   return cond();
+}
+
+// Sends `bytes` over a plain TCP connection to the master's port, as a careless neighbour's
+// port scanner or a misdirected client would.
+void sendRawTcp(const std::string& address, const std::string& bytes) {
+  const auto colon = address.rfind(':');
+  const int port = std::stoi(address.substr(colon + 1));
+  int fd = socket(AF_INET, SOCK_STREAM, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_in sa{};
+  sa.sin_family = AF_INET;
+  sa.sin_port = htons(static_cast<uint16_t>(port));
+  inet_pton(AF_INET, "127.0.0.1", &sa.sin_addr);
+  ASSERT_EQ(connect(fd, reinterpret_cast<sockaddr*>(&sa), sizeof sa), 0);
+  size_t sent = 0;
+  while (sent < bytes.size()) {
+    ssize_t n = send(fd, bytes.data() + sent, bytes.size() - sent, MSG_NOSIGNAL);
+    if (n <= 0) break;  // the master may hang up on garbage: that is fine
+    sent += static_cast<size_t>(n);
+  }
+  close(fd);
+}
+
+TEST(MultiProcess, MasterSurvivesNoiseAndMalformedRequests) {
+  Master master = Master::start();
+  ASSERT_FALSE(master.address.empty());
+  std::mt19937 rng(20261222);
+  for (int attempt = 0; attempt < 10; ++attempt) {
+    std::string noise(4096, '\0');
+    for (auto& c : noise) c = static_cast<char>(rng() & 0xff);
+    noise[0] = static_cast<char>(0x01 + (attempt & 0x7f));  // not 0xFF: ZMTP 1.0 framing
+    sendRawTcp(master.address, noise);
+  }
+  // One request in two frames from a real ZeroMQ client: an error, not a stuck master.
+  zmq::context_t ctx(1);
+  zmq::socket_t dealer(ctx, zmq::socket_type::dealer);
+  dealer.set(zmq::sockopt::linger, 0);
+  dealer.connect(master.address);
+  dealer.send(zmq::str_buffer("first"), zmq::send_flags::sndmore);
+  dealer.send(zmq::str_buffer("second"), zmq::send_flags::none);
+  zmq::pollitem_t items[] = {{dealer.handle(), 0, ZMQ_POLLIN, 0}};
+  ASSERT_EQ(zmq_poll(items, 1, 5000), 1) << "the master did not answer a two-frame request";
+  zmq::message_t replyBytes;
+  ASSERT_TRUE(dealer.recv(replyBytes));
+  msgs::MasterReply reply;
+  ASSERT_TRUE(reply.ParseFromArray(replyBytes.data(), static_cast<int>(replyBytes.size())));
+  EXPECT_FALSE(reply.ok());
+  EXPECT_NE(reply.error().find("one frame per request"), std::string::npos) << reply.error();
+  // A message beyond the size bound is dropped by the transport, and the master goes on.
+  dealer.send(zmq::buffer(std::string(kMasterMaxRequestBytes + 1, 'x')), zmq::send_flags::none);
+  // The master still serves the graph: queries answer, and a new node registers.
+  ASSERT_TRUE(queryMaster(master.address, 2000).isOk());
+  auto late = node("modelcap-test-listener", "late", master.address, {"expect=1000000"});
+  ASSERT_TRUE(late->waitForPrefix("ready", kStartMs)) << late->output();
+  EXPECT_TRUE(waitUntil([&] { return graphHasNode(master.address, "/late"); }, 5000));
+  // And it still shuts down cleanly on SIGINT.
+  master.proc->signal(SIGINT);
+  EXPECT_EQ(master.proc->waitExit(5000), 0) << master.proc->output();
+}
+
+TEST(MultiProcess, IpcSocketFilesDoNotPileUp) {
+  const std::string dir = str("/tmp/modelcap-test-ipc-", getpid());
+  ASSERT_EQ(std::system(str("rm -rf ", dir, " && mkdir -p ", dir).c_str()), 0);
+  // One file a killed process left (no such pid can exist), one of a live process (this one).
+  const std::string stale = dir + "/999999999-1f2e.ipc";
+  const std::string live = str(dir, "/", getpid(), "-3d4c.ipc");
+  for (const auto& f : {stale, live}) std::fclose(std::fopen(f.c_str(), "w"));
+  Master master = Master::start();
+  ASSERT_FALSE(master.address.empty());
+  Process talker({binPath("modelcap-test-talker"), "--master", master.address, "--param",
+                  "count=10"},
+                 {"MODELCAP_IPC_DIR=" + dir});
+  EXPECT_EQ(talker.waitExit(10000), 0) << talker.rest();
+  std::vector<std::string> left;
+  if (DIR* d = opendir(dir.c_str())) {
+    while (const dirent* e = readdir(d))
+      if (e->d_name[0] != '.') left.push_back(e->d_name);
+    closedir(d);
+  }
+  ASSERT_EQ(left.size(), 1u) << "the talker's own files and the stale one must be gone";
+  EXPECT_EQ(dir + "/" + left[0], live);
+  (void)std::system(str("rm -rf ", dir).c_str());
 }
 
 TEST(MultiProcess, SubscriberFirstThenPublisherBurstOf10000) {
@@ -238,6 +329,26 @@ TEST(MultiProcess, CliFailuresExitNonZeroWithAHint) {
                    "modelcap.msgs.Header", "frame_idd: 1"});
   EXPECT_EQ(badText.waitExit(10000), 1);
   EXPECT_NE(badText.rest().find("column"), std::string::npos);
+
+  Process badUtf8({binPath("modelcap"), "--master", master.address, "topic", "pub", "/x",
+                   "modelcap.msgs.Header", "frame_id: \"\\xff\\xfe\""});
+  EXPECT_EQ(badUtf8.waitExit(10000), 1);
+  EXPECT_NE(badUtf8.rest().find("not UTF-8"), std::string::npos) << badUtf8.rest();
+
+  for (const char* rate : {"-5", "abc", "nan", "1e-300", "inf"}) {
+    Process badRate({binPath("modelcap"), "--master", master.address, "topic", "pub", "/x",
+                     "modelcap.msgs.Header", "frame_id: \"x\"", "--rate", rate});
+    EXPECT_EQ(badRate.waitExit(10000), 1) << rate;
+    const std::string said = badRate.rest();
+    EXPECT_NE(said.find("between 0.001 and 1000000"), std::string::npos) << rate << ": " << said;
+    EXPECT_LT(said.size(), 400u) << "a short message, not a 309-digit range: " << said;
+  }
+
+  // A node name the graph refuses: a usage error with the rule, not an uncaught exception.
+  Process badName({binPath("modelcap-test-talker"), "--name", "bad name", "--master",
+                   master.address});
+  EXPECT_EQ(badName.waitExit(10000), 2);
+  EXPECT_NE(badName.rest().find("use letters, digits"), std::string::npos) << badName.rest();
 
   Process badFlag({binPath("modelcap"), "topic", "echo"});
   EXPECT_NE(badFlag.waitExit(10000), 0);

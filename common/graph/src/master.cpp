@@ -50,6 +50,10 @@ Status runMaster(const MasterOptions& options, const std::atomic<bool>& stop,
   router.set(zmq::sockopt::linger, 0);
   router.set(zmq::sockopt::sndhwm, 100000);
   router.set(zmq::sockopt::rcvhwm, 100000);
+  // A peer that sends more than this in one message is disconnected by ZeroMQ before it is
+  // buffered: the largest real request (an advertisement with its type's descriptor set) is
+  // tens of KiB.
+  router.set(zmq::sockopt::maxmsgsize, int64_t{kMasterMaxRequestBytes});
   try {
     router.bind(options.address);
   } catch (const zmq::error_t& e) {
@@ -73,17 +77,39 @@ Status runMaster(const MasterOptions& options, const std::atomic<bool>& stop,
       if (zmq_errno() == EINTR) continue;
       return internalError(str("master poll failed: ", zmq_strerror(zmq_errno())));
     }
-    // Drain everything that is waiting, then check liveness.
+    // Drain everything that is waiting, then check liveness. A ZeroMQ message arrives whole,
+    // so every frame of it is read without waiting; a request is exactly [peer, body], and
+    // anything else (a raw-TCP peer speaking ZMTP 1.0 with random flags, a DEALER sending
+    // several frames) is answered with an error and never blocks the loop.
     while (true) {
-      zmq::message_t peer, body;
-      auto got = router.recv(peer, zmq::recv_flags::dontwait);
-      if (!got) break;
-      if (!peer.more()) continue;
-      (void)router.recv(body);
-      while (body.more()) {
-        zmq::message_t extra;
-        (void)router.recv(extra);
+      std::vector<zmq::message_t> frames;
+      try {
+        zmq::message_t frame;
+        if (!router.recv(frame, zmq::recv_flags::dontwait)) break;
+        bool more = frame.more();
+        frames.push_back(std::move(frame));
+        while (more) {
+          zmq::message_t next;
+          if (!router.recv(next, zmq::recv_flags::dontwait)) break;
+          more = next.more();
+          frames.push_back(std::move(next));
+        }
+      } catch (const zmq::error_t& e) {
+        if (e.num() == EINTR) break;  // a signal: the outer loop checks `stop`
+        return internalError(str("master receive failed: ", e.what()));
       }
+      if (frames.size() < 2) continue;  // no reply address: nothing to answer
+      const std::string peer = frames[0].to_string();
+      if (frames.size() != 2) {
+        msgs::MasterReply reply;
+        reply.set_ok(false);
+        reply.set_master_instance(instance);
+        reply.set_error(str("the master expects one frame per request, got ", frames.size() - 1,
+                            " (is this a modelcap client?)"));
+        sendAll(router, {{peer, reply}});
+        continue;
+      }
+      const zmq::message_t& body = frames[1];
       msgs::MasterRequest request;
       std::vector<Outgoing> out;
       if (!request.ParseFromArray(body.data(), static_cast<int>(body.size()))) {
@@ -91,9 +117,9 @@ Status runMaster(const MasterOptions& options, const std::atomic<bool>& stop,
         reply.set_ok(false);
         reply.set_master_instance(instance);
         reply.set_error("the master could not parse this request (a different modelcap version?)");
-        out.push_back({peer.to_string(), reply});
+        out.push_back({peer, reply});
       } else {
-        out = registry.handle(peer.to_string(), request, steadyMs());
+        out = registry.handle(peer, request, steadyMs());
         if (options.verbose && request.body_case() != msgs::MasterRequest::kHeartbeat &&
             request.body_case() != msgs::MasterRequest::kGraphQuery) {
           std::fprintf(stderr, "[master] %s\n", request.ShortDebugString().substr(0, 200).c_str());

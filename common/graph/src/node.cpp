@@ -1,6 +1,7 @@
 #include "modelcap/graph/node.hpp"
 
 #include <arpa/inet.h>
+#include <dirent.h>
 #include <netdb.h>
 #include <netinet/in.h>
 #include <signal.h>
@@ -86,6 +87,31 @@ msgs::QoS toMsg(const QoS& q) {
 }
 
 using LogFn = std::function<void(LogLevel, const std::string&)>;
+
+// Removes the IPC socket files that processes of this user left behind when they were
+// killed (a file is named "<pid>-<publisher id>.ipc"; one whose process is gone is stale).
+// Once per process, before its first IPC bind.
+void sweepStaleIpcFiles(const std::string& dir) {
+  static std::once_flag once;
+  std::call_once(once, [&dir] {
+    DIR* d = opendir(dir.c_str());
+    if (!d) return;
+    while (const dirent* e = readdir(d)) {
+      const std::string name = e->d_name;
+      const auto dash = name.find('-');
+      if (dash == std::string::npos || dash == 0 || name.size() < 4 ||
+          name.compare(name.size() - 4, 4, ".ipc") != 0 ||
+          name.find_first_not_of("0123456789") != dash) {
+        continue;
+      }
+      const long pid = std::strtol(name.c_str(), nullptr, 10);
+      if (pid > 0 && kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) {
+        (void)unlink((dir + "/" + name).c_str());
+      }
+    }
+    closedir(d);
+  });
+}
 }  // namespace
 
 // ---- Publisher ---------------------------------------------------------------------------
@@ -122,6 +148,13 @@ class PublisherCore {
     }
   }
 
+  ~PublisherCore() {
+    // Connected peers keep their connections; new ones find no file and take TCP.
+    if (!ipcPath_.empty()) (void)unlink(ipcPath_.c_str());
+  }
+  PublisherCore(const PublisherCore&) = delete;
+  PublisherCore& operator=(const PublisherCore&) = delete;
+
   Status bind(const std::string& host) {
     const char* bindEnv = std::getenv("MODELCAP_BIND");
     std::string bindHost = bindEnv && *bindEnv ? bindEnv
@@ -137,10 +170,12 @@ class PublisherCore {
     }
     std::string dir = ipcDir();
     mkdir(dir.c_str(), 0700);
+    sweepStaleIpcFiles(dir);
     std::string path = str(dir, "/", getpid(), "-", hex(id_), ".ipc");
     try {
       xpub_.bind("ipc://" + path);
       ipc_ = "ipc://" + path;
+      ipcPath_ = path;
     } catch (const zmq::error_t&) {
       ipc_.clear();  // TCP still works; IPC is an optimisation for peers on this host
     }
@@ -404,6 +439,7 @@ class PublisherCore {
   std::mutex socketMutex_;
   zmq::socket_t xpub_;
   std::string tcp_, ipc_;
+  std::string ipcPath_;  // the socket file this publisher created; removed when it goes
   uint64_t seq_ = 0;
   bool closed_ = false;
   std::deque<zmq::message_t> history_;

@@ -6,6 +6,7 @@
 #include <cstdlib>
 
 #include "modelcap/core/strings.hpp"
+#include "modelcap/graph/names.hpp"
 
 namespace modelcap {
 
@@ -43,6 +44,12 @@ NodeArgs::NodeArgs(std::string defaultName, std::string description, int argc,
   for (const auto& r : remaps) {
     Status s = options_.remaps.add(options_.ns, r);
     if (!s.isOk()) error_ = s.message();
+  }
+  // A name the graph would refuse is a usage error here, not an exception in the node later.
+  if (error_.empty()) {
+    if (auto name = resolveName(options_.ns, options_.name); !name) {
+      error_ = str("--name '", options_.name, "': ", name.status().message());
+    }
   }
   if (level == "debug") options_.logLevel = LogLevel::kDebug;
   else if (level == "info") options_.logLevel = LogLevel::kInfo;

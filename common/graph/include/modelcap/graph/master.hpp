@@ -13,6 +13,8 @@
 namespace modelcap {
 
 inline constexpr const char* kDefaultMasterAddress = "tcp://127.0.0.1:11411";
+// Requests larger than this are refused by the transport (the peer is disconnected).
+inline constexpr int64_t kMasterMaxRequestBytes = 4 << 20;
 
 // The master address: `flag` when given, else $MODELCAP_MASTER, else the default.
 std::string masterAddress(const std::string& flag = "");
