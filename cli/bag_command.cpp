@@ -35,6 +35,7 @@ struct RecordArgs {
   uint64_t splitSize = 0;
   double flushInterval = 1.0;
   double fsyncInterval = 0;
+  double latchedWait = 3.0;
 };
 
 int bagRecord(const Globals& g, const RecordArgs& a) {
@@ -116,6 +117,44 @@ int bagRecord(const Globals& g, const RecordArgs& a) {
   std::printf("recording to %s (Ctrl-C to stop)\n", a.output.c_str());
   std::fflush(stdout);
   node.spin();
+  // A latched message published before the recorder subscribed reaches it only when its
+  // publisher's loop answers the subscription, which a busy node may do after Ctrl-C: the
+  // recording ends once every latched publisher of a recorded topic that has published has
+  // delivered, within a bound.
+  const int latchedWaitMs = static_cast<int>(a.latchedWait * 1000);
+  std::vector<std::string> latchedMissing;
+  if (latchedWaitMs > 0) {
+    auto graph = queryMaster(master, std::min(latchedWaitMs, 1000));
+    struct Awaited {
+      const Subscription* sub;
+      uint64_t publisher;
+      std::string what;
+    };
+    std::vector<Awaited> awaited;
+    if (graph) {
+      for (const auto& sub : subs) {
+        for (const auto& t : graph->topics()) {
+          if (t.name() != sub.topic()) continue;
+          for (const auto& p : t.publishers()) {
+            if (p.qos().latch_depth() == 0) continue;
+            bool published = true;  // unknown until its first heartbeat: assume it has
+            for (const auto& st : t.publisher_stats())
+              if (st.id() == p.id()) published = st.sent() > 0;
+            if (published) awaited.push_back({&sub, p.id(), str(t.name(), " from ", p.node())});
+          }
+        }
+      }
+    }
+    auto missing = [&] {
+      latchedMissing.clear();
+      for (const auto& w : awaited)
+        if (!w.sub->receivedFrom(w.publisher)) latchedMissing.push_back(w.what);
+      return !latchedMissing.empty();
+    };
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(latchedWaitMs);
+    while (missing() && std::chrono::steady_clock::now() < deadline) node.spinOnce(20);
+    node.spinOnce(0);  // and whatever else has arrived by now
+  }
 
   Status closed = (*rec)->close();
   std::printf("recorded %llu messages\n", static_cast<unsigned long long>((*rec)->totalMessages()));
@@ -123,10 +162,17 @@ int bagRecord(const Globals& g, const RecordArgs& a) {
     std::printf("  %s [%s]: %llu messages, %s\n", topic.c_str(), st.type.c_str(),
                 static_cast<unsigned long long>(st.messages),
                 humanBytes(static_cast<double>(st.bytes)).c_str());
-  for (const auto& t : subscribed)
-    if (!(*rec)->topics().count(t))
-      std::fprintf(stderr, "modelcap: warning: no message on %s (no publisher appeared)\n",
-                   t.c_str());
+  for (const auto& what : latchedMissing)
+    std::fprintf(stderr,
+                 "modelcap: warning: the latched message on %s did not arrive within "
+                 "--latched-wait %.1f s (its node is busy or unreachable)\n",
+                 what.c_str(), a.latchedWait);
+  for (const auto& sub : subs) {
+    if ((*rec)->topics().count(sub.topic())) continue;
+    std::fprintf(stderr, "modelcap: warning: no message on %s (%s)\n", sub.topic().c_str(),
+                 sub.connectedPublishers() > 0 ? "its publishers sent none while recording"
+                                               : "no publisher appeared");
+  }
   for (const auto& f : (*rec)->files()) {
     struct stat sb;
     uint64_t size = ::stat(f.c_str(), &sb) == 0 ? static_cast<uint64_t>(sb.st_size) : 0;
@@ -234,6 +280,11 @@ void addBagCommand(CLI::App& app, Globals& g, Runner& run) {
       ->capture_default_str();
   r->add_option("--split-size", rec->splitSize,
                 "Start a new file (x_0.mcap, x_1.mcap, ...) after this many bytes (0: one file)");
+  r->add_option("--latched-wait", rec->latchedWait,
+                "At Ctrl-C, seconds to wait for latched messages (calibrations) that recorded "
+                "topics' publishers have sent but that have not arrived yet (0: do not wait)")
+      ->check(CLI::Range(0.0, 60.0))
+      ->capture_default_str();
   r->add_option("--fsync-interval", rec->fsyncInterval,
                 "Seconds after which the written chunks are synced to storage (fdatasync), and "
                 "at the end; bounds what a power cut loses (0: the page cache decides)")

@@ -175,6 +175,26 @@ TEST(BagCli, RecordInfoCatPlayInterop) {
   EXPECT_NE(done->find("received=500 inorder=1"), std::string::npos) << *done;
 }
 
+TEST(BagCli, LatchedMessageFromABusyNodeIsRecordedInAShortRecording) {
+  Master m;
+  ASSERT_FALSE(m.address.empty()) << m.proc->output();
+  // A camera-like node: its calibration latched long ago, its loop busy for 1.5 s at a time,
+  // so it answers a new subscription late.
+  auto camera = node("modelcap-test-talker", "camera", m.address,
+                     {"topic=/calibration", "count=1", "latch=true", "hold=true", "stall_ms=1500"});
+  ASSERT_TRUE(camera->waitForPrefix("sent 1", kStartMs)) << camera->output();
+  auto dir = tempDir("latched");
+  auto rec = modelcap(m.address, {"bag", "record", "-o", (dir / "short.mcap").string(),
+                                  "/calibration", "/nobody"});
+  ASSERT_TRUE(rec->waitForPrefix("recording to ", kStartMs)) << rec->output();
+  rec->signal(SIGINT);  // at once: a very short recording
+  EXPECT_EQ(rec->waitExit(15000), 0) << rec->rest();
+  const std::string out = rec->rest();
+  EXPECT_NE(out.find("/calibration [modelcap.msgs.Header]: 1 messages"), std::string::npos) << out;
+  EXPECT_NE(out.find("no message on /nobody (no publisher appeared)"), std::string::npos) << out;
+  EXPECT_EQ(out.find("no message on /calibration"), std::string::npos) << out;
+}
+
 TEST(BagCli, KilledRecorderIsRecoverable) {
   Master m;
   ASSERT_FALSE(m.address.empty()) << m.proc->output();

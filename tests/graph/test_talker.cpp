@@ -16,6 +16,11 @@ int main(int argc, char** argv) {
   const int64_t size = p.declare("size", int64_t{0}, "payload bytes (frame_id length)");
   const double rate = p.declare("rate", 0.0, "messages per second (0: as fast as possible)");
   const bool asLog = p.declare("as_log", false, "publish modelcap.msgs.Log instead of Header");
+  const bool latch = p.declare("latch", false, "latch the last message for late subscribers");
+  const bool hold = p.declare("hold", false, "after sending, keep running until SIGINT");
+  const int64_t stallMs = p.declare("stall_ms", int64_t{0},
+                                    "while holding, each round of the loop is held this long by "
+                                    "work (a node busy rendering, answering subscriptions late)");
   if (auto exit = args.finish()) return *exit;
   modelcap::Node node(args.nodeOptions());
   std::string payload(static_cast<size_t>(size), 'x');
@@ -35,7 +40,8 @@ int main(int argc, char** argv) {
       if (!pub->publish(m).isOk()) return 3;
     }
   } else {
-    auto pub = node.advertise<modelcap::msgs::Header>(topic);
+    auto pub = node.advertise<modelcap::msgs::Header>(
+        topic, latch ? modelcap::QoS::latched(1) : modelcap::QoS::reliable());
     if (!pub) return 1;
     std::printf("advertised\n");
     std::fflush(stdout);
@@ -53,5 +59,13 @@ int main(int argc, char** argv) {
   }
   std::printf("sent %lld\n", static_cast<long long>(count));
   std::fflush(stdout);
+  if (hold) {
+    if (stallMs > 0) {
+      node.createTimer(std::chrono::milliseconds(1), [&] {
+        std::this_thread::sleep_for(std::chrono::milliseconds(stallMs));
+      });
+    }
+    node.spin();
+  }
   return 0;
 }

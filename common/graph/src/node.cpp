@@ -562,6 +562,10 @@ class SubscriptionCore {
   }
 
   size_t connectedPublishers() const { return peers_.size(); }
+  bool receivedFrom(uint64_t publisherId) const {
+    auto it = lastSeq_.find(publisherId);
+    return it != lastSeq_.end() && it->second > 0;
+  }
 
   // Reads what is waiting (at most `budget` messages) and hands it to the callback.
   void handleReadable(int budget) {
@@ -1230,6 +1234,9 @@ uint64_t RawPublisher::lastSeq() const { return core_->lastSeq(); }
 const std::string& Subscription::topic() const { return core_->topic(); }
 SubscriberCounters Subscription::counters() const { return core_->counters(); }
 size_t Subscription::connectedPublishers() const { return core_->connectedPublishers(); }
+bool Subscription::receivedFrom(uint64_t publisherId) const {
+  return core_->receivedFrom(publisherId);
+}
 
 Node::Node(NodeOptions options) : impl_(std::make_unique<internal::NodeImpl>(std::move(options))) {}
 Node::~Node() = default;

@@ -158,6 +158,8 @@ class Subscription {
   const std::string& topic() const;
   SubscriberCounters counters() const;
   size_t connectedPublishers() const;
+  // Whether a message from this publisher (PublisherInfo::id) has been delivered.
+  bool receivedFrom(uint64_t publisherId) const;
   explicit operator bool() const { return core_ != nullptr; }
 
  private:
