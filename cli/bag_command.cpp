@@ -196,6 +196,7 @@ struct PlayArgs {
   std::vector<std::string> remaps;
   double waitSubscribers = 2.0;
   bool lockstep = false;
+  bool frameSets = false;
   std::vector<std::string> waitNodes;
   double stepTimeout = 30.0;
 };
@@ -248,6 +249,7 @@ int bagPlay(const Globals& g, const PlayArgs& a) {
     std::vector<std::string> nodes;
     for (const auto& n : a.waitNodes) nodes.push_back(absoluteName(n));
     lp->expectNodes(nodes, static_cast<int>(std::max(1.0, a.waitSubscribers) * 1000));
+    lp->groupFrameSets(a.frameSets);
     pacing = std::move(lp);
   } else {
     pacing = std::make_unique<bagtools::RatePacing>(a.rate);
@@ -407,6 +409,9 @@ void addBagCommand(CLI::App& app, Globals& g, Runner& run) {
   p->add_flag("--lockstep", pl->lockstep,
               "Deterministic: wait for every subscriber, publish /clock, and hand out the next "
               "message only when the graph has finished with the previous one");
+  p->add_flag("--frame-sets", pl->frameSets,
+              "With --lockstep: consecutive messages of one type with equal log times (a frame "
+              "set's images) are one step, worked on at once (see bag replay --help)");
   p->add_option("--wait-nodes", pl->waitNodes,
                 "With --lockstep: nodes that must be up and spinning before the first message");
   p->add_option("--step-timeout", pl->stepTimeout,

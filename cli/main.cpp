@@ -6,6 +6,7 @@
 #include "commands.hpp"
 #include "modelcap/core/strings.hpp"
 #include "modelcap/graph/master.hpp"
+#include "modelcap/graph/node_args.hpp"
 
 namespace modelcap::cli {
 std::string absoluteName(const std::string& name) {
@@ -30,6 +31,7 @@ int fail(const std::string& message) {
 
 int main(int argc, char** argv) {
   using namespace modelcap::cli;
+  modelcap::retainLargeAllocations();  // the player, recorder and replay move frames too
   CLI::App app("modelcap: capture a person's shape, appearance and motion with ordinary cameras.",
                "modelcap");
   app.require_subcommand(1);

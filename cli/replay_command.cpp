@@ -19,6 +19,7 @@ struct ReplayArgs {
   std::vector<std::string> record, play, ignore, args;
   int repeat = 1;
   bool load = false;
+  bool frameSets = false;
   int stepTimeoutS = 30;
 };
 
@@ -58,6 +59,7 @@ int runReplayVerb(const ReplayArgs& a) {
   o.playTopics = {a.play.begin(), a.play.end()};
   o.recordTopics = a.record;
   o.stepTimeoutMs = a.stepTimeoutS * 1000;
+  o.groupFrameSets = a.frameSets;
   replay::DiffOptions d;
   d.ignoreFields = a.ignore;
   Load load(a.load);
@@ -65,10 +67,11 @@ int runReplayVerb(const ReplayArgs& a) {
     o.out = a.repeat > 1 ? str(out, ".", run) : out;
     auto r = replay::runReplay(o);
     if (!r) return fail(str("replay run ", run, ": ", r.status().message()));
-    std::printf("run %d: played %llu, recorded %llu, acknowledgements %llu -> %s\n", run,
-                static_cast<unsigned long long>(r->played),
+    std::printf("run %d: played %llu, recorded %llu, acknowledgements %llu -> %s "
+                "(graph up in %.2f s, played in %.2f s)\n",
+                run, static_cast<unsigned long long>(r->played),
                 static_cast<unsigned long long>(r->recorded),
-                static_cast<unsigned long long>(r->acks), o.out.c_str());
+                static_cast<unsigned long long>(r->acks), o.out.c_str(), r->startupS, r->playS);
     std::fflush(stdout);
     if (a.expect.empty()) continue;
     if (regenerate) {
@@ -134,6 +137,11 @@ void addReplayCommands(CLI::App& app, Globals& /*g*/, Runner& run) {
   rp->add_option("--repeat", a->repeat, "Run N times; every run must match")
       ->check(CLI::PositiveNumber);
   rp->add_flag("--load", a->load, "Keep every core busy meanwhile");
+  rp->add_flag("--frame-sets", a->frameSets,
+               "Hand out consecutive messages of one type with equal log times (a frame set's "
+               "images) as one step, so the graph works on them at once; the outputs stay "
+               "fixed only if no node depends on the order within a set (the pipelines here "
+               "wait for whole frame sets)");
   rp->add_option("--step-timeout", a->stepTimeoutS, "Seconds the graph may take for one message")
       ->capture_default_str();
   rp->callback([&run, a] { run = [a] { return runReplayVerb(*a); }; });

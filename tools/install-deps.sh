@@ -7,7 +7,7 @@ PACKAGES=(
   cmake ninja-build pkg-config g++
   libzmq3-dev cppzmq-dev libprotobuf-dev protobuf-compiler
   libopencv-dev libeigen3-dev libcli11-dev libyaml-cpp-dev nlohmann-json3-dev
-  libzstd-dev liblz4-dev
+  libzstd-dev liblz4-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libjs-three
 )

@@ -163,6 +163,8 @@ Result<PlayResult> playBag(Node& node, const PlayOptions& o, PacingStrategy& pac
       progress.logTimeNs = v.message.logTime;
       if (o.progress) o.progress(progress);
     }
+    Status finished = pacing.finish(node);
+    if (!finished.isOk()) return finished;
     if (stopped || !o.loop || first) break;
   }
   return result;
@@ -177,15 +179,31 @@ Status LockstepPacing::prepare(Node& node, const std::vector<std::string>& topic
   return coordinator_.waitForGraph(topics, nodes_, startTimeoutMs_);
 }
 
-bool LockstepPacing::wait(uint64_t, Node& node) { return node.ok(); }
+bool LockstepPacing::wait(uint64_t logTimeNs, Node& node) {
+  nextLogTimeNs_ = logTimeNs;
+  return node.ok();
+}
 
 Status LockstepPacing::send(RawPublisher& publisher, const std::string& bytes, Node&) {
-  return coordinator_.stepSerialized(publisher, bytes, stepTimeoutMs_);
+  if (!groupFrameSets_) return coordinator_.stepSerialized(publisher, bytes, stepTimeoutMs_);
+  if (coordinator_.groupOpen() &&
+      (nextLogTimeNs_ != groupLogTimeNs_ || publisher.typeName() != groupType_)) {
+    MC_RETURN_IF_ERROR(coordinator_.endGroup(stepTimeoutMs_));
+  }
+  if (!coordinator_.groupOpen()) {
+    coordinator_.beginGroup();
+    groupLogTimeNs_ = nextLogTimeNs_;
+    groupType_ = publisher.typeName();
+  }
+  return coordinator_.addToGroup(publisher, bytes);
 }
 
 Status LockstepPacing::sendClock(RawPublisher& publisher, const google::protobuf::Message& clock,
                                  Node&) {
+  MC_RETURN_IF_ERROR(coordinator_.endGroup(stepTimeoutMs_));
   return coordinator_.step(publisher, clock, stepTimeoutMs_);
 }
+
+Status LockstepPacing::finish(Node&) { return coordinator_.endGroup(stepTimeoutMs_); }
 
 }  // namespace modelcap::bagtools

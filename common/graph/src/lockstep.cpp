@@ -91,6 +91,29 @@ Status LockstepCoordinator::stepSerialized(RawPublisher& publisher, const std::s
   return tagged([&] { return publisher.publishSerialized(bytes); }, timeoutMs);
 }
 
+void LockstepCoordinator::beginGroup() {
+  groupToken_ = nextToken_++;
+  groupRoots_.clear();
+}
+
+Status LockstepCoordinator::addToGroup(RawPublisher& publisher, const std::string& bytes) {
+  if (!groupToken_) return failedPrecondition("lock-step: addToGroup without beginGroup");
+  node_.setLockstepToken(groupToken_);
+  Status s = publisher.publishSerialized(bytes);
+  node_.setLockstepToken(0);
+  for (auto& r : node_.takeLockstepProduced()) groupRoots_.push_back(std::move(r));
+  return s;
+}
+
+Status LockstepCoordinator::endGroup(int timeoutMs) {
+  if (!groupToken_) return Status::ok();
+  const uint64_t token = groupToken_;
+  groupToken_ = 0;
+  std::vector<msgs::MessageRef> roots = std::move(groupRoots_);
+  groupRoots_.clear();
+  return waitDone(token, roots, timeoutMs);
+}
+
 Status LockstepCoordinator::waitDone(uint64_t token, const std::vector<msgs::MessageRef>& roots,
                                      int timeoutMs) {
   ++stats_.steps;

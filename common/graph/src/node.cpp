@@ -567,8 +567,11 @@ class SubscriptionCore {
     return it != lastSeq_.end() && it->second > 0;
   }
 
-  // Reads what is waiting (at most `budget` messages) and hands it to the callback.
-  void handleReadable(int budget) {
+  bool reliable() const { return qos_.reliability == Reliability::kReliable; }
+
+  // Reads what is waiting (at most `budget` messages) and hands it to the callback; returns
+  // how many were read.
+  int handleReadable(int budget) {
     if (qos_.reliability == Reliability::kBestEffort) {
       // Newest win: keep only the last `depth` of what is waiting.
       std::deque<zmq::message_t> queue;
@@ -582,13 +585,15 @@ class SubscriptionCore {
         }
       }
       for (auto& m : queue) dispatch(m);
-      return;
+      return static_cast<int>(queue.size());
     }
-    for (int i = 0; i < budget; ++i) {
+    int read = 0;
+    for (; read < budget; ++read) {
       zmq::message_t m;
       if (!sub_.recv(m, zmq::recv_flags::dontwait)) break;
       dispatch(m);
     }
+    return read;
   }
 
   void counters(msgs::SubscriberStats& s) const {
@@ -1016,9 +1021,29 @@ class NodeImpl {
       wake_.drain();
       runCommands();
     }
+    // Reliable subscriptions take turns, one message each, so that a backlog on one topic
+    // does not hold the others back (the four views of a frame set are handled together,
+    // not one view's queue first); a best-effort one reads all that waits and keeps the
+    // newest.
+    readyScratch_.clear();
     for (size_t i = 0; i < subs.size(); ++i) {
-      if (items[1 + i].revents & ZMQ_POLLIN) subs[i]->handleReadable(256);
+      if (!(items[1 + i].revents & ZMQ_POLLIN)) continue;
+      if (subs[i]->reliable()) {
+        readyScratch_.push_back(i);
+      } else {
+        subs[i]->handleReadable(256);
+      }
     }
+    std::vector<size_t> ready;
+    ready.swap(readyScratch_);  // a nested spin in a callback uses its own
+    for (int turn = 0; turn < 256 && !ready.empty(); ++turn) {
+      size_t kept = 0;
+      for (size_t k = 0; k < ready.size(); ++k)
+        if (subs[ready[k]]->handleReadable(1) > 0) ready[kept++] = ready[k];
+      ready.resize(kept);
+    }
+    ready.clear();
+    if (readyScratch_.capacity() < ready.capacity()) readyScratch_.swap(ready);
     for (size_t i = 0; i < pubs.size(); ++i) {
       if (items[1 + subs.size() + i].revents & ZMQ_POLLIN) pubs[i]->processSubscriptions();
     }
@@ -1190,6 +1215,7 @@ class NodeImpl {
   std::vector<zmq::pollitem_t> pollItems_;  // the outermost round's poll results
   int spinDepth_ = 0;
   Result<Subscription> simTimeSub_ = Subscription();
+  std::vector<size_t> readyScratch_;  // spinOnce: the readable reliable subscriptions
   int64_t lastCleanupMs_ = 0;
 };
 
@@ -1226,6 +1252,7 @@ Status RawPublisher::publish(const google::protobuf::Message& message,
 }
 
 const std::string& RawPublisher::topic() const { return core_->topic(); }
+const std::string& RawPublisher::typeName() const { return core_->type().name; }
 PublisherCounters RawPublisher::counters() const { return core_->counters(); }
 size_t RawPublisher::connectedSubscribers() const { return core_->connected(); }
 uint64_t RawPublisher::id() const { return core_->id(); }

@@ -1,6 +1,7 @@
 #include "modelcap/graph/node_args.hpp"
 
 #include <CLI/CLI.hpp>
+#include <malloc.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -10,9 +11,16 @@
 
 namespace modelcap {
 
+void retainLargeAllocations() {
+  // Blocks up to 256 MiB come from the heap, and up to 512 MiB of free heap top is kept.
+  (void)mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  (void)mallopt(M_TRIM_THRESHOLD, 512 << 20);
+}
+
 NodeArgs::NodeArgs(std::string defaultName, std::string description, int argc,
                    const char* const* argv)
     : description_(std::move(description)) {
+  retainLargeAllocations();
   program_ = argc > 0 ? argv[0] : "node";
   options_.name = defaultName;
   CLI::App app(description_, program_);

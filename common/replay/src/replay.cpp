@@ -1,4 +1,5 @@
 #include <atomic>
+#include <chrono>
 #include <cstdlib>
 #include <future>
 #include <sstream>
@@ -17,6 +18,11 @@ namespace modelcap::replay {
 
 Result<ReplayResult> runReplay(const ReplayOptions& o) {
   ReplayResult result;
+  using Clock = std::chrono::steady_clock;
+  const auto started = Clock::now();
+  auto secondsSince = [](Clock::time_point t) {
+    return std::chrono::duration<double>(Clock::now() - t).count();
+  };
   // Every node this process starts runs on sim time.
   setenv("MODELCAP_USE_SIM_TIME", "1", 1);
   MasterThread master;  // private to this replay, on an ephemeral port
@@ -41,6 +47,7 @@ Result<ReplayResult> runReplay(const ReplayOptions& o) {
   auto recorderReadyF = recorderReady.get_future();
   Status recorderStatus;
   uint64_t recorded = 0;
+  std::atomic<uint64_t> arrived{0};
   const std::string recorderName = "/_replay/recorder";
   std::thread recorderThread([&] {
     NodeOptions no;
@@ -64,6 +71,7 @@ Result<ReplayResult> runReplay(const ReplayOptions& o) {
       auto sub = node.subscribeRaw(topic, [&](const RawMessage& m) {
         Status s = (*rec)->write(bagtools::incomingFrom(m, node.now()));
         if (!s.isOk() && recorderStatus.isOk()) recorderStatus = s;
+        ++arrived;
       });
       if (!sub) {
         recorderReady.set_value(sub.status());
@@ -118,17 +126,51 @@ Result<ReplayResult> runReplay(const ReplayOptions& o) {
     po.publishLog = false;
     Node player(po);
     LockstepCoordinator lockstep(player);
-    bagtools::LockstepPacing pacing(lockstep, o.stepTimeoutMs);
+    bagtools::LockstepPacing lockstepPacing(lockstep, o.stepTimeoutMs);
+    bagtools::RatePacing livePacing(o.liveRate);
     bagtools::PlayOptions play;
     play.path = o.bag;
     play.topics = o.playTopics;
     play.clock = true;
-    play.waitSubscribersMs = 0;
-    pacing.expectNodes(nodes, o.startTimeoutMs);
+    Clock::time_point firstPlayed{};
+    play.progress = [&](const bagtools::PlayProgress& p) {
+      if (p.published == 1) firstPlayed = Clock::now();
+    };
+    if (o.live) {
+      // Live: the graph must be wired before the first frame, as the lock-step player
+      // ensures; then frames go out as fast as the graph's back-pressure allows.
+      Status wired = lockstep.waitForGraph({}, nodes, o.startTimeoutMs);
+      if (!wired.isOk()) return wired;
+      play.waitSubscribersMs = o.startTimeoutMs;
+    } else {
+      play.waitSubscribersMs = 0;
+      lockstepPacing.expectNodes(nodes, o.startTimeoutMs);
+      lockstepPacing.groupFrameSets(o.groupFrameSets);
+    }
+    bagtools::PacingStrategy& pacing =
+        o.live ? static_cast<bagtools::PacingStrategy&>(livePacing) : lockstepPacing;
     auto r = bagtools::playBag(player, play, pacing);
     if (!r) return r.status();
+    if (o.live) {
+      // Until the outputs are in, or the graph has been quiet for a step's time.
+      uint64_t seen = arrived.load();
+      auto quietSince = Clock::now();
+      while (arrived.load() < o.liveExpect) {
+        player.spinOnce(10);
+        if (arrived.load() != seen) {
+          seen = arrived.load();
+          quietSince = Clock::now();
+        } else if (secondsSince(quietSince) * 1000 > o.stepTimeoutMs) {
+          break;
+        }
+      }
+    }
     result.played = r->published;
     result.acks = lockstep.stats().acks;
+    if (r->published > 0) {
+      result.startupS = std::chrono::duration<double>(firstPlayed - started).count();
+      result.playS = secondsSince(firstPlayed);
+    }
     return Status::ok();
   }();
   stopAll();

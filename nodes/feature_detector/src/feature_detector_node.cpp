@@ -7,6 +7,7 @@
 #include <set>
 
 #include "modelcap/camera_node/camera_node.hpp"
+#include "modelcap/camera/png.hpp"
 #include "modelcap/core/strings.hpp"
 #include "modelcap/segmenter/segmenter_node.hpp"
 
@@ -208,10 +209,7 @@ void toBodyFeaturesMessage(const ViewFeatures& f, const msgs::Header& header, in
   msg->set_crotch_y(f.limits.crotchY);
   msg->set_sole_y(f.limits.soleY);
   if (!f.labels.empty()) {
-    std::vector<uint8_t> png;
-    if (cv::imencode(".png", f.labels, png, {cv::IMWRITE_PNG_COMPRESSION, pngCompression})) {
-      msg->set_labels_png(png.data(), png.size());
-    }
+    if (auto png = encodeMapPng(f.labels, pngCompression)) msg->set_labels_png(std::move(*png));
   }
   for (const ChainSpan& s : f.spans) {
     auto* m = msg->add_spans();
@@ -227,7 +225,7 @@ Result<cv::Mat> decodeBodyFeaturesLabels(const msgs::BodyFeatures& msg) {
   if (msg.labels_png().empty()) return cv::Mat();
   const std::string& d = msg.labels_png();
   cv::Mat buf(1, static_cast<int>(d.size()), CV_8U, const_cast<char*>(d.data()));
-  cv::Mat m = cv::imdecode(buf, cv::IMREAD_UNCHANGED);
+  cv::Mat m = cv::imdecode(buf, cv::IMREAD_GRAYSCALE);
   if (m.empty() || m.type() != CV_8U || m.cols != static_cast<int>(msg.width()) ||
       m.rows != static_cast<int>(msg.height())) {
     return dataLoss("features: labels_png does not decode to an 8-bit width x height image");

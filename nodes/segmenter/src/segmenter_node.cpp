@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 #include <set>
 
+#include "modelcap/camera/png.hpp"
 #include "modelcap/core/strings.hpp"
 #include "modelcap/segment/chain.hpp"
 
@@ -247,10 +248,7 @@ void toSilhouetteMessage(const Segmentation& seg, const msgs::Header& header, in
   msg->set_key_r(seg.keyColour[2]);
   msg->set_key_mode(keyMode);
   if (seg.status != SegmentStatus::kOk) return;
-  std::vector<uint8_t> png;
-  if (cv::imencode(".png", seg.mask, png, {cv::IMWRITE_PNG_COMPRESSION, pngCompression})) {
-    msg->set_mask_png(png.data(), png.size());
-  }
+  if (auto png = encodeMapPng(seg.mask, pngCompression)) msg->set_mask_png(std::move(*png));
   if (!seg.chain.empty()) {
     msg->set_chain_start_x(seg.chain.front().x);
     msg->set_chain_start_y(seg.chain.front().y);

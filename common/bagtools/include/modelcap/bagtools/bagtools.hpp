@@ -207,6 +207,11 @@ class PacingStrategy {
     (void)logTimeNs;
     (void)node;
   }
+  // After the last message of a pass: whatever is still in flight.
+  virtual Status finish(Node& node) {
+    (void)node;
+    return Status::ok();
+  }
 };
 
 // Lock-step: waits until the graph is wired (every expected node registered and spinning,
@@ -221,17 +226,27 @@ class LockstepPacing : public PacingStrategy {
     nodes_ = std::move(nodes);
     startTimeoutMs_ = timeoutMs;
   }
+  // Consecutive messages of one type with equal log times (a frame set's images) go out
+  // as one step, so the graph works on them at once: the output is still fixed when every
+  // node's output is independent of the order of one step's messages (nodes that wait for
+  // whole frame sets), which is for the user to know; off, every message is its own step.
+  void groupFrameSets(bool on) { groupFrameSets_ = on; }
   Status prepare(Node& node, const std::vector<std::string>& topics) override;
   void begin(uint64_t) override {}
-  bool wait(uint64_t, Node& node) override;
+  bool wait(uint64_t logTimeNs, Node& node) override;
   Status send(RawPublisher& publisher, const std::string& bytes, Node& node) override;
   Status sendClock(RawPublisher& publisher, const google::protobuf::Message& clock,
                    Node& node) override;
   bool clockEveryMessage() const override { return false; }
+  Status finish(Node& node) override;
 
  private:
   LockstepCoordinator& coordinator_;
   int stepTimeoutMs_;
+  bool groupFrameSets_ = false;
+  uint64_t nextLogTimeNs_ = 0;   // of the message about to be sent
+  uint64_t groupLogTimeNs_ = 0;  // of the open group
+  std::string groupType_;
   std::vector<std::string> nodes_;
   int startTimeoutMs_ = 30000;
 };

@@ -46,6 +46,15 @@ class LockstepCoordinator {
   Status step(RawPublisher& publisher, const google::protobuf::Message& message, int timeoutMs);
   Status stepSerialized(RawPublisher& publisher, const std::string& bytes, int timeoutMs);
 
+  // A step of several messages the graph works on at once: each published under the same
+  // token, then endGroup waits until the graph is done with all of them. The graph's output
+  // is then fixed only if no node's output depends on the order in which it receives the
+  // messages of one group (true of frame-set pipelines that wait for a whole set).
+  void beginGroup();
+  Status addToGroup(RawPublisher& publisher, const std::string& bytes);
+  Status endGroup(int timeoutMs);
+  bool groupOpen() const { return groupToken_ != 0; }
+
   const LockstepStats& stats() const { return stats_; }
 
  private:
@@ -67,6 +76,8 @@ class LockstepCoordinator {
   std::vector<msgs::LockstepAck> inbox_;
   std::map<std::string, size_t> subscribers_;  // topic -> subscriptions
   uint64_t nextToken_ = 1;
+  uint64_t groupToken_ = 0;                     // the open group's token, 0 when none
+  std::vector<msgs::MessageRef> groupRoots_;    // its messages
   LockstepStats stats_;
 };
 

@@ -126,6 +126,7 @@ class RawPublisher {
   // Subscribers see an ordinary message of the type.
   Status publish(const google::protobuf::Message& message, std::initializer_list<BytesField> fields);
   const std::string& topic() const;
+  const std::string& typeName() const;  // the advertised message type
   PublisherCounters counters() const;
   // Subscribers the master told this publisher about that have connected.
   size_t connectedSubscribers() const;

@@ -20,6 +20,14 @@
 
 namespace modelcap {
 
+// Keeps freed large blocks in the process instead of handing them back to the kernel.
+// Image pipelines allocate and free megabyte buffers for every frame (decoded images,
+// masks, messages); glibc's default returns each to the kernel (mmap above its threshold,
+// heap trimming), and the page faults of taking them back cost more than the work on the
+// frame: 0.7 s of a 3.3 s lock-step replay of the arm-raise sample. Resident memory stays at
+// the working set's peak. Called by NodeArgs (every node) and by the modelcap CLI.
+void retainLargeAllocations();
+
 class NodeArgs {
  public:
   NodeArgs(std::string defaultName, std::string description, int argc, const char* const* argv);

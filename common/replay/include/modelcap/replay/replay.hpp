@@ -38,12 +38,22 @@ struct ReplayOptions {
   int startTimeoutMs = 30000;               // for the graph to come up
   int stepTimeoutMs = 30000;                // for the graph to finish one message
   bool quiet = true;                        // hide the nodes' output unless it fails
+  bool groupFrameSets = false;              // a frame set's messages as one step (LockstepPacing)
+  // Live instead of lock-step: the bag is played by its log times at `liveRate` times real
+  // time (0: as fast as the graph's back-pressure allows), as cameras would send it; the run
+  // ends when `liveExpect` messages are recorded (or stepTimeoutMs after the last one came).
+  // The outputs equal the lock-step ones only while the graph keeps up: a speed test.
+  bool live = false;
+  double liveRate = 1.0;
+  uint64_t liveExpect = 0;
 };
 
 struct ReplayResult {
   uint64_t played = 0;
   uint64_t recorded = 0;
   uint64_t acks = 0;
+  double startupS = 0;  // from the start to the first message played (processes, wiring)
+  double playS = 0;     // from the first message played to the last output recorded
   std::string nodeOutput;  // what the launched nodes printed
 };
 
