@@ -36,6 +36,7 @@ struct RecordArgs {
   double flushInterval = 1.0;
   double fsyncInterval = 0;
   double latchedWait = 3.0;
+  bool foxglove = false;
 };
 
 int bagRecord(const Globals& g, const RecordArgs& a) {
@@ -74,7 +75,7 @@ int bagRecord(const Globals& g, const RecordArgs& a) {
         topic,
         [&](const RawMessage& m) {
           const bagtools::IncomingMessage in = bagtools::incomingFrom(m, node.now());
-          Status s = (*rec)->write(in);
+          Status s = bagtools::writeWithFoxglove(**rec, in, a.foxglove);
           if (!s.isOk() && writeErrors++ == 0)
             std::fprintf(stderr, "modelcap: recording %s: %s\n", in.topic.c_str(),
                          s.message().c_str());
@@ -282,6 +283,9 @@ void addBagCommand(CLI::App& app, Globals& g, Runner& run) {
       ->capture_default_str();
   r->add_option("--split-size", rec->splitSize,
                 "Start a new file (x_0.mcap, x_1.mcap, ...) after this many bytes (0: one file)");
+  r->add_flag("--foxglove", rec->foxglove,
+              "Also record Foxglove's schemas for images, silhouettes and calibrations (on "
+              "/foxglove/<topic>, camera poses on /foxglove/tf), so Foxglove's panels show them");
   r->add_option("--latched-wait", rec->latchedWait,
                 "At Ctrl-C, seconds to wait for latched messages (calibrations) that recorded "
                 "topics' publishers have sent but that have not arrived yet (0: do not wait)")
@@ -334,18 +338,34 @@ void addBagCommand(CLI::App& app, Globals& g, Runner& run) {
   });
 
   struct Export {
-    std::string file, topic, out;
+    std::string file, topic, out, format = "jsonl";
   };
   auto ex = std::make_shared<Export>();
   auto* e = bagc->add_subcommand(
       "export",
-      "Write one topic as JSON lines; image-like messages (width, height, encoding, "
-      "data) also as PNG files");
+      "Write one topic as JSON lines (image-like messages also as PNG files), or the whole bag "
+      "with Foxglove's image and camera schemas beside ours (--format foxglove)");
   e->add_option("FILE", ex->file, "MCAP file")->required();
-  e->add_option("-t,--topic", ex->topic, "Topic to export")->required();
-  e->add_option("--out", ex->out, "Output folder (created)")->required();
+  e->add_option("-t,--topic", ex->topic, "Topic to export (jsonl)");
+  e->add_option("--out", ex->out, "jsonl: output folder (created); foxglove: output MCAP file")
+      ->required();
+  e->add_option("--format", ex->format,
+                "jsonl: one topic as JSON lines; foxglove: every message, and for images, "
+                "silhouettes and calibrations foxglove.CompressedImage / RawImage / "
+                "CameraCalibration on /foxglove/<topic> and the cameras' poses on /foxglove/tf")
+      ->check(CLI::IsMember({"jsonl", "foxglove"}))
+      ->capture_default_str();
   e->callback([&run, ex] {
     run = [ex] {
+      if (ex->format == "foxglove") {
+        if (!ex->topic.empty()) return fail("--format foxglove exports every topic: leave out --topic");
+        auto n = bagtools::exportFoxglove(ex->file, ex->out);
+        if (!n) return fail(n.status().message());
+        std::printf("wrote %s with %llu Foxglove messages beside the bag's own\n", ex->out.c_str(),
+                    static_cast<unsigned long long>(*n));
+        return 0;
+      }
+      if (ex->topic.empty()) return fail("give the topic to export with --topic (or --format foxglove)");
       auto r = bagtools::exportTopic(ex->file, absoluteName(ex->topic), ex->out);
       if (!r) return fail(r.status().message());
       std::printf("exported %llu messages to %s", static_cast<unsigned long long>(r->messages),

@@ -1,5 +1,7 @@
 # Every .proto in this folder (package modelcap.msgs) compiles into one library.
-file(GLOB MODELCAP_PROTOS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.proto)
+# foxglove/: Foxglove's schemas (package foxglove), for recordings Foxglove's panels show.
+file(GLOB MODELCAP_PROTOS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.proto
+  ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/*.proto)
 list(SORT MODELCAP_PROTOS)
 set(MODELCAP_MSGS_OUT ${CMAKE_CURRENT_BINARY_DIR}/gen/modelcap/msgs)
 file(MAKE_DIRECTORY ${MODELCAP_MSGS_OUT})

@@ -119,25 +119,39 @@ int countLines(const std::string& s, const std::string& needle) {
   return n;
 }
 
-// Reads FILE with npm @mcap/core through tests/bag/interop.mjs (installed on first use into
-// <build>/npm, as test_bag_interop does).
-int mcapCoreRead(const fs::path& file, int expected) {
+// Runs tests/bag/interop.mjs MODE ARGS with npm @mcap/core (and protobufjs, which decodes
+// Protobuf schemas as Foxglove does), installed on first use into <build>/npm as
+// test_bag_interop does. Returns (exit code, output); 200 when npm could not install.
+std::pair<int, std::string> interop(const std::string& args) {
   const fs::path npm = fs::path(MODELCAP_BIN_DIR).parent_path() / "npm";
   auto sh = [](const std::string& cmd) {
     int rc = std::system(cmd.c_str());
     return WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
   };
   if (!fs::exists(npm / "node_modules/@mcap/core/package.json") ||
-      !fs::exists(npm / "node_modules/fzstd") || !fs::exists(npm / "node_modules/lz4js")) {
+      !fs::exists(npm / "node_modules/fzstd") || !fs::exists(npm / "node_modules/lz4js") ||
+      !fs::exists(npm / "node_modules/protobufjs/ext/descriptor")) {
     fs::create_directories(npm);
     if (sh("npm install --silent --no-audit --no-fund --prefix '" + npm.string() +
-           "' @mcap/core@2 fzstd lz4js > '" + (npm / "install.log").string() + "' 2>&1") != 0)
-      return 200;
+           "' @mcap/core@2 fzstd lz4js protobufjs@7 > '" + (npm / "install.log").string() +
+           "' 2>&1") != 0)
+      return {200, "npm install failed: see " + (npm / "install.log").string()};
   }
   fs::copy_file(fs::path(MODELCAP_SOURCE_DIR) / "tests/bag/interop.mjs", npm / "interop.mjs",
                 fs::copy_options::overwrite_existing);
-  return sh("cd '" + npm.string() + "' && node interop.mjs read '" + file.string() + "' " +
-            std::to_string(expected));
+  const fs::path log = npm / str("interop-", getpid(), ".out");
+  int code = sh("cd '" + npm.string() + "' && node interop.mjs " + args + " > '" + log.string() +
+                "' 2>&1");
+  std::ifstream in(log);
+  std::string out((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  fs::remove(log);
+  return {code, out};
+}
+
+int mcapCoreRead(const fs::path& file, int expected) {
+  auto [code, out] = interop("read '" + file.string() + "' " + std::to_string(expected));
+  if (code != 0) std::printf("%s", out.c_str());
+  return code;
 }
 
 TEST(BagCli, RecordInfoCatPlayInterop) {
@@ -193,6 +207,76 @@ TEST(BagCli, LatchedMessageFromABusyNodeIsRecordedInAShortRecording) {
   EXPECT_NE(out.find("/calibration [modelcap.msgs.Header]: 1 messages"), std::string::npos) << out;
   EXPECT_NE(out.find("no message on /nobody (no publisher appeared)"), std::string::npos) << out;
   EXPECT_EQ(out.find("no message on /calibration"), std::string::npos) << out;
+}
+
+TEST(BagCli, FoxgloveSchemasBesideOursAreDecodedByFoxglovesLibraries) {
+  auto dir = tempDir("foxglove");
+  const std::string in = std::string(MODELCAP_SOURCE_DIR) + "/bags/studio_still.mcap";
+  const std::string out = (dir / "still_foxglove.mcap").string();
+  auto [code, said] = run({"bag", "export", in, "--format", "foxglove", "--out", out});
+  ASSERT_EQ(code, 0) << said;
+  EXPECT_NE(said.find("20 Foxglove messages"), std::string::npos) << said;
+  auto [vcode, verified] = run({"bag", "verify", out});
+  EXPECT_EQ(vcode, 0) << verified;
+  // @mcap/core reads the file, protobufjs decodes each foxglove.* channel from the schema
+  // the file carries, and the script checks what the Image and 3D panels need.
+  auto [jcode, decoded] = interop("foxglove '" + out + "'");
+  ASSERT_EQ(jcode, 0) << decoded;
+  EXPECT_NE(decoded.find("\"foxglove.CameraCalibration\":4"), std::string::npos) << decoded;
+  EXPECT_NE(decoded.find("\"foxglove.FrameTransforms\":4"), std::string::npos) << decoded;
+  // 4 camera images, 4 ground-truth masks and 4 ground-truth label maps.
+  EXPECT_NE(decoded.find("\"foxglove.CompressedImage\":12"), std::string::npos) << decoded;
+  for (const char* t : {"world->studio", "studio->front", "studio->left", "studio->back",
+                        "studio->right"})
+    EXPECT_NE(decoded.find(t), std::string::npos) << t << " in " << decoded;
+  // The bag's own messages are all there too.
+  auto messagesOf = [](const std::string& text) {
+    std::smatch m;
+    return std::regex_search(text, m, std::regex("messages: +(\\d+)")) ? std::stol(m[1]) : -1L;
+  };
+  const long before = messagesOf(run({"bag", "info", in}).second);
+  ASSERT_GT(before, 0);
+  EXPECT_EQ(messagesOf(run({"bag", "info", out}).second), before + 20);
+
+  // What is wrong is said.
+  auto [c1, s1] = run({"bag", "export", in, "--format", "foxglove", "--out", out, "--topic", "/x"});
+  EXPECT_EQ(c1, 1);
+  EXPECT_NE(s1.find("leave out --topic"), std::string::npos) << s1;
+  auto [c2, s2] = run({"bag", "export", out, "--format", "foxglove", "--out", out});
+  EXPECT_EQ(c2, 1);
+  EXPECT_NE(s2.find("is the input"), std::string::npos) << s2;
+  auto [c3, s3] = run({"bag", "export", in, "--format", "png", "--out", out});
+  EXPECT_EQ(c3, 1) << s3;
+}
+
+TEST(BagCli, RecordWithFoxgloveAddsTheirSchemasLive) {
+  Master m;
+  ASSERT_FALSE(m.address.empty()) << m.proc->output();
+  auto dir = tempDir("foxglove_record");
+  const std::string out = (dir / "live.mcap").string();
+  auto rec = modelcap(m.address, {"bag", "record", "-o", out, "--foxglove",
+                                  "/camera/side/calibration"});
+  ASSERT_TRUE(rec->waitForPrefix("recording to ", kStartMs)) << rec->output();
+  auto pub = modelcap(m.address,
+                      {"topic", "pub", "/camera/side/calibration", "modelcap.msgs.CameraCalibration",
+                       "header { frame_id: \"side\" } width: 640 height: 480 "
+                       "K: [500, 0, 320, 0, 500, 240, 0, 0, 1] dist: [0.1, 0, 0, 0, 0] "
+                       "R: [0, 0, -1, 0, 1, 0, 1, 0, 0] t: [0, -1.2, 4]",
+                       "--count", "1"});
+  EXPECT_EQ(pub->waitExit(15000), 0) << pub->rest();
+  EXPECT_TRUE(waitUntil([&] { return recorderReceived(m.address, "/camera/side/calibration") >= 1; },
+                        15000));
+  rec->signal(SIGINT);
+  EXPECT_EQ(rec->waitExit(15000), 0) << rec->rest();
+  const std::string summary = rec->rest();
+  EXPECT_NE(summary.find("/foxglove/camera/side/calibration [foxglove.CameraCalibration]: 1"),
+            std::string::npos)
+      << summary;
+  EXPECT_NE(summary.find("/foxglove/tf [foxglove.FrameTransforms]: 1"), std::string::npos)
+      << summary;
+  auto [jcode, decoded] = interop("foxglove '" + out + "'");
+  ASSERT_EQ(jcode, 0) << decoded;
+  EXPECT_NE(decoded.find("studio->side"), std::string::npos) << decoded;
 }
 
 TEST(BagCli, KilledRecorderIsRecoverable) {

@@ -565,4 +565,46 @@ Result<VerifyReport> verifyBag(const std::string& path) {
   return rep;
 }
 
+Result<uint64_t> exportFoxglove(const std::string& in, const std::string& out) {
+  auto reader = openReader(in);
+  if (!reader) return reader.status();
+  std::error_code ec;
+  if (fs::exists(out, ec) && fs::equivalent(in, out, ec)) {
+    return invalidArgument(str("--out ", out, " is the input: give another file"));
+  }
+  RecordOptions ro;
+  ro.path = out;
+  auto rec = BagRecorder::open(ro);
+  if (!rec) return Status(rec.status().code(), str("cannot write ", out, ": ", rec.status().message()));
+  uint64_t before = 0, foreign = 0;
+  Status failure = Status::ok();
+  Status s = (*reader)->forEach(bag::ReadFilter{}, [&](const bag::MessageView& v) {
+    if (!v.schema || v.schema->encoding != "protobuf" || v.channel->messageEncoding != "protobuf") {
+      ++foreign;  // another writer's JSON or ROS channel: this export carries Protobuf only
+      return true;
+    }
+    IncomingMessage m;
+    m.topic = v.channel->topic;
+    m.type = v.schema->name;
+    m.descriptorSet = v.schema->data;
+    m.seq = v.message.sequence;
+    m.publishTimeNs = static_cast<int64_t>(v.message.publishTime);
+    m.receiveTimeNs = static_cast<int64_t>(v.message.logTime);
+    m.data = reinterpret_cast<const uint8_t*>(v.message.data.data());
+    m.size = v.message.data.size();
+    ++before;
+    failure = writeWithFoxglove(**rec, m, true);
+    return failure.isOk();
+  });
+  Status closed = (*rec)->close();
+  if (!s.isOk()) return s;
+  if (!failure.isOk()) return failure;
+  if (!closed.isOk()) return closed;
+  if (foreign > 0) {
+    std::fprintf(stderr, "modelcap: %llu messages of channels without a Protobuf schema were left out\n",
+                 static_cast<unsigned long long>(foreign));
+  }
+  return (*rec)->totalMessages() - before;
+}
+
 }  // namespace modelcap::bagtools

@@ -122,6 +122,36 @@ class BagRecorder {
   bool closed_ = false;
 };
 
+// ---- Foxglove ---------------------------------------------------------------------------
+
+// Foxglove's Image and 3D panels show only Foxglove's own schemas. For each recorded message
+// of a type people look at, the Foxglove messages that show it, on a topic beside it
+// (/foxglove + its topic):
+//   modelcap.msgs.Image (png, jpeg)        -> foxglove.CompressedImage
+//   modelcap.msgs.Image (bgr8, mono8, ...) -> foxglove.RawImage
+//   modelcap.msgs.Silhouette (its mask)    -> foxglove.CompressedImage (png)
+//   modelcap.msgs.CameraCalibration       -> foxglove.CameraCalibration, and the camera's
+//                                            pose on /foxglove/tf (foxglove.FrameTransforms):
+//                                            "world" (+Z up) -> "studio" (modelcap's world,
+//                                            +Y up) -> the view's optical frame
+// Other types give nothing; a message that does not parse gives nothing.
+struct FoxgloveMessage {
+  std::string topic;
+  const TypeInfo* type = nullptr;
+  std::string bytes;
+};
+std::vector<FoxgloveMessage> toFoxglove(const IncomingMessage& message);
+inline constexpr const char* kFoxglovePrefix = "/foxglove";
+inline constexpr const char* kFoxgloveTfTopic = "/foxglove/tf";
+inline constexpr const char* kFoxgloveStudioFrame = "studio";
+
+// Writes `message` and, when `foxglove`, its Foxglove messages (same log time).
+Status writeWithFoxglove(BagRecorder& recorder, const IncomingMessage& message, bool foxglove);
+
+// `bag export IN --format foxglove --out OUT`: OUT holds every message of IN and beside them
+// their Foxglove messages. Returns the number of Foxglove messages added.
+Result<uint64_t> exportFoxglove(const std::string& in, const std::string& out);
+
 // Paths of split file `index` for a base path: dir/foo.mcap -> dir/foo_<index>.mcap.
 std::string splitPath(const std::string& base, int index);
 
