@@ -168,6 +168,43 @@ TEST(MultiProcess, IpcSocketFilesDoNotPileUp) {
   (void)std::system(str("rm -rf ", dir).c_str());
 }
 
+// A reliable publisher that exits at once after a burst of small messages, into a slow
+// subscriber over IPC: everything arrives (the node waits until its subscribers have read
+// to the end of stream), and when it cannot wait long enough, what was lost is counted.
+TEST(MultiProcess, AReliablePublisherThatExitsDeliversItsTailOrItIsCounted) {
+  Master master = Master::start();
+  ASSERT_FALSE(master.address.empty());
+  {
+    auto listener = node("modelcap-test-listener", "slow", master.address,
+                         {"expect=5000", "delay_us=300"});
+    ASSERT_TRUE(listener->waitForPrefix("ready", kStartMs));
+    auto talker = node("modelcap-test-talker", "burst", master.address, {"count=5000"});
+    EXPECT_EQ(talker->waitExit(30000), 0) << talker->rest();
+    auto done = listener->waitForPrefix("done", 30000);
+    ASSERT_TRUE(done) << listener->output();
+    Done d = parseDone(*done);
+    EXPECT_EQ(d.received, 5000) << "the stream's tail was lost when its publisher exited";
+    EXPECT_EQ(d.gaps, 0);
+  }
+  {
+    // The publisher may wait only 50 ms for its slow subscriber: the tail is lost, and the
+    // subscriber says how much (from the end of stream or the master's final sequence
+    // number), never 0 gaps.
+    auto listener = node("modelcap-test-listener", "slower", master.address,
+                         {"expect=5000", "delay_us=300"});
+    ASSERT_TRUE(listener->waitForPrefix("ready", kStartMs));
+    auto talker = node("modelcap-test-talker", "hasty", master.address,
+                       {"count=5000", "reliable_linger_ms=50"});
+    EXPECT_EQ(talker->waitExit(30000), 0) << talker->rest();
+    auto done = listener->waitForPrefix("done", 30000);
+    ASSERT_TRUE(done) << listener->output();
+    Done d = parseDone(*done);
+    EXPECT_LT(d.received, 5000) << "nothing was lost: the test needs a slower subscriber";
+    EXPECT_EQ(d.received + d.gaps, 5000) << *done;
+    EXPECT_EQ(d.inOrder, 1);
+  }
+}
+
 TEST(MultiProcess, SubscriberFirstThenPublisherBurstOf10000) {
   Master master = Master::start();
   ASSERT_FALSE(master.address.empty()) << master.proc->output();

@@ -50,7 +50,9 @@ int main(int argc, char** argv) {
   if (!sub) return 1;
   std::printf("ready\n");
   std::fflush(stdout);
-  while (node.ok() && received < expect) node.spinOnce(100);
+  // Done when every expected message arrived or was counted lost.
+  while (node.ok() && received + static_cast<int64_t>(sub->counters().gaps) < expect)
+    node.spinOnce(100);
   auto c = sub->counters();
   std::printf("done received=%lld inorder=%d gaps=%llu type_errors=%llu\n",
               static_cast<long long>(received), inOrder ? 1 : 0,

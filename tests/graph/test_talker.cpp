@@ -21,8 +21,13 @@ int main(int argc, char** argv) {
   const int64_t stallMs = p.declare("stall_ms", int64_t{0},
                                     "while holding, each round of the loop is held this long by "
                                     "work (a node busy rendering, answering subscriptions late)");
+  const int64_t reliableLingerMs =
+      p.declare("reliable_linger_ms", int64_t{10000},
+                "at exit, how long subscribers may take to read what was published");
   if (auto exit = args.finish()) return *exit;
-  modelcap::Node node(args.nodeOptions());
+  modelcap::NodeOptions options = args.nodeOptions();
+  options.reliableLingerMs = static_cast<int>(reliableLingerMs);
+  modelcap::Node node(options);
   std::string payload(static_cast<size_t>(size), 'x');
   auto start = std::chrono::steady_clock::now();
   auto pace = [&](int64_t i) {

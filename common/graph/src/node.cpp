@@ -138,7 +138,9 @@ class PublisherCore {
     constant.set_publisher_id(id_);
     envPrefix_ = constant.SerializeAsString();
     xpub_.set(zmq::sockopt::xpub_verbose, 1);
-    xpub_.set(zmq::sockopt::linger, opts.lingerMs);
+    xpub_.set(zmq::sockopt::linger, qos_.reliability == Reliability::kReliable
+                                        ? opts.reliableLingerMs
+                                        : opts.lingerMs);
     if (qos_.reliability == Reliability::kReliable) {
       xpub_.set(zmq::sockopt::xpub_nodrop, 1);
       xpub_.set(zmq::sockopt::sndhwm, opts.sendHwm);
@@ -254,6 +256,7 @@ class PublisherCore {
     }
     write(p + kFrameHeader + envSize);
     ++seq_;
+    seqShared_.store(seq_, std::memory_order_relaxed);
     if (qos_.latchDepth > 0) {
       history_.emplace_back();
       history_.back().copy(frame);
@@ -314,10 +317,34 @@ class PublisherCore {
     p[2] = static_cast<uint8_t>(e.size() & 0xff);
     p[3] = static_cast<uint8_t>(e.size() >> 8);
     std::memcpy(p + kFrameHeader, e.data(), e.size());
+    // Behind its data: a reliable stream's end waits for room as its messages did.
+    const bool reliable = qos_.reliability == Reliability::kReliable;
     try {
-      xpub_.set(zmq::sockopt::sndtimeo, std::min(opts_.lingerMs, 500));
+      xpub_.set(zmq::sockopt::sndtimeo, reliable ? opts_.reliableLingerMs : std::min(opts_.lingerMs, 500));
       (void)xpub_.send(frame, zmq::send_flags::none);
     } catch (const zmq::error_t&) {
+    }
+  }
+
+  // After close(), for a reliable publisher: waits until every subscriber that announced
+  // itself (its presence token) has taken the stream up to its end and let go (a subscriber
+  // disconnects on reading the end of stream, and ZeroMQ tells the publisher by dropping its
+  // token), or until `deadlineMs` (steady). Data a closing connection still holds is
+  // dropped by ZeroMQ at the receiver, so this, not the socket's linger, is what makes a
+  // node that exits deliver what it published. Returns false at the deadline.
+  bool awaitTaken(int64_t deadlineMs) {
+    if (qos_.reliability != Reliability::kReliable) return true;
+    std::lock_guard<std::mutex> lock(socketMutex_);
+    while (true) {
+      drainLocked();
+      {
+        std::lock_guard<std::mutex> e(expectMutex_);
+        if (present_.empty()) return true;
+      }
+      const int64_t now = steadyNowMs();
+      if (now >= deadlineMs) return false;
+      zmq::pollitem_t item{xpub_.handle(), 0, ZMQ_POLLIN, 0};
+      zmq_poll(&item, 1, static_cast<long>(std::min<int64_t>(deadlineMs - now, 50)));
     }
   }
 
@@ -326,6 +353,7 @@ class PublisherCore {
     s.set_sent(sent_.load());
     s.set_bytes(bytes_.load());
     s.set_send_failures(failures_.load());
+    s.set_last_seq(seqShared_.load(std::memory_order_relaxed));
     std::lock_guard<std::mutex> lock(expectMutex_);
     s.set_connected(static_cast<uint32_t>(present_.size()));
   }
@@ -441,6 +469,7 @@ class PublisherCore {
   std::string tcp_, ipc_;
   std::string ipcPath_;  // the socket file this publisher created; removed when it goes
   uint64_t seq_ = 0;
+  std::atomic<uint64_t> seqShared_{0};  // seq_ for the heartbeat's counters
   bool closed_ = false;
   std::deque<zmq::message_t> history_;
   std::shared_ptr<FramePool> pool_;  // large frames, reused
@@ -544,16 +573,43 @@ class SubscriptionCore {
     peers_.emplace(pub.id(), std::move(peer));
   }
 
-  void publisherDown(uint64_t id) {
+  // The master says the publisher is gone; `finalSeq` is the last sequence number it sent
+  // (0: unknown).
+  void publisherDown(uint64_t id, uint64_t finalSeq) {
     auto it = peers_.find(id);
-    if (it != peers_.end() && it->second.downSinceMs < 0) it->second.downSinceMs = steadyNowMs();
+    if (it == peers_.end()) return;
+    if (it->second.downSinceMs < 0) it->second.downSinceMs = steadyNowMs();
+    it->second.finalSeq = std::max(it->second.finalSeq, finalSeq);
   }
 
-  // Disconnects publishers that went away without an end-of-stream long ago.
+  // Publishers that went away without an end-of-stream: once nothing more has come from one
+  // for kTailGraceMs, the messages up to its final sequence number that never arrived are
+  // counted as gaps (a stream's lost tail is a loss like any other); it is disconnected then,
+  // or 10 s after it went down.
   void cleanup(int64_t nowMs) {
+    constexpr int64_t kTailGraceMs = 2000;
     for (auto it = peers_.begin(); it != peers_.end();) {
-      if (it->second.downSinceMs >= 0 && nowMs - it->second.downSinceMs > 10000) {
-        disconnect(it->second.endpoint);
+      Peer& p = it->second;
+      if (p.downSinceMs < 0) {
+        ++it;
+        continue;
+      }
+      auto seen = lastSeq_.find(it->first);
+      const uint64_t last = seen == lastSeq_.end() ? 0 : seen->second;
+      const bool quiet = nowMs - std::max(p.downSinceMs, p.lastArrivalMs) > kTailGraceMs;
+      // Only a stream this subscriber was receiving: one that ended before it joined lost
+      // nothing of it.
+      const bool tailLost = quiet && last != 0 && p.finalSeq > last;
+      if (tailLost) {
+        gaps_ += p.finalSeq - last;
+        log_(LogLevel::kWarn,
+             str(topic_, ": the publisher on ", p.info.node(), " ended at message ", p.finalSeq,
+                 " but the last that arrived here is ", last, ": ", p.finalSeq - last,
+                 " counted as gaps (its node exited before this subscriber took them)"));
+      }
+      if (tailLost || nowMs - p.downSinceMs > 10000) {
+        disconnect(p.endpoint);
+        lastSeq_.erase(it->first);
         it = peers_.erase(it);
       } else {
         ++it;
@@ -613,6 +669,8 @@ class SubscriptionCore {
     msgs::PublisherInfo info;
     std::string endpoint;
     int64_t downSinceMs = -1;
+    int64_t lastArrivalMs = -1;  // of its last message here (steady ms)
+    uint64_t finalSeq = 0;       // from the master when it went down (0: unknown)
     bool warned = false;
   };
 
@@ -673,6 +731,12 @@ class SubscriptionCore {
     }
     auto peer = peers_.find(env.publisher_id());
     if (p[0] == kFrameEnd) {
+      // The end of stream carries the publisher's last sequence number: what of it did not
+      // arrive is a gap (only for a stream this subscriber was receiving).
+      auto seen = lastSeq_.find(env.publisher_id());
+      if (seen != lastSeq_.end() && seen->second != 0 && env.seq() > seen->second) {
+        gaps_ += env.seq() - seen->second;
+      }
       if (peer != peers_.end()) {
         disconnect(peer->second.endpoint);
         peers_.erase(peer);
@@ -680,6 +744,7 @@ class SubscriptionCore {
       lastSeq_.erase(env.publisher_id());
       return;
     }
+    if (peer != peers_.end() && peer->second.downSinceMs >= 0) peer->second.lastArrivalMs = steadyNowMs();
     uint64_t& last = lastSeq_[env.publisher_id()];
     if (env.seq() <= last) return;  // a latched message seen before
     if (last != 0 && env.seq() > last + 1) gaps_ += env.seq() - last - 1;
@@ -873,10 +938,20 @@ class NodeImpl {
     logPub_.reset();
     ackPub_.reset();
     for (auto& p : pubs) p->close();
+    // Every stream ended at once; now each reliable one's subscribers take what is left.
+    const int64_t deadline = steadyNowMs() + opts_.reliableLingerMs;
+    for (auto& p : pubs) {
+      if (!p->awaitTaken(deadline)) {
+        log(LogLevel::kWarn, str("exiting with messages on ", p->topic(), " not yet taken by ",
+                                 "a subscriber after ", opts_.reliableLingerMs,
+                                 " ms; it counts them as gaps"));
+      }
+    }
     if (master_->connected()) {
       msgs::MasterRequest un;
       un.mutable_unregister_node()->set_name(name_);
       un.mutable_unregister_node()->set_instance(instance_);
+      for (auto& p : pubs) p->counters(*un.mutable_unregister_node()->add_publishers());
       (void)master_->request(un, 300);
     }
     master_->stop();
@@ -1133,7 +1208,7 @@ class NodeImpl {
         post([weak, info, up] {
           if (auto sub = weak.lock()) {
             if (up) sub->connectTo(info);
-            else sub->publisherDown(info.id());
+            else sub->publisherDown(info.id(), info.final_seq());
           }
         });
       }

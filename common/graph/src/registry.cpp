@@ -69,6 +69,11 @@ std::vector<Outgoing> Registry::handle(const std::string& peer, const msgs::Mast
       const auto& u = req.unregister_node();
       auto it = nodes_.find(u.name());
       if (it != nodes_.end() && it->second.info.instance() == u.instance()) {
+        // Its publishers' final counters: subscribers learn where each stream ended.
+        for (const auto& st : u.publishers()) {
+          auto p = publishers_.find(st.id());
+          if (p != publishers_.end() && p->second.node() == u.name()) publisherStats_[st.id()] = st;
+        }
         removeNode(u.name(), out);
       }
       break;
@@ -157,7 +162,10 @@ void Registry::removePublisher(uint64_t id, std::vector<Outgoing>& out) {
   if (it == publishers_.end()) return;
   msgs::PublisherInfo info = it->second;
   publishers_.erase(it);
-  publisherStats_.erase(id);
+  if (auto st = publisherStats_.find(id); st != publisherStats_.end()) {
+    info.set_final_seq(st->second.last_seq());  // as of its last heartbeat or unregistration
+    publisherStats_.erase(st);
+  }
   std::set<std::string> told;
   for (const auto& [sid, sub] : subscribers_) {
     if (sub.topic() != info.topic() || !told.insert(sub.node()).second) continue;

@@ -64,7 +64,10 @@ struct NodeOptions {
                                     // a publisher has handed to ZeroMQ and not yet written
                                     // out; beyond it publish waits, as at sendHwm
   int recvHwm = 1000;               // messages queued at the subscriber
-  int lingerMs = 800;               // flush time for unsent messages at shutdown
+  int lingerMs = 800;               // best effort: flush time for unsent messages at shutdown
+  int reliableLingerMs = 10000;     // reliable: how long an exiting node waits for slow
+                                    // subscribers to take what it published (what is still
+                                    // unsent then is counted as gaps by the subscribers)
   bool useSimTime = false;          // take now() from /clock instead of the wall clock
   LogLevel logLevel = LogLevel::kInfo;
   bool publishLog = true;           // also publish log records on /log
