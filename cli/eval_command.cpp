@@ -53,8 +53,8 @@ int runEval(const EvalArgs& a) {
     bool truth = false;
     for (const auto& e : all) truth = truth || e.hasTruth;
     if (!truth) {
-      std::cout << "\nNo ground truth (DIR/groundtruth/labels.json) in any folder: only the "
-                   "detection status is shown.\n";
+      std::cout << "\nNo ground truth masks (DIR/groundtruth/<view>/mask/<frame>.png) in any "
+                   "folder: only the detection status is shown.\n";
     }
   }
   if (!a.overlays.empty() && !a.quiet) {

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -834,6 +835,44 @@ TEST(Evaluation, CaptureFolderReport) {
   }
   EXPECT_NE(formatEvaluation(*p).find("(no ground truth)"), std::string::npos);
   EXPECT_FALSE(evaluationMeetsTargets(*p));
+
+  // Masks alone (hand-made, or another renderer's): IoU and boundary are scored, the other
+  // layers are skipped and the report says so.
+  const std::string masksOnly = dir + "_masks";
+  fs::remove_all(masksOnly);
+  fs::copy(dir, masksOnly, fs::copy_options::recursive);
+  fs::remove(masksOnly + "/groundtruth/labels.json");
+  for (const auto& e : *r) {
+    fs::remove_all(masksOnly + "/groundtruth/" + e.view + "/labels");
+    fs::remove_all(masksOnly + "/groundtruth/" + e.view + "/landmarks");
+  }
+  auto m = evaluateCapture(masksOnly, SegmentationEvalOptions{});
+  ASSERT_TRUE(m.isOk()) << m.status().toString();
+  ASSERT_EQ(m->size(), 4u);
+  for (size_t i = 0; i < m->size(); ++i) {
+    const auto& e = (*m)[i];
+    EXPECT_TRUE(e.hasTruth) << e.view;
+    EXPECT_FALSE(e.hasParts);
+    EXPECT_FALSE(e.hasLandmarks);
+    EXPECT_DOUBLE_EQ(e.iou, (*r)[i].iou) << e.view;  // the same masks, the same score
+    EXPECT_EQ(e.partPixels, 0);
+    for (bool evaluated : e.evaluated) EXPECT_FALSE(evaluated);
+  }
+  const std::string maskText = formatEvaluation(*m);
+  EXPECT_NE(maskText.find("masks in 4 of 4; no part labels (skipped); no landmarks (skipped)"),
+            std::string::npos)
+      << maskText;
+  EXPECT_NE(maskText.find("IoU >= 0.99"), std::string::npos) << maskText;
+  EXPECT_EQ(evaluationJsonLines(*m).find("\"part_accuracy\""), std::string::npos);
+  // One layer's file present but broken is an error naming it, not a skip.
+  {
+    std::ofstream broken(groundTruthPath(masksOnly, (*m)[0].view, "mask", 0));
+    broken << "not a png";
+  }
+  auto b = evaluateCapture(masksOnly, SegmentationEvalOptions{});
+  ASSERT_FALSE(b.isOk());
+  EXPECT_NE(b.status().message().find("cannot be decoded"), std::string::npos)
+      << b.status().message();
 
   // Not a capture folder: a clear error.
   auto bad = evaluateCapture(outDir() + "/no_such_capture", eo);

@@ -41,20 +41,34 @@ Result<cv::Mat> readGrey(const std::string& path, cv::Size size) {
   return m;
 }
 
+// The layers of ground truth one view of one frame has; each may be missing (hand-made
+// masks, another renderer): what is there is scored, what is not is skipped and said.
 struct Truth {
-  cv::Mat mask, labels;
+  cv::Mat mask, labels;  // empty when missing
+  bool hasLandmarks = false;
   std::map<std::string, std::pair<cv::Point2d, bool>> landmarks;  // name -> pixel, seen
 };
 
-Result<Truth> readTruth(const std::string& dir, const std::string& view, int frame, cv::Size size) {
+// `withLabels`: the studio's part labels are read only with groundtruth/labels.json (what
+// their ids mean). A layer's file that is there but wrong is an error.
+Result<Truth> readTruth(const std::string& dir, const std::string& view, int frame, cv::Size size,
+                        bool withLabels) {
   Truth t;
-  auto mask = readGrey(groundTruthPath(dir, view, "mask", frame), size);
-  if (!mask.isOk()) return mask.status();
-  auto labels = readGrey(groundTruthPath(dir, view, "labels", frame), size);
-  if (!labels.isOk()) return labels.status();
-  t.mask = *mask;
-  t.labels = *labels;
+  const std::string maskPath = groundTruthPath(dir, view, "mask", frame);
+  if (fs::exists(maskPath)) {
+    auto mask = readGrey(maskPath, size);
+    if (!mask.isOk()) return mask.status();
+    t.mask = *mask;
+  }
+  const std::string labelsPath = groundTruthPath(dir, view, "labels", frame);
+  if (withLabels && fs::exists(labelsPath)) {
+    auto labels = readGrey(labelsPath, size);
+    if (!labels.isOk()) return labels.status();
+    t.labels = *labels;
+  }
   const std::string lmPath = groundTruthPath(dir, view, "landmarks", frame);
+  if (!fs::exists(lmPath)) return t;
+  t.hasLandmarks = true;
   auto j = readJson(lmPath);
   if (!j.isOk()) return j.status();
   try {
@@ -122,10 +136,13 @@ Result<std::vector<ViewEvaluation>> evaluateCapture(const std::string& dir,
   fs::path norm = fs::path(dir).lexically_normal();
   if (norm.filename().empty()) norm = norm.parent_path();
   const std::string captureName = norm.filename().string();
-  const bool hasTruth = fs::exists(dir + "/groundtruth/labels.json");
+  const bool hasLabelIds = fs::exists(dir + "/groundtruth/labels.json");
   std::vector<std::string> segmentOfId;
   std::string realism;
-  if (hasTruth) {
+  if (auto info = readJson(dir + "/groundtruth/info.json"); info.isOk()) {
+    realism = info->value("realism", "");
+  }
+  if (hasLabelIds) {
     auto labels = readJson(dir + "/groundtruth/labels.json");
     if (!labels.isOk()) return labels.status();
     try {
@@ -139,9 +156,6 @@ Result<std::vector<ViewEvaluation>> evaluateCapture(const std::string& dir,
     } catch (const std::exception& e) {
       return invalidArgument(
           str(dir, "/groundtruth/labels.json: unexpected content (", e.what(), ")"));
-    }
-    if (auto info = readJson(dir + "/groundtruth/info.json"); info.isOk()) {
-      realism = info->value("realism", "");
     }
   }
   if (!options.overlayDir.empty()) {
@@ -186,10 +200,12 @@ Result<std::vector<ViewEvaluation>> evaluateCapture(const std::string& dir,
       e.segmentStatus = seg.status;
       e.featureStatus = ft.status;
       e.reason = ft.reason;
-      e.hasTruth = hasTruth;
-      if (hasTruth) {
-        auto truth = readTruth(dir, cam.name, f, cv::Size(cam.width, cam.height));
-        if (!truth.isOk()) return truth.status();
+      auto truth = readTruth(dir, cam.name, f, cv::Size(cam.width, cam.height), hasLabelIds);
+      if (!truth.isOk()) return truth.status();
+      e.hasTruth = !truth->mask.empty();
+      e.hasLandmarks = truth->hasLandmarks;
+      e.hasParts = e.hasTruth && !truth->labels.empty();
+      if (e.hasTruth) {
         const cv::Mat est = seg.mask.empty() ? cv::Mat::zeros(truth->mask.size(), CV_8U) : seg.mask;
         e.iou = maskIou(est, truth->mask);
         e.boundary = boundaryError(est, truth->mask);
@@ -211,8 +227,8 @@ Result<std::vector<ViewEvaluation>> evaluateCapture(const std::string& dir,
           }
         }
         pitRow = pits ? pitRow / pits : 0;
-        const cv::Mat tp = truthParts(truth->labels, segmentOfId, pitRow);
-        if (!ft.labels.empty()) {
+        if (e.hasParts && !ft.labels.empty()) {
+          const cv::Mat tp = truthParts(truth->labels, segmentOfId, pitRow);
           cv::Mat both;
           cv::bitwise_and(est != 0, truth->mask != 0, both);
           const LabelCounts c = countLabels(ft.labels, tp, both);
@@ -340,7 +356,19 @@ std::string formatEvaluation(const std::vector<ViewEvaluation>& rs) {
   std::ostringstream o;
   std::map<std::string, int> captures;
   for (const auto& r : rs) ++captures[r.capture];
-  o << "Evaluated " << rs.size() << " view image(s) of " << captures.size() << " capture(s)\n\n";
+  o << "Evaluated " << rs.size() << " view image(s) of " << captures.size() << " capture(s)\n";
+  // What ground truth there was: each layer is scored where it exists.
+  int masks = 0, parts = 0, marks = 0;
+  for (const auto& r : rs) {
+    masks += r.hasTruth;
+    parts += r.hasParts;
+    marks += r.hasLandmarks && r.hasTruth;
+  }
+  auto layer = [&](int n, const char* what) {
+    return n == 0 ? str("no ", what, " (skipped)") : str(what, " in ", n, " of ", rs.size());
+  };
+  o << "Ground truth: " << layer(masks, "masks") << "; " << layer(parts, "part labels") << "; "
+    << layer(marks, "landmarks") << "\n\n";
 
   // Segmentation per view name.
   o << "Segmentation (against groundtruth/<view>/mask)\n";
@@ -492,9 +520,11 @@ std::string evaluationJsonLines(const std::vector<ViewEvaluation>& rs) {
             {"error_px", r.errorPx[static_cast<size_t>(k)]},
             {"estimated", r.estimated[static_cast<size_t>(k)]}};
       }
-      j["landmarks"] = lm;
-      j["part_accuracy"] = r.partAccuracy;
-      j["part_pixels"] = r.partPixels;
+      if (r.hasLandmarks) j["landmarks"] = lm;
+      if (r.hasParts) {
+        j["part_accuracy"] = r.partAccuracy;
+        j["part_pixels"] = r.partPixels;
+      }
     }
     o << j.dump() << "\n";
   }

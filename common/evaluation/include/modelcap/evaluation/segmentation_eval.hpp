@@ -39,7 +39,9 @@ struct ViewEvaluation {
   ViewRole role = ViewRole::kFront;
   int frame = 0;
   std::string realism;  // from groundtruth/info.json ("" when unknown)
-  bool hasTruth = false;
+  bool hasTruth = false;      // a true mask: IoU and boundary are scored
+  bool hasParts = false;      // and true part labels (with groundtruth/labels.json)
+  bool hasLandmarks = false;  // true landmarks (groundtruth/<view>/landmarks/<frame>.json)
   SegmentStatus segmentStatus = SegmentStatus::kBadInput;
   FeatureStatus featureStatus = FeatureStatus::kBadInput;
   std::string reason;  // the feature detector's (or segmenter's) reason
