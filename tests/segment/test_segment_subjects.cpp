@@ -170,5 +170,60 @@ TEST(StudioSubjects, NavyStripesLeaveNoNotchesInTheOutline) {
   }
 }
 
+// Per-pixel noise on a plainly blue screen is a slope, not a cliff: the key is still found and
+// the mask degrades gradually, with kFlagNoisy saying why. Held out: subject 7 (not one the
+// segmenter was tuned on), clean realism plus Gaussian noise of sigma grey levels per channel.
+TEST(StudioSubjects, NoiseOnTheScreenDegradesTheMaskGradually) {
+  double previous = 1.0;
+  for (double sigma : {0.0, 10.0, 20.0, 30.0}) {
+    double sum = 0;
+    for (const char* view : {"front", "left"}) {
+      const StudioView& v = studioView(7, "clean", view);
+      cv::Mat noisy = v.render.colour.clone();
+      if (sigma > 0) {
+        cv::Mat noise(noisy.size(), CV_16SC3);
+        cv::RNG rng(20261222);
+        rng.fill(noise, cv::RNG::NORMAL, cv::Scalar::all(0), cv::Scalar::all(sigma));
+        cv::Mat wide;
+        noisy.convertTo(wide, CV_16SC3);
+        wide += noise;
+        wide.convertTo(noisy, CV_8UC3);  // saturating
+      }
+      Segmentation seg;
+      const double iou = segmentAndMeasure(str("studio7_", view, "_noise", sigma), noisy,
+                                           v.render.mask, {}, &seg)
+                             .iou;
+      ASSERT_EQ(seg.status, SegmentStatus::kOk) << "sigma " << sigma << ": " << seg.reason;
+      EXPECT_EQ((seg.flags & kFlagNoisy) != 0, sigma >= 20) << "sigma " << sigma << ": " << seg.reason;
+      if (sigma >= 20) EXPECT_NE(seg.reason.find("noisy"), std::string::npos) << seg.reason;
+      sum += iou;
+    }
+    const double iou = sum / 2;
+    std::printf("[segment] subject 7, noise sigma %.0f: IoU %.4f\n", sigma, iou);
+    // Gradual: never more than a few points per step of 10 grey levels.
+    EXPECT_GE(iou, previous - 0.03) << "sigma " << sigma;
+    EXPECT_GE(iou, sigma <= 10 ? 0.99 : sigma <= 20 ? 0.97 : 0.94) << "sigma " << sigma;
+    previous = iou;
+  }
+  // A darker screen spreads the same noise over more chromaticity: sigma 20 at 60 % of the
+  // light found no key before (IoU 0).
+  for (const char* view : {"front", "left"}) {
+    const StudioView& v = studioView(7, "clean", view);
+    cv::Mat dark, noise(v.render.colour.size(), CV_16SC3);
+    v.render.colour.convertTo(dark, CV_16SC3, 0.6);
+    cv::RNG rng(7);
+    rng.fill(noise, cv::RNG::NORMAL, cv::Scalar::all(0), cv::Scalar::all(20));
+    dark += noise;
+    cv::Mat noisy;
+    dark.convertTo(noisy, CV_8UC3);
+    Segmentation seg;
+    const double iou =
+        segmentAndMeasure(str("studio7_", view, "_dark_noise20"), noisy, v.render.mask, {}, &seg).iou;
+    ASSERT_EQ(seg.status, SegmentStatus::kOk) << seg.reason;
+    EXPECT_TRUE(seg.flags & kFlagNoisy) << seg.reason;
+    EXPECT_GE(iou, 0.95) << view;
+  }
+}
+
 }  // namespace
 }  // namespace modelcap

@@ -152,6 +152,12 @@ const char* toString(SegmentStatus status) {
 Status SegmenterOptions::validate() const {
   auto in01 = [](double v) { return std::isfinite(v) && v >= 0.0 && v <= 1.0; };
   if (keyBorderPx < 0) return invalidArgument("segmenter: keyBorderPx must be >= 0");
+  if (!(std::isfinite(noisyAboveNoise) && noisyAboveNoise >= 0)) {
+    return invalidArgument("segmenter: noisyAboveNoise must be >= 0 (0 = never)");
+  }
+  if (noisyKeyMeanPx < 0 || noisyKeyMeanPx > 31 || (noisyKeyMeanPx > 1 && noisyKeyMeanPx % 2 == 0)) {
+    return invalidArgument("segmenter: noisyKeyMeanPx must be 0, 1 or an odd size up to 31");
+  }
   if (!(keyRetuneTolerance >= 0 && keyRetuneTolerance < 1)) {
     return invalidArgument("segmenter: keyRetuneTolerance must be in [0, 1)");
   }
@@ -615,6 +621,7 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   }
 
   // 1. Key colour / plate.
+  bool keyOnMean = false;  // the key was found only on a mean of the image (a noisy one)
   if (m.plateMode()) {
     if (m.plate.empty() || m.plate.size() != bgr.size()) {
       emptyMask();
@@ -628,6 +635,17 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
     cv::Vec3b key = o.keyColour;
     if (o.keyMode == KeyMode::kAuto) {
       auto est = estimateKeyColour(bgr, o.keyBorderPx, o.minKeySaturation, &m.strip);
+      if (!est && o.noisyKeyMeanPx > 1) {
+        // Per-pixel noise spreads the screen's chromaticities until no peak stands out: the
+        // key is found on a mean of the image, and the image is treated as noisy.
+        cv::blur(bgr, m.smoothed, {o.noisyKeyMeanPx, o.noisyKeyMeanPx});
+        auto onMean = estimateKeyColour(m.smoothed, o.keyBorderPx, o.minKeySaturation, &m.strip);
+        if (onMean) {
+          est = onMean;
+          borderStrip(bgr, o.keyBorderPx, &m.strip);  // the screen's own spread, for its noise
+          keyOnMean = true;
+        }
+      }
       if (!est) {
         emptyMask();
         out->status = SegmentStatus::kBadKey;
@@ -651,10 +669,28 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   // A noisy screen (and noisy dark clothes on it) is classified on a 3x3 mean of the image,
   // which takes a third off the noise; the rim is decided on the image itself. Navy sleeves
   // on the harsh preset's screen kept the bare arms off the person without it.
-  const bool smooth = o.smoothAboveNoise > 0 && o.keyMode == KeyMode::kAuto &&
-                      m.stripNoise() > o.smoothAboveNoise;
+  // A very noisy one (noisyAboveNoise, or a key found only on a mean) too, and the result
+  // says so (kFlagNoisy).
+  const double noise = o.keyMode == KeyMode::kAuto ? m.stripNoise() : -1;
+  const bool noisy = keyOnMean || (o.noisyAboveNoise > 0 && noise > o.noisyAboveNoise);
+  const bool smooth = noisy || (o.smoothAboveNoise > 0 && o.keyMode == KeyMode::kAuto &&
+                                noise > o.smoothAboveNoise);
+  struct SayNoisy {
+    Segmentation* out;
+    bool noisy;
+    double noise;
+    ~SayNoisy() {
+      if (!noisy || out->status != SegmentStatus::kOk) return;
+      out->flags |= kFlagNoisy;
+      const std::string why =
+          str("the image is noisy (the screen's chroma spread ", std::lround(noise * 100) / 100.0,
+              "): keyed on a smoothed copy, so the outline is less exact; more light or a "
+              "lower camera gain helps");
+      out->reason = out->reason == "ok" ? why : why + "; " + out->reason;
+    }
+  } sayNoisy{out, noisy, noise};
   if (smooth) {
-    cv::blur(bgr, m.smoothed, {3, 3});
+    cv::blur(bgr, m.smoothed, {3, 3});  // 5x5 measured worse at 20 and 30 grey levels
     // The strip as classified, for the tighter try's tolerance below.
     borderStrip(m.smoothed, o.keyBorderPx, &m.strip);
   }

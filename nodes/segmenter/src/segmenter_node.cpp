@@ -19,6 +19,7 @@ static_assert(uint32_t{kFlagImplausibleArea} == uint32_t{msgs::Silhouette::FLAG_
 static_assert(uint32_t{kFlagJoinedPieces} == uint32_t{msgs::Silhouette::FLAG_JOINED_PIECES});
 static_assert(uint32_t{kFlagKeyLikeClothes} == uint32_t{msgs::Silhouette::FLAG_KEY_LIKE_CLOTHES});
 static_assert(uint32_t{kFlagCameApart} == uint32_t{msgs::Silhouette::FLAG_CAME_APART});
+static_assert(uint32_t{kFlagNoisy} == uint32_t{msgs::Silhouette::FLAG_NOISY});
 
 namespace {
 
@@ -110,6 +111,13 @@ Result<SegmenterNodeOptions> declareSegmenterParams(ParamSet& p) {
                                  "key_mode auto: classify a 3x3 mean of the image when the "
                                  "border strip's 99th-percentile chroma distance exceeds this "
                                  "(a noisy screen; 0 = never)");
+  s.noisyAboveNoise = p.declare("noisy_above_noise", s.noisyAboveNoise,
+                                "key_mode auto: above this strip noise the image is very noisy "
+                                "(FLAG_NOISY raised; 0 = never)");
+  s.noisyKeyMeanPx = static_cast<int>(
+      p.declare("noisy_key_mean_px", int64_t{s.noisyKeyMeanPx},
+                "key_mode auto: when no key colour stands out, look for it on a mean of this "
+                "many pixels square (odd; 0 = no second look)"));
   s.keyLikeThreshold = p.declare("key_like_threshold", s.keyLikeThreshold,
                                  "below: looks like the key (hole test, alpha 0)");
   s.darkBias = p.declare("dark_bias", s.darkBias, "grey levels added before chromaticity");

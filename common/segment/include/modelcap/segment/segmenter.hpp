@@ -88,6 +88,14 @@ struct SegmenterOptions {
   // of the image; the rim refinement still works on the image itself. The studio preset
   // measures 0.04-0.11, the harsh one 0.18-0.26. 0 = never.
   double smoothAboveNoise = 0.14;
+  // kAuto key: above this strip noise the image is very noisy (sensor noise of about 17 grey
+  // levels or more on the studio's screen; the harsh preset measures up to 0.26): smoothed as
+  // above, and kFlagNoisy raised. 0 = never.
+  double noisyAboveNoise = 0.4;
+  // kAuto key: when no key colour stands out on the image (noise spreads the screen's
+  // chromaticities), it is sought on a mean of this many pixels square (and kFlagNoisy
+  // raised). 0 or 1 = no second look.
+  int noisyKeyMeanPx = 7;
 
   // kPlateDifference: score = max(chroma distance * plateChromaGain,
   //   luminance change outside [1 - plateShadowTolerance, 1 + plateHighlightTolerance]
@@ -152,6 +160,7 @@ enum SegmentFlag : uint32_t {
   kFlagKeyLikeClothes = 1u << 5,   // clothes close to the key: a tighter or dark try was
                                    // kept, or dark notches of the key's hue were filled
   kFlagCameApart = 1u << 6,        // the person fell into pieces: the largest one is kept
+  kFlagNoisy = 1u << 7,            // a noisy image: smoothed before keying, the rim less exact
 };
 
 // One segmented frame. Pixel coordinates: OpenCV's (x = column, y = row).
