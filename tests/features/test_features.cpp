@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "modelcap/core/strings.hpp"
 #include "modelcap/evaluation/metrics.hpp"
 #include "modelcap/evaluation/segmentation_eval.hpp"
 #include "modelcap/features/features.hpp"
@@ -38,9 +39,9 @@ struct Scene {
 };
 
 const Scene& scene(uint64_t seed, const std::string& realism = "clean",
-                   const std::string& motion = "") {
+                   const std::string& motion = "", int frame = 0) {
   static std::map<std::string, std::unique_ptr<Scene>> cache;
-  const std::string key = std::to_string(seed) + realism + motion;
+  const std::string key = str(seed, realism, motion, "#", frame);
   auto& s = cache[key];
   if (s) return *s;
   s = std::make_unique<Scene>();
@@ -51,7 +52,7 @@ const Scene& scene(uint64_t seed, const std::string& realism = "clean",
   auto st = Studio::create(o);
   MC_CHECK(st.isOk(), st.status().toString());
   s->studio = std::move(*st);
-  MC_CHECK(s->studio->frame(0, &s->frame).isOk(), "studio frame");
+  MC_CHECK(s->studio->frame(frame, &s->frame).isOk(), "studio frame");
   const auto& cams = s->studio->cameras();
   s->segs.resize(cams.size());
   for (size_t v = 0; v < cams.size(); ++v) {
@@ -635,6 +636,44 @@ TEST(BadInput, ArmsDownGiveAnEstimatedArmpitAndAReason) {
   EXPECT_GT(f.point(Landmark::kLeftArmpit).confidence, 0);
   EXPECT_LT(f.point(Landmark::kLeftArmpit).confidence, 0.5);
   EXPECT_NE(f.reason.find("40 degrees"), std::string::npos) << f.reason;
+}
+
+// Arms level (a T-pose) or at 60 degrees: the hand is not below the gap's top, yet the gap is
+// plain. The armpits are found (under the hand-to-foot chord), not estimated with a wrong
+// "no gap" diagnosis 50 px out along the arms.
+TEST(BadInput, ArmsLevelOrAtSixtyDegreesHaveTheirArmpitsFound) {
+  for (double angle : {60.0, 90.0}) {
+    Figure g;
+    g.armAngleDeg = angle;
+    ViewFeatures f;
+    FeatureDetector().detectView(silhouetteOf(drawFigure(g)), &f);
+    EXPECT_EQ(f.status, FeatureStatus::kOk) << angle << ": " << f.reason;
+    EXPECT_FALSE(f.flags & kFeatureNoArmpitGap) << angle << ": " << f.reason;
+    for (Landmark l : {Landmark::kLeftArmpit, Landmark::kRightArmpit}) {
+      const FeaturePoint& p = f.point(l);
+      EXPECT_TRUE(p.found) << angle << " " << toString(l);
+      // The figure's armpits: where the arm (16 px wide, from (+-33, 214)) leaves the torso.
+      EXPECT_NEAR(std::abs(p.pixel.x - 320), 30, 8) << angle << " " << toString(l);
+      EXPECT_NEAR(p.pixel.y, 222, 10) << angle << " " << toString(l);
+    }
+  }
+}
+
+// The same on a rendered person the detector was not tuned on (held-out subject 612): the
+// arm-raise motion's frame 20 has both arms level. Armpits were 48-50 px off.
+TEST(Studio, ATPosesArmpitsAreFoundOnAHeldOutSubject) {
+  const Scene& s = scene(612, "studio", "arm-raise", 20);
+  for (size_t v = 0; v < s.views.size(); ++v) {
+    const ViewFeatures& f = s.features[v];
+    if (f.role != ViewRole::kFront && f.role != ViewRole::kBack) continue;
+    EXPECT_FALSE(f.flags & kFeatureNoArmpitGap) << f.view << ": " << f.reason;
+    for (Landmark l : {Landmark::kLeftArmpit, Landmark::kRightArmpit}) {
+      const double e = errorOf(s, v, l);
+      if (e < 0) continue;
+      EXPECT_LT(e, 6.0) << f.view << " " << toString(l);
+      std::printf("[features] T-pose %s %s: %.1f px\n", f.view.c_str(), toString(l), e);
+    }
+  }
 }
 
 TEST(BadInput, RaisedArmsAreSaidToBeRaised) {

@@ -902,13 +902,42 @@ void detectFrontBack(const FeatureOptions& o, const Prepared& pr, ViewFeatures* 
     int index = -1;
     cv::Point2d armDir;
   };
-  auto findPit = [&](int iHand, int lo, int hi) {
+  // Arms level or raised (a T-pose, a wave): the hand is not below the gap's top, so the
+  // gap's apex is instead the stretch's deepest point under the chord from the hand to the
+  // foot, on the body's side of it, above the waist; a gap at least minArmGap x H deep.
+  auto deepestUnderChord = [&](int iHand, int iFoot, int lo, int hi) {
+    const cv::Point2d a = toD(w.at(iHand)), f = toD(w.at(iFoot));
+    const cv::Point2d chord = f - a;
+    const double len = std::hypot(chord.x, chord.y);
+    if (len < 1) return -1;
+    const auto cross = [&](const cv::Point2d& q) { return (chord.x * (q.y - a.y) - chord.y * (q.x - a.x)) / len; };
+    const double inside = cross(cv::Point2d(pr.cx, 0.5 * (a.y + f.y))) >= 0 ? 1.0 : -1.0;
+    const double waistY = head.y + o.armpitSearchFraction * (sole - head.y);
+    int best = -1;
+    double bestDepth = o.minArmGap * H;
+    for (int i = lo; i <= hi; ++i) {
+      const cv::Point2d q = toD(w.at(i));
+      if (q.y > waistY) continue;
+      const double d = inside * cross(q);
+      if (d > bestDepth) {
+        bestDepth = d;
+        best = i;
+      }
+    }
+    return best;
+  };
+  auto findPit = [&](int iHand, int lo, int hi, int iFoot) {
     Pit pit;
-    const int i0 = argminOn(w, lo, hi, [](const cv::Point& q) { return q.y; });
+    int i0 = argminOn(w, lo, hi, [](const cv::Point& q) { return q.y; });
     const cv::Point2d hand = toD(w.at(iHand));
     const double depth = hand.y - w.at(i0).y;
     const bool atEnd = std::abs(i0 - iHand) <= 2;
-    if (atEnd || depth < o.minArmGap * H) return pit;
+    if (atEnd || depth < o.minArmGap * H) {
+      // A hand raised above the shoulders has no gap of the capture pose's kind to find.
+      if (hand.y < head.y + o.armpitChordHandFraction * (sole - head.y)) return pit;
+      i0 = deepestUnderChord(iHand, iFoot, lo, hi);
+      if (i0 < 0 || std::abs(i0 - iHand) <= 2) return pit;
+    }
     pit.armDir = unit(hand - toD(w.at(i0)));
     const cv::Point2d b = unit(cv::Point2d(0, 1) + pit.armDir);  // opens down the gap
     const cv::Point2d apex0 = toD(w.at(i0));
@@ -923,8 +952,8 @@ void detectFrontBack(const FeatureOptions& o, const Prepared& pr, ViewFeatures* 
     pit.px = onBoundary(w.at(i1), b);
     return pit;
   };
-  Pit pa = findPit(iHandA, iHandA + 1, iFootA - 1);
-  Pit pb = findPit(iHandB, iFootB + 1, iHandB - 1);
+  Pit pa = findPit(iHandA, iHandA + 1, iFootA - 1, iFootA);
+  Pit pb = findPit(iHandB, iFootB + 1, iHandB - 1, iFootB);
   const double armpitEstY = head.y + o.armpitFraction * (sole - head.y);
   auto reportPit = [&](const Pit& p, Landmark l, const char* side, int iHand) {
     if (p.found) {

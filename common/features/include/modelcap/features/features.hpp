@@ -191,6 +191,13 @@ struct FeatureOptions {
   // skull).
   double headCapDepth = 0.04;
   double minArmGap = 0.05;     // an armpit gap at least this deep (hand tip below the apex)
+  // Arms level or raised: the armpit is sought under the hand-to-foot chord above this
+  // fraction of the height from the head top (armpits are at 0.2-0.3; the waist's own
+  // hollow, lower, is not one).
+  double armpitSearchFraction = 0.4;
+  // ... and only for a hand at least this low (fraction of the height from the head top): a
+  // hand above the shoulders leaves the armpit estimated.
+  double armpitChordHandFraction = 0.15;
   double minCrotchGap = 0.06;  // a leg gap at least this deep (feet below the apex)
   // Hem test: the gap width just below the apex over its width lower down; a crotch narrows
   // to a point (small ratio), a skirt or coat hem is flat (ratio near 1).
