@@ -45,7 +45,7 @@ int main(int argc, char** argv) {
   using modelcap::bench::addRatio;
   addRatio({"map PNG vs cv::imencode, 640x480 mask", "BM_MapPng/mask", "BM_OpenCvPng/mask",
             "real_time", false, 0.5});
-  addRatio({"map PNG vs cv::imencode, 640x480 labels", "BM_MapPng/labels",
-            "BM_OpenCvPng/labels", "real_time", false, 0.5});
+  addRatio({"map PNG vs cv::imencode, 640x480 labels", "BM_MapPng/labels", "BM_OpenCvPng/labels",
+            "real_time", false, 0.5});
   return modelcap::bench::runAndReport(argc, argv, "PNG of masks and labels, one thread");
 }

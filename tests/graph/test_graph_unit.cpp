@@ -175,6 +175,49 @@ TEST(Registry, UnknownNodeIsAskedToReregister) {
   EXPECT_EQ(reg.state().nodes(0).instance(), 2u);
 }
 
+// What the master stores is bounded and printable: names with a newline or an escape
+// sequence, junk endpoints and types, a 2 MB descriptor set and a client-chosen heartbeat
+// timeout of an hour are refused with the reason, and nothing of them is stored.
+TEST(Registry, RefusesWhatItMustNotStore) {
+  Registry reg(1);
+  auto refused = [&](const msgs::MasterRequest& r, const std::string& why) {
+    auto out = reg.handle("p", r, 0);
+    ASSERT_FALSE(out.empty());
+    EXPECT_FALSE(out[0].reply.ok()) << why;
+    EXPECT_NE(out[0].reply.error().find("refused"), std::string::npos) << out[0].reply.error();
+  };
+  refused(registerReq("/evil\nnode", 1), "newline");
+  refused(registerReq("/evil\x1b[31mred", 1), "ANSI escape");
+  refused(registerReq("relative", 1), "not absolute");
+  refused(registerReq(std::string(300, 'a').insert(0, "/"), 1), "too long");
+  msgs::MasterRequest hour = registerReq("/slow", 1);
+  hour.mutable_register_node()->mutable_node()->set_heartbeat_timeout_ms(3600000);
+  refused(hour, "heartbeat timeout");
+  EXPECT_EQ(reg.state().nodes_size(), 0);
+
+  reg.handle("p", registerReq("/ok", 1), 0);
+  auto advertise = [](const std::function<void(msgs::PublisherInfo*)>& edit) {
+    msgs::MasterRequest adv;
+    adv.mutable_advertise()->set_node("/ok");
+    auto* p = adv.mutable_advertise()->mutable_publisher();
+    p->set_id(9);
+    p->set_topic("/t");
+    p->set_type("modelcap.msgs.Header");
+    p->set_tcp_endpoint("tcp://127.0.0.1:5555");
+    edit(p);
+    return adv;
+  };
+  refused(advertise([](msgs::PublisherInfo* p) { p->set_descriptor_set(std::string(2 << 20, 'x')); }),
+          "descriptor set");
+  refused(advertise([](msgs::PublisherInfo* p) { p->set_tcp_endpoint("gopher://x"); }), "endpoint");
+  refused(advertise([](msgs::PublisherInfo* p) { p->set_type("bad type\n"); }), "type");
+  refused(advertise([](msgs::PublisherInfo* p) { p->set_topic("/t\x1b"); }), "topic");
+  EXPECT_EQ(reg.state().topics_size(), 0);
+  auto ok = reg.handle("p", advertise([](msgs::PublisherInfo*) {}), 0);
+  EXPECT_TRUE(ok[0].reply.ok()) << ok[0].reply.error();
+  EXPECT_EQ(reg.state().topics_size(), 1);
+}
+
 msgs::Image sampleImage() {
   msgs::Image m;
   m.mutable_header()->set_frame_id("front");

@@ -22,7 +22,6 @@ namespace {
 const std::string kBag = std::string(MODELCAP_SOURCE_DIR) + "/bags/studio_arm_raise.mcap";
 const char* kViews[] = {"front", "left", "back", "right"};
 
-
 double bagSeconds() {
   static double s = [] {
     auto r = bag::McapReader::open(kBag);
@@ -107,15 +106,25 @@ void BM_SegmentPipeline(benchmark::State& state, bool live, bool frameSets, doub
 }
 
 BENCHMARK_CAPTURE(BM_SegmentPipeline, lockstep, false, false)
-    ->UseManualTime()->Iterations(3)->Unit(benchmark::kMillisecond);
+    ->UseManualTime()
+    ->Iterations(3)
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_SegmentPipeline, lockstep_frame_sets, false, true)
-    ->UseManualTime()->Iterations(3)->Unit(benchmark::kMillisecond);
+    ->UseManualTime()
+    ->Iterations(3)
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_SegmentPipeline, live_25fps, true, false, 1.0)
-    ->UseManualTime()->Iterations(2)->Unit(benchmark::kMillisecond);
+    ->UseManualTime()
+    ->Iterations(2)
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_SegmentPipeline, live_50fps, true, false, 2.0)
-    ->UseManualTime()->Iterations(2)->Unit(benchmark::kMillisecond);
+    ->UseManualTime()
+    ->Iterations(2)
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_SegmentPipeline, live_75fps, true, false, 3.0)
-    ->UseManualTime()->Iterations(2)->Unit(benchmark::kMillisecond);
+    ->UseManualTime()
+    ->Iterations(2)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace modelcap
@@ -126,20 +135,32 @@ int main(int argc, char** argv) {
   setenv("PATH", (std::string(MODELCAP_BIN_DIR) + ":" + (path ? path : "")).c_str(), 1);
   using modelcap::bench::addRatio;
   modelcap::bench::Ratio r;
-  r = {"lock-step replay vs the bag's real time", "BM_SegmentPipeline/lockstep",
-       "BM_SegmentPipeline/lockstep", "x_realtime", true, 2.0};
+  r = {"lock-step replay vs the bag's real time",
+       "BM_SegmentPipeline/lockstep",
+       "BM_SegmentPipeline/lockstep",
+       "x_realtime",
+       true,
+       2.0};
   r.baselineMetric = "realtime_1x";
   addRatio(r);
-  r = {"lock-step --frame-sets vs real time", "BM_SegmentPipeline/lockstep_frame_sets",
-       "BM_SegmentPipeline/lockstep_frame_sets", "x_realtime", true, 2.0};
+  r = {"lock-step --frame-sets vs real time",
+       "BM_SegmentPipeline/lockstep_frame_sets",
+       "BM_SegmentPipeline/lockstep_frame_sets",
+       "x_realtime",
+       true,
+       2.0};
   r.baselineMetric = "realtime_1x";
   addRatio(r);
   // Live at 25, 50 and 75 frame sets/s: each row is there (not n/a) only when the outputs
   // equal the lock-step ones, i.e. the graph kept up at that rate.
   for (const char* fps : {"25", "50", "75"}) {
     const std::string name = modelcap::str("BM_SegmentPipeline/live_", fps, "fps");
-    r = {modelcap::str("live at ", fps, " fps: frame sets/s vs 25"), name, name,
-         "frame_sets_per_s", true, std::string(fps) == "25" ? 0.98 : 1.0};
+    r = {modelcap::str("live at ", fps, " fps: frame sets/s vs 25"),
+         name,
+         name,
+         "frame_sets_per_s",
+         true,
+         std::string(fps) == "25" ? 0.98 : 1.0};
     r.baselineMetric = "camera_25fps";
     addRatio(r);
   }

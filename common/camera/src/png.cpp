@@ -2,8 +2,8 @@
 
 #include <zlib.h>
 
-#include <cstdint>
 #include <algorithm>
+#include <cstdint>
 #include <cstring>
 #include <vector>
 
@@ -77,7 +77,8 @@ Result<std::string> encodeMapPng(const cv::Mat& map, int level) {
     if (bits == 8) {
       std::memcpy(out, in, w);
     } else if (bits == 4) {
-      for (size_t x = 0; x + 1 < w; x += 2) out[x >> 1] = static_cast<uint8_t>(in[x] << 4 | in[x + 1]);
+      for (size_t x = 0; x + 1 < w; x += 2)
+        out[x >> 1] = static_cast<uint8_t>(in[x] << 4 | in[x + 1]);
       if (w & 1) out[w >> 1] = static_cast<uint8_t>(in[w - 1] << 4);
     } else {
       for (size_t x = 0; x < w; ++x)
@@ -113,12 +114,13 @@ Result<std::string> encodeMapPng(const cv::Mat& map, int level) {
   unsigned char ihdr[13];
   const uint32_t dims[2] = {static_cast<uint32_t>(w), static_cast<uint32_t>(h)};
   for (int i = 0; i < 2; ++i)
-    for (int b = 0; b < 4; ++b) ihdr[i * 4 + b] = static_cast<unsigned char>(dims[i] >> (24 - 8 * b));
+    for (int b = 0; b < 4; ++b)
+      ihdr[i * 4 + b] = static_cast<unsigned char>(dims[i] >> (24 - 8 * b));
   ihdr[8] = static_cast<unsigned char>(bits);
   ihdr[9] = bits == 4 ? 3 : 0;  // palette indices, or greyscale
-  ihdr[10] = 0;  // deflate
-  ihdr[11] = 0;  // adaptive filtering (each row says its filter: all None here)
-  ihdr[12] = 0;  // not interlaced
+  ihdr[10] = 0;                 // deflate
+  ihdr[11] = 0;                 // adaptive filtering (each row says its filter: all None here)
+  ihdr[12] = 0;                 // not interlaced
   putChunk(out, "IHDR", ihdr, sizeof ihdr);
   if (bits == 4) {
     unsigned char greys[16 * 3];

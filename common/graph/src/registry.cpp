@@ -1,10 +1,98 @@
 #include "modelcap/graph/registry.hpp"
 
+#include <cctype>
 #include <set>
 
 #include "modelcap/core/strings.hpp"
+#include "modelcap/graph/names.hpp"
 
 namespace modelcap {
+namespace {
+
+// Visible ASCII only: what the master stores is printed by `node list` and `graph`, so a
+// newline or an escape sequence in a name must never get in.
+bool printable(const std::string& s) {
+  for (unsigned char c : s)
+    if (c < 0x21 || c > 0x7e) return false;
+  return true;
+}
+
+Status checkName(const char* what, const std::string& name) {
+  if (name.size() > kMaxGraphNameBytes)
+    return invalidArgument(str(what, " name is longer than ", kMaxGraphNameBytes, " bytes"));
+  if (!printable(name) || name.empty() || name[0] != '/')
+    return invalidArgument(str(what, " name must be an absolute graph name of visible characters"));
+  if (Status s = validateName(name); !s.isOk())
+    return invalidArgument(str(what, " name: ", s.message()));
+  return Status::ok();
+}
+
+Status checkType(const std::string& type) {
+  if (type.empty() || type == "*") return Status::ok();
+  if (type.size() > kMaxGraphNameBytes) return invalidArgument("type name too long");
+  for (unsigned char c : type)
+    if (!(std::isalnum(c) || c == '_' || c == '.'))
+      return invalidArgument("type must be a full Protobuf type name (letters, digits, '_', '.')");
+  return Status::ok();
+}
+
+Status checkEndpoint(const std::string& ep, const char* scheme) {
+  if (ep.empty()) return Status::ok();
+  if (ep.size() > kMaxEndpointBytes || !printable(ep) || ep.rfind(scheme, 0) != 0)
+    return invalidArgument(str("endpoint must be ", scheme, "... of visible characters, at most ",
+                               kMaxEndpointBytes, " bytes"));
+  return Status::ok();
+}
+
+// What a request may carry; anything else is refused before it is stored or passed on.
+Status checkRequest(const msgs::MasterRequest& req) {
+  switch (req.body_case()) {
+    case msgs::MasterRequest::kRegisterNode: {
+      const auto& n = req.register_node().node();
+      MC_RETURN_IF_ERROR(checkName("node", n.name()));
+      if (n.host().size() > kMaxEndpointBytes || !printable(n.host()) ||
+          n.host_id().size() > 2 * kMaxEndpointBytes || !printable(n.host_id()))
+        return invalidArgument("host and host id must be visible characters of bounded length");
+      if (n.heartbeat_timeout_ms() != 0 && (n.heartbeat_timeout_ms() < kMinHeartbeatTimeoutMs ||
+                                            n.heartbeat_timeout_ms() > kMaxHeartbeatTimeoutMs))
+        return invalidArgument(str("heartbeat timeout must be ", kMinHeartbeatTimeoutMs, "..",
+                                   kMaxHeartbeatTimeoutMs, " ms"));
+      return Status::ok();
+    }
+    case msgs::MasterRequest::kUnregisterNode:
+      return checkName("node", req.unregister_node().name());
+    case msgs::MasterRequest::kHeartbeat:
+      return checkName("node", req.heartbeat().name());
+    case msgs::MasterRequest::kAdvertise: {
+      const auto& a = req.advertise();
+      MC_RETURN_IF_ERROR(checkName("node", a.node()));
+      MC_RETURN_IF_ERROR(checkName("topic", a.publisher().topic()));
+      MC_RETURN_IF_ERROR(checkType(a.publisher().type()));
+      MC_RETURN_IF_ERROR(checkEndpoint(a.publisher().tcp_endpoint(), "tcp://"));
+      MC_RETURN_IF_ERROR(checkEndpoint(a.publisher().ipc_endpoint(), "ipc://"));
+      if (a.publisher().descriptor_set().size() > kMaxDescriptorSetBytes)
+        return invalidArgument(str("descriptor set of ", a.publisher().descriptor_set().size(),
+                                   " bytes is over the ", kMaxDescriptorSetBytes, " bound"));
+      return Status::ok();
+    }
+    case msgs::MasterRequest::kUnadvertise:
+      return checkName("node", req.unadvertise().node());
+    case msgs::MasterRequest::kSubscribe: {
+      const auto& s = req.subscribe();
+      MC_RETURN_IF_ERROR(checkName("node", s.node()));
+      MC_RETURN_IF_ERROR(checkName("topic", s.subscriber().topic()));
+      return checkType(s.subscriber().type());
+    }
+    case msgs::MasterRequest::kUnsubscribe:
+      return checkName("node", req.unsubscribe().node());
+    case msgs::MasterRequest::kGraphQuery:
+    case msgs::MasterRequest::BODY_NOT_SET:
+      return Status::ok();
+  }
+  return Status::ok();
+}
+
+}  // namespace
 
 msgs::MasterReply Registry::makeReply(const msgs::MasterRequest& request) const {
   msgs::MasterReply reply;
@@ -31,6 +119,11 @@ std::vector<Outgoing> Registry::handle(const std::string& peer, const msgs::Mast
   std::vector<Outgoing> out;
   out.push_back({peer, makeReply(req)});
   msgs::MasterReply& reply = out.front().reply;
+  if (Status s = checkRequest(req); !s.isOk()) {
+    reply.set_ok(false);
+    reply.set_error(str("the master refused this request: ", s.message()));
+    return out;
+  }
 
   // Every request but registration and queries comes from a registered node instance.
   auto known = [&](const std::string& name) {

@@ -11,6 +11,13 @@
 
 namespace modelcap {
 
+// Bounds on what the master stores (and sends with every graph query).
+inline constexpr size_t kMaxGraphNameBytes = 256;           // node, topic and type names
+inline constexpr size_t kMaxEndpointBytes = 256;            // endpoints and host names
+inline constexpr size_t kMaxDescriptorSetBytes = 1u << 20;  // a type's FileDescriptorSet
+inline constexpr uint32_t kMinHeartbeatTimeoutMs = 100;     // a node's own heartbeat timeout
+inline constexpr uint32_t kMaxHeartbeatTimeoutMs = 60000;
+
 struct Outgoing {
   std::string peer;  // ZeroMQ routing id of the node
   msgs::MasterReply reply;
