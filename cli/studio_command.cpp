@@ -24,6 +24,8 @@ struct RenderArgs {
   std::string realism = "clean";
   int leadIn = 0;
   bool centre = false;
+  int start = 0;
+  int stride = 1;
   std::string out;
   bool quiet = false;
 };
@@ -40,6 +42,8 @@ int runRender(const RenderArgs& a) {
   o.realism = a.realism;
   o.leadIn = a.leadIn;
   o.centre = a.centre;
+  o.start = a.start;
+  o.stride = a.stride;
   auto studio = Studio::create(o);
   if (!studio) return fail(studio.status().message());
   auto s = writeStudioCapture(**studio, a.out, [&](int done, int total) {
@@ -173,6 +177,14 @@ void addStudioCommand(CLI::App& app, Globals& /*g*/, Runner& run) {
   render->add_flag(
       "--centre", ra->centre,
       "Keep the subject where it starts (the root's horizontal travel removed: a treadmill)");
+  render
+      ->add_option("--start", ra->start,
+                   "A BVH file: the first frame to render (of the file's own frames)")
+      ->capture_default_str();
+  render
+      ->add_option("--stride", ra->stride,
+                   "A BVH file: render every Nth frame from --start (its rate divided by N)")
+      ->capture_default_str();
   render->add_option("--out", ra->out, "Output folder")->required();
   render->add_flag("--quiet", ra->quiet, "No progress on stderr");
   render->callback([ra, &run] { run = [ra] { return runRender(*ra); }; });

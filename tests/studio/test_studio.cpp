@@ -258,3 +258,46 @@ TEST(Studio, BvhMotionAndRingRig) {
   for (const auto& v : f.views)
     for (const auto& j : v.joints) EXPECT_TRUE(j.inImage && j.onMask);
 }
+
+// A long take: start and stride pick the BVH file's frames (start, start + stride, ...), at
+// the file's rate divided by the stride, before frames limits the count.
+TEST(Studio, StartAndStridePickFramesOfALongBvhFile) {
+  const KinematicModel model(Skeleton::capture(1.7), DofSet::kFull);
+  ProceduralOptions po;
+  po.frames = 12;
+  const BvhData bvh = clipToBvh(model, walkMotion(model, po));
+  fs::path dir = tempDir("bvh_stride");
+  fs::create_directories(dir);
+  const std::string path = (dir / "walk.bvh").string();
+  ASSERT_TRUE(writeBvhFile(path, bvh).isOk());
+  auto all = Studio::create(small(path, 0));
+  ASSERT_TRUE(all.isOk()) << all.status().message();
+  ASSERT_EQ((*all)->frames(), 12);
+  auto o = small(path, 3);
+  o.start = 4;
+  o.stride = 3;
+  auto picked = Studio::create(o);
+  ASSERT_TRUE(picked.isOk()) << picked.status().message();
+  ASSERT_EQ((*picked)->frames(), 3);  // 4, 7, 10 (13 would be past the end anyway)
+  for (int i = 0; i < 3; ++i) {
+    StudioFrame a, b;
+    ASSERT_TRUE((*all)->frame(4 + 3 * i, &a).isOk());
+    ASSERT_TRUE((*picked)->frame(i, &b).isOk());
+    EXPECT_EQ(cv::countNonZero(a.views[0].render.mask != b.views[0].render.mask), 0) << i;
+    // Stamps at the strided rate: frame i is (start-free) i x stride x the file's period.
+    EXPECT_EQ((*picked)->stampNs(i), (*all)->stampNs(3 * i)) << i;
+  }
+  // What is wrong is said.
+  o.start = 12;
+  auto past = Studio::create(o);
+  ASSERT_FALSE(past.isOk());
+  EXPECT_NE(past.status().message().find("past its end"), std::string::npos) << past.status().message();
+  o.start = 0;
+  o.stride = 0;
+  EXPECT_FALSE(Studio::create(o).isOk());
+  auto walk = small("walk", 3);
+  walk.stride = 2;
+  auto generated = Studio::create(walk);
+  ASSERT_FALSE(generated.isOk());
+  EXPECT_NE(generated.status().message().find("BVH file"), std::string::npos);
+}

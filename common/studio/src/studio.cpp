@@ -45,6 +45,14 @@ Status StudioOptions::validate() const {
   if (leadIn < 0 || leadIn > 10000)
     return invalidArgument("studio: lead-in must be in 0..10000 frames");
   if (!(fps > 0) || !std::isfinite(fps)) return invalidArgument("studio: fps must be > 0");
+  if (start < 0) return invalidArgument("studio: start must be >= 0 (a frame of the BVH file)");
+  if (stride < 1 || stride > 1000) return invalidArgument("studio: stride must be in 1..1000");
+  const bool bvh = endsWith(motion, ".bvh") || endsWith(motion, ".BVH");
+  if ((start != 0 || stride != 1) && !bvh) {
+    return invalidArgument(str("studio: start and stride select frames of a BVH file; motion '",
+                               motion.empty() ? "still" : motion,
+                               "' is generated (give its frames and fps instead)"));
+  }
   if (auto r = RealismOptions::preset(realism); !r) return r.status();
   return Status::ok();
 }
@@ -94,6 +102,18 @@ Result<std::unique_ptr<Studio>> Studio::create(const StudioOptions& options) {
     auto clip = retargetBvh(*bvh, model);
     if (!clip) return Status(clip.status().code(), str(m, ": ", clip.status().message()));
     st->clip_ = std::move(*clip);
+    const int total = static_cast<int>(st->clip_.frames.size());
+    if (options.start >= total) {
+      return invalidArgument(str(m, ": has ", total, " frames; start ", options.start,
+                                 " is past its end"));
+    }
+    if (options.start > 0 || options.stride > 1) {
+      std::vector<Pose> kept;
+      for (int i = options.start; i < total; i += options.stride)
+        kept.push_back(std::move(st->clip_.frames[static_cast<size_t>(i)]));
+      st->clip_.frames = std::move(kept);
+      st->clip_.fps /= options.stride;
+    }
     if (options.frames > 0 && static_cast<int>(st->clip_.frames.size()) > options.frames)
       st->clip_.frames.resize(static_cast<size_t>(options.frames));
   } else {

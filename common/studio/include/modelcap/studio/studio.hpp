@@ -35,6 +35,10 @@ struct StudioOptions {
   // so a tracker starting from the capture pose can follow any motion. Not counted in `frames`.
   int leadIn = 0;
   bool centre = false;  // keep the subject where it started (the root's horizontal travel removed)
+  // A BVH file: begin at its frame `start`, then take every `stride`-th frame (the clip's
+  // rate divided by it), before `frames` limits the count. Long motion-capture takes.
+  int start = 0;
+  int stride = 1;
 
   Status validate() const;
 };
