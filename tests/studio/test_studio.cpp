@@ -291,7 +291,8 @@ TEST(Studio, StartAndStridePickFramesOfALongBvhFile) {
   o.start = 12;
   auto past = Studio::create(o);
   ASSERT_FALSE(past.isOk());
-  EXPECT_NE(past.status().message().find("past its end"), std::string::npos) << past.status().message();
+  EXPECT_NE(past.status().message().find("past its end"), std::string::npos)
+      << past.status().message();
   o.start = 0;
   o.stride = 0;
   EXPECT_FALSE(Studio::create(o).isOk());
