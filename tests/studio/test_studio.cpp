@@ -236,16 +236,23 @@ TEST(Studio, ContactSheet) {
   EXPECT_FALSE(makeContactSheet(dir.string(), so).isOk());
 }
 
-TEST(Studio, BvhMotionAndRingRig) {
-  // A BVH written from the procedural walk, read back through retargeting.
+// A BVH file of `frames` frames of the procedural walk, in its own temporary folder ("" when
+// it could not be written).
+std::string walkBvhFile(int frames, const std::string& folder) {
   const KinematicModel model(Skeleton::capture(1.7), DofSet::kFull);
   ProceduralOptions po;
-  po.frames = 4;
+  po.frames = frames;
   const BvhData bvh = clipToBvh(model, walkMotion(model, po));
-  fs::path dir = tempDir("bvh");
+  fs::path dir = tempDir(folder);
   fs::create_directories(dir);
   const std::string path = (dir / "walk.bvh").string();
-  ASSERT_TRUE(writeBvhFile(path, bvh).isOk());
+  return writeBvhFile(path, bvh).isOk() ? path : std::string();
+}
+
+TEST(Studio, BvhMotionAndRingRig) {
+  // A BVH written from the procedural walk, read back through retargeting.
+  const std::string path = walkBvhFile(4, "bvh");
+  ASSERT_FALSE(path.empty());
   auto o = small(path, 3);
   o.rig = "ring6";
   auto studio = Studio::create(o);
@@ -262,14 +269,8 @@ TEST(Studio, BvhMotionAndRingRig) {
 // A long take: start and stride pick the BVH file's frames (start, start + stride, ...), at
 // the file's rate divided by the stride, before frames limits the count.
 TEST(Studio, StartAndStridePickFramesOfALongBvhFile) {
-  const KinematicModel model(Skeleton::capture(1.7), DofSet::kFull);
-  ProceduralOptions po;
-  po.frames = 12;
-  const BvhData bvh = clipToBvh(model, walkMotion(model, po));
-  fs::path dir = tempDir("bvh_stride");
-  fs::create_directories(dir);
-  const std::string path = (dir / "walk.bvh").string();
-  ASSERT_TRUE(writeBvhFile(path, bvh).isOk());
+  const std::string path = walkBvhFile(12, "bvh_stride");
+  ASSERT_FALSE(path.empty());
   auto all = Studio::create(small(path, 0));
   ASSERT_TRUE(all.isOk()) << all.status().message();
   ASSERT_EQ((*all)->frames(), 12);

@@ -37,18 +37,24 @@ FoxgloveMessage make(const std::string& topic, const T& message) {
   return {topic, &typeInfoOf<T>(), message.SerializeAsString()};
 }
 
+// An image file's bytes (`format` png or jpeg) as the view's CompressedImage beside `m`.
+FoxgloveMessage compressedImage(const IncomingMessage& m, const msgs::Header& header,
+                                const std::string& data, const std::string& format) {
+  foxglove::CompressedImage c;
+  setStamp(c.mutable_timestamp(), stampOf(header, m));
+  c.set_frame_id(frameOf(header, m.topic));
+  c.set_data(data);
+  c.set_format(format);
+  return make(kFoxglovePrefix + m.topic, c);
+}
+
 void fromImage(const IncomingMessage& m, std::vector<FoxgloveMessage>& out) {
   msgs::Image in;
   if (!in.ParseFromArray(m.data, static_cast<int>(m.size)) || in.data().empty()) return;
   const std::string topic = kFoxglovePrefix + m.topic;
   const std::string& e = in.encoding();
   if (e == "png" || e == "jpeg" || e == "jpg") {
-    foxglove::CompressedImage c;
-    setStamp(c.mutable_timestamp(), stampOf(in.header(), m));
-    c.set_frame_id(frameOf(in.header(), m.topic));
-    c.set_data(in.data());
-    c.set_format(e == "jpg" ? "jpeg" : e);
-    out.push_back(make(topic, c));
+    out.push_back(compressedImage(m, in.header(), in.data(), e == "jpg" ? "jpeg" : e));
     return;
   }
   foxglove::RawImage r;
@@ -65,12 +71,7 @@ void fromImage(const IncomingMessage& m, std::vector<FoxgloveMessage>& out) {
 void fromSilhouette(const IncomingMessage& m, std::vector<FoxgloveMessage>& out) {
   msgs::Silhouette in;
   if (!in.ParseFromArray(m.data, static_cast<int>(m.size)) || in.mask_png().empty()) return;
-  foxglove::CompressedImage c;
-  setStamp(c.mutable_timestamp(), stampOf(in.header(), m));
-  c.set_frame_id(frameOf(in.header(), m.topic));
-  c.set_data(in.mask_png());
-  c.set_format("png");
-  out.push_back(make(kFoxglovePrefix + m.topic, c));
+  out.push_back(compressedImage(m, in.header(), in.mask_png(), "png"));
 }
 
 void fromCalibration(const IncomingMessage& m, std::vector<FoxgloveMessage>& out) {

@@ -71,13 +71,19 @@ Status LockstepCoordinator::waitForGraph(const std::vector<std::string>& topics,
   }
 }
 
-Status LockstepCoordinator::tagged(const std::function<Status()>& publish, int timeoutMs) {
-  const uint64_t token = nextToken_++;
+Status LockstepCoordinator::publishUnder(uint64_t token, const std::function<Status()>& publish,
+                                         std::vector<msgs::MessageRef>* roots) {
   node_.setLockstepToken(token);
   Status s = publish();
   node_.setLockstepToken(0);
-  auto roots = node_.takeLockstepProduced();
-  MC_RETURN_IF_ERROR(s);
+  for (auto& r : node_.takeLockstepProduced()) roots->push_back(std::move(r));
+  return s;
+}
+
+Status LockstepCoordinator::tagged(const std::function<Status()>& publish, int timeoutMs) {
+  const uint64_t token = nextToken_++;
+  std::vector<msgs::MessageRef> roots;
+  MC_RETURN_IF_ERROR(publishUnder(token, publish, &roots));
   return waitDone(token, roots, timeoutMs);
 }
 
@@ -98,11 +104,8 @@ void LockstepCoordinator::beginGroup() {
 
 Status LockstepCoordinator::addToGroup(RawPublisher& publisher, const std::string& bytes) {
   if (!groupToken_) return failedPrecondition("lock-step: addToGroup without beginGroup");
-  node_.setLockstepToken(groupToken_);
-  Status s = publisher.publishSerialized(bytes);
-  node_.setLockstepToken(0);
-  for (auto& r : node_.takeLockstepProduced()) groupRoots_.push_back(std::move(r));
-  return s;
+  return publishUnder(groupToken_, [&] { return publisher.publishSerialized(bytes); },
+                      &groupRoots_);
 }
 
 Status LockstepCoordinator::endGroup(int timeoutMs) {

@@ -1084,6 +1084,8 @@ class NodeImpl {
     const auto& pubs = set->pubs;
     std::vector<zmq::pollitem_t> nestedItems;
     std::vector<zmq::pollitem_t>& items = spinDepth_ == 0 ? pollItems_ : nestedItems;
+    std::vector<size_t> nestedReady;
+    std::vector<size_t>& ready = spinDepth_ == 0 ? readyScratch_ : nestedReady;
     items.assign(set->items.begin(), set->items.end());
     ++spinDepth_;
     struct Depth {
@@ -1100,25 +1102,21 @@ class NodeImpl {
     // does not hold the others back (the four views of a frame set are handled together,
     // not one view's queue first); a best-effort one reads all that waits and keeps the
     // newest.
-    readyScratch_.clear();
+    ready.clear();
     for (size_t i = 0; i < subs.size(); ++i) {
       if (!(items[1 + i].revents & ZMQ_POLLIN)) continue;
       if (subs[i]->reliable()) {
-        readyScratch_.push_back(i);
+        ready.push_back(i);
       } else {
         subs[i]->handleReadable(256);
       }
     }
-    std::vector<size_t> ready;
-    ready.swap(readyScratch_);  // a nested spin in a callback uses its own
     for (int turn = 0; turn < 256 && !ready.empty(); ++turn) {
       size_t kept = 0;
       for (size_t k = 0; k < ready.size(); ++k)
         if (subs[ready[k]]->handleReadable(1) > 0) ready[kept++] = ready[k];
       ready.resize(kept);
     }
-    ready.clear();
-    if (readyScratch_.capacity() < ready.capacity()) readyScratch_.swap(ready);
     for (size_t i = 0; i < pubs.size(); ++i) {
       if (items[1 + subs.size() + i].revents & ZMQ_POLLIN) pubs[i]->processSubscriptions();
     }
@@ -1290,7 +1288,7 @@ class NodeImpl {
   std::vector<zmq::pollitem_t> pollItems_;  // the outermost round's poll results
   int spinDepth_ = 0;
   Result<Subscription> simTimeSub_ = Subscription();
-  std::vector<size_t> readyScratch_;  // spinOnce: the readable reliable subscriptions
+  std::vector<size_t> readyScratch_;  // the outermost round's readable reliable subscriptions
   int64_t lastCleanupMs_ = 0;
 };
 

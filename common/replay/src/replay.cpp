@@ -138,7 +138,8 @@ Result<ReplayResult> runReplay(const ReplayOptions& o) {
     };
     if (o.live) {
       // Live: the graph must be wired before the first frame, as the lock-step player
-      // ensures; then frames go out as fast as the graph's back-pressure allows.
+      // ensures; then frames go out by their log times at liveRate (0: as fast as the
+      // graph's back-pressure allows).
       Status wired = lockstep.waitForGraph({}, nodes, o.startTimeoutMs);
       if (!wired.isOk()) return wired;
       play.waitSubscribersMs = o.startTimeoutMs;

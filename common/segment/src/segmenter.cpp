@@ -34,6 +34,11 @@ double greyDistance(const std::array<double, 3>& k) {
   return std::sqrt(g2);
 }
 
+// Puts `why` first in the result's reason ("ok" means there was none).
+void prependReason(Segmentation* out, const std::string& why) {
+  out->reason = out->reason == "ok" ? why : why + "; " + out->reason;
+}
+
 // A result with no person yet: what a segmentation fills in is cleared (the mask, the reason
 // and the key colour are left to the caller).
 void clearResult(Segmentation* out) {
@@ -673,8 +678,7 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
   // says so (kFlagNoisy).
   const double noise = o.keyMode == KeyMode::kAuto ? m.stripNoise() : -1;
   const bool noisy = keyOnMean || (o.noisyAboveNoise > 0 && noise > o.noisyAboveNoise);
-  const bool smooth = noisy || (o.smoothAboveNoise > 0 && o.keyMode == KeyMode::kAuto &&
-                                noise > o.smoothAboveNoise);
+  const bool smooth = noisy || (o.smoothAboveNoise > 0 && noise > o.smoothAboveNoise);
   struct SayNoisy {
     Segmentation* out;
     bool noisy;
@@ -686,7 +690,7 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
           str("the image is noisy (the screen's chroma spread ", std::lround(noise * 100) / 100.0,
               "): keyed on a smoothed copy, so the outline is less exact; more light or a "
               "lower camera gain helps");
-      out->reason = out->reason == "ok" ? why : why + "; " + out->reason;
+      prependReason(out, why);
     }
   } sayNoisy{out, noisy, noise};
   if (smooth) {
@@ -732,7 +736,7 @@ void Segmenter::segment(const cv::Mat& bgr, Segmentation* out) {
     }
     std::swap(*out, m.retry);
     out->flags |= kFlagKeyLikeClothes;
-    out->reason = out->reason == "ok" ? why : why + "; " + out->reason;
+    prependReason(out, why);
   };
   const double standard = o.weakThreshold, tight = m.tightWeak();
   if (tight < standard - 0.01) {

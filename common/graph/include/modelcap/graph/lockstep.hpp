@@ -67,6 +67,9 @@ class LockstepCoordinator {
   };
   // Publishes under a fresh token and waits for the graph.
   Status tagged(const std::function<Status()>& publish, int timeoutMs);
+  // Publishes with `token`, appending what was published to `roots`.
+  Status publishUnder(uint64_t token, const std::function<Status()>& publish,
+                      std::vector<msgs::MessageRef>* roots);
   Status refreshSubscriberCounts();
   Status waitDone(uint64_t token, const std::vector<msgs::MessageRef>& roots, int timeoutMs);
   size_t subscriptionsOf(const std::string& topic);
